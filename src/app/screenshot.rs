@@ -1,0 +1,106 @@
+//! Headless screenshots: after a warm-up, capture the primary window, reject blank images,
+//! save the first good one and exit.
+
+use std::path::PathBuf;
+
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
+
+/// A pending screenshot request.
+#[derive(Resource, Debug, Clone)]
+pub struct ScreenshotRequest {
+    pub path: PathBuf,
+    /// Frames to render before the first capture.
+    pub warmup_frames: u32,
+    /// Captures to try before giving up on blank images.
+    pub max_attempts: u32,
+    frame: u32,
+    attempts: u32,
+    in_flight: bool,
+}
+
+impl ScreenshotRequest {
+    pub fn new(path: PathBuf) -> Self {
+        Self {
+            path,
+            warmup_frames: 30,
+            max_attempts: 20,
+            frame: 0,
+            attempts: 0,
+            in_flight: false,
+        }
+    }
+}
+
+/// Outcome reported back to the caller of [`super::run_screenshot`] (shared, because the
+/// winit runner takes the app apart when it exits).
+#[derive(Resource, Debug, Clone, Default)]
+pub struct ScreenshotOutcome(pub std::sync::Arc<std::sync::Mutex<Option<Result<PathBuf, String>>>>);
+
+impl ScreenshotOutcome {
+    fn set(&self, r: Result<PathBuf, String>) {
+        if let Ok(mut g) = self.0.lock() {
+            *g = Some(r);
+        }
+    }
+
+    /// The outcome, if the capture finished.
+    pub fn get(&self) -> Option<Result<PathBuf, String>> {
+        self.0.lock().ok().and_then(|g| g.clone())
+    }
+}
+
+/// Standard deviation of the RGB channels, in 0–255 units: near zero for a blank image.
+pub fn rgb_spread(rgb: &[u8]) -> f64 {
+    if rgb.is_empty() {
+        return 0.0;
+    }
+    let n = rgb.len() as f64;
+    let mean = rgb.iter().map(|&v| v as f64).sum::<f64>() / n;
+    (rgb.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+fn tick(mut commands: Commands, mut req: ResMut<ScreenshotRequest>) {
+    req.frame += 1;
+    if req.in_flight || req.frame < req.warmup_frames {
+        return;
+    }
+    req.in_flight = true;
+    req.attempts += 1;
+    commands.spawn(Screenshot::primary_window()).observe(on_captured);
+}
+
+fn on_captured(
+    captured: On<ScreenshotCaptured>,
+    mut req: ResMut<ScreenshotRequest>,
+    outcome: Res<ScreenshotOutcome>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    req.in_flight = false;
+    let rgb = match captured.image.clone().try_into_dynamic() {
+        Ok(img) => img.to_rgb8(),
+        Err(e) => {
+            outcome.set(Err(format!("cannot convert the captured image: {e}")));
+            exit.write(AppExit::error());
+            return;
+        }
+    };
+    if rgb_spread(rgb.as_raw()) < 2.0 {
+        // Blank (early frames can be): try again a few frames later.
+        req.frame = req.warmup_frames.saturating_sub(5);
+        if req.attempts >= req.max_attempts {
+            outcome.set(Err(format!("every one of {} captures was blank", req.attempts)));
+            exit.write(AppExit::error());
+        }
+        return;
+    }
+    match rgb.save(&req.path) {
+        Ok(()) => outcome.set(Ok(req.path.clone())),
+        Err(e) => outcome.set(Err(format!("cannot write {}: {e}", req.path.display()))),
+    }
+    exit.write(AppExit::Success);
+}
+
+pub fn plugin(app: &mut App) {
+    app.add_systems(Last, tick);
+}

@@ -1,0 +1,127 @@
+//! Measured figures for `softgrasp bench …`: the routines time real work on generated meshes
+//! and return plain numbers; the CLI prints them. (Benchmarks, not tests: nothing here asserts
+//! a time.)
+
+use std::time::Instant;
+
+use faer::Side;
+use faer::sparse::linalg::solvers::SymbolicLlt;
+
+use crate::fem::{Material, StiffnessAssembler};
+use crate::mesh::{MeshError, MeshOptions, Shape, TriMesh2d};
+use crate::solve::{SolveError, SparsePseudoInverse};
+
+/// Errors of a benchmark run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error(transparent)]
+    Fem(#[from] crate::fem::FemError),
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+}
+
+/// A unit square meshed to about `target` vertices (the element size is calibrated once).
+pub fn square_with_vertices(target: usize) -> Result<TriMesh2d, MeshError> {
+    let shape = Shape::Rectangle {
+        width: 1.0,
+        height: 1.0,
+    };
+    // About 1.15 / h² vertices for an equilateral-ish mesh of a unit square.
+    let mut h = (1.15 / target as f64).sqrt();
+    let mut mesh = shape.mesh(&MeshOptions::with_size(h))?;
+    for _ in 0..2 {
+        let ratio = mesh.num_vertices() as f64 / target as f64;
+        if (ratio - 1.0).abs() < 0.1 {
+            break;
+        }
+        h *= ratio.sqrt();
+        mesh = shape.mesh(&MeshOptions::with_size(h))?;
+    }
+    Ok(mesh)
+}
+
+/// One row of the FEM scaling benchmark (times in seconds).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FemBenchRow {
+    pub vertices: usize,
+    pub triangles: usize,
+    pub dofs: usize,
+    pub nnz: usize,
+    /// Building the sparsity pattern and scatter map (once per mesh).
+    pub pattern_s: f64,
+    /// Computing and scattering element matrices (per material).
+    pub assembly_s: f64,
+    /// Symbolic Cholesky analysis of the pinned K (once per mesh).
+    pub symbolic_s: f64,
+    /// Numeric Cholesky factorization (per material).
+    pub numeric_s: f64,
+    /// One application of K⁺ to a self-equilibrated load.
+    pub solve_s: f64,
+}
+
+/// Least-squares slope of log(y) against log(x): the growth exponent of y(x) ∝ x^k.
+pub fn fitted_exponent(x: &[f64], y: &[f64]) -> f64 {
+    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
+    let ly: Vec<f64> = y.iter().map(|v| v.max(1e-12).ln()).collect();
+    let n = lx.len() as f64;
+    let mx = lx.iter().sum::<f64>() / n;
+    let my = ly.iter().sum::<f64>() / n;
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+fn best_of<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut best = f64::INFINITY;
+    let mut out = None;
+    for _ in 0..reps.max(1) {
+        let t = Instant::now();
+        let r = f();
+        best = best.min(t.elapsed().as_secs_f64());
+        out = Some(r);
+    }
+    (best, out.expect("at least one repetition"))
+}
+
+/// Times pattern set-up, assembly, symbolic and numeric factorization and one K⁺ solve on
+/// `mesh` (best of `reps` for the cheap steps).
+pub fn fem_bench_mesh(mesh: &TriMesh2d, reps: usize) -> Result<FemBenchRow, BenchError> {
+    let material = Material::foam();
+    let (pattern_s, asm) = best_of(reps, || StiffnessAssembler::new(mesh));
+    let asm = asm?;
+    let (assembly_s, k) = best_of(reps, || asm.assemble(mesh, &material));
+    let k = k?;
+    // Symbolic analysis alone, on the same pinned pattern the solver uses.
+    let pins = crate::solve::rigid_pins(mesh.vertices());
+    let solver = crate::solve::ConstrainedSolver::new(k.clone(), &pins)?;
+    let (symbolic_s, _s) = best_of(reps, || {
+        SymbolicLlt::try_new(solver.reduced_pattern(), Side::Lower)
+    });
+    let mut pinv = SparsePseudoInverse::new(k.clone(), mesh.vertices())?;
+    let (numeric_s, r) = best_of(reps, || pinv.refactor(k.clone()));
+    r?;
+    // A self-equilibrated load: a pair of equal and opposite forces on two boundary nodes.
+    let l = &mesh.loops()[0];
+    let (a, b) = (l.nodes[0], l.nodes[l.len() / 2]);
+    let dir = (mesh.vertices()[b] - mesh.vertices()[a]).normalize();
+    let mut f = vec![0.0; k.nrows()];
+    f[2 * a] = -dir.x;
+    f[2 * a + 1] = -dir.y;
+    f[2 * b] = dir.x;
+    f[2 * b + 1] = dir.y;
+    let (solve_s, u) = best_of(reps, || pinv.apply(&f));
+    u?;
+    Ok(FemBenchRow {
+        vertices: mesh.num_vertices(),
+        triangles: mesh.num_triangles(),
+        dofs: k.nrows(),
+        nnz: asm.nnz(),
+        pattern_s,
+        assembly_s,
+        symbolic_s,
+        numeric_s,
+        solve_s,
+    })
+}

@@ -1,0 +1,94 @@
+//! `softgrasp bench …`: measured figures, printed (never asserted).
+
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+use crate::bench::{FemBenchRow, fem_bench_mesh, fitted_exponent, square_with_vertices};
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub which: BenchKind,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchKind {
+    /// Assembly and factorization of K on unit-square meshes of growing size.
+    Fem {
+        /// Target vertex counts.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![1_000usize, 10_000, 100_000])]
+        sizes: Vec<usize>,
+        /// Repetitions (best time kept) of each step.
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Debug, Serialize)]
+struct FemBenchReport {
+    rows: Vec<FemBenchRow>,
+    /// Fitted growth exponents t ∝ n^k over the rows.
+    exponents: Exponents,
+}
+
+#[derive(Debug, Serialize)]
+struct Exponents {
+    assembly: f64,
+    symbolic: f64,
+    numeric: f64,
+    solve: f64,
+}
+
+pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
+    match &a.which {
+        BenchKind::Fem { sizes, reps, json } => {
+            if sizes.len() < 2 || sizes.iter().any(|&s| s < 10) {
+                anyhow::bail!("give at least two sizes of at least 10 vertices");
+            }
+            let bar = ProgressBar::new(sizes.len() as u64);
+            bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} meshes {msg}")?);
+            let mut rows = Vec::new();
+            for &s in sizes {
+                bar.set_message(format!("~{s} vertices"));
+                let mesh = square_with_vertices(s)?;
+                rows.push(fem_bench_mesh(&mesh, *reps)?);
+                bar.inc(1);
+            }
+            bar.finish_and_clear();
+            let n: Vec<f64> = rows.iter().map(|r| r.vertices as f64).collect();
+            let fit =
+                |f: fn(&FemBenchRow) -> f64| fitted_exponent(&n, &rows.iter().map(f).collect::<Vec<_>>());
+            let exponents = Exponents {
+                assembly: fit(|r| r.assembly_s),
+                symbolic: fit(|r| r.symbolic_s),
+                numeric: fit(|r| r.numeric_s),
+                solve: fit(|r| r.solve_s),
+            };
+            let report = FemBenchReport { rows, exponents };
+            if *json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{:>9} {:>9} {:>11} {:>11} {:>11} {:>11} {:>11}",
+                    "vertices", "dofs", "pattern_s", "assembly_s", "symbolic_s", "numeric_s", "solve_s"
+                );
+                for r in &report.rows {
+                    println!(
+                        "{:>9} {:>9} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e}",
+                        r.vertices, r.dofs, r.pattern_s, r.assembly_s, r.symbolic_s, r.numeric_s, r.solve_s
+                    );
+                }
+                let e = &report.exponents;
+                println!(
+                    "growth exponents (t ∝ n^k): assembly {:.2}, symbolic {:.2}, numeric {:.2}, solve {:.2}",
+                    e.assembly, e.symbolic, e.numeric, e.solve
+                );
+            }
+            Ok(())
+        }
+    }
+}

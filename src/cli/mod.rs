@@ -1,0 +1,77 @@
+//! The `softgrasp` command line. Every subcommand only calls the headless core; errors reach
+//! the user as one line through `anyhow` (see `main.rs`).
+
+mod bench_cmd;
+mod info;
+mod mesh_cmd;
+
+use std::ffi::OsString;
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+pub use info::MeshInfo;
+
+/// softgrasp: displacement-based grasping of deformable objects with two fingers.
+#[derive(Debug, Parser)]
+#[command(name = "softgrasp", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Open the workbench (the default when no subcommand is given).
+    Gui {
+        /// A mesh or outline file to open instead of the built-in default scene.
+        mesh: Option<PathBuf>,
+    },
+    /// Generate a mesh from a shape or an outline file, or convert a mesh file; writes MSH or VTK.
+    Mesh(mesh_cmd::MeshArgs),
+    /// Print statistics of a mesh (or of an outline after meshing it).
+    Info(info::InfoArgs),
+    /// Run a benchmark and print measured figures.
+    Bench(bench_cmd::BenchArgs),
+    /// Render the workbench headless (e.g. under Xvfb) into a PNG; refuses blank images.
+    #[cfg(feature = "gui")]
+    Screenshot {
+        /// A mesh or outline file (default: the built-in scene).
+        mesh: Option<PathBuf>,
+        /// Output PNG file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+/// Parses `args` and runs the command.
+pub fn run<I, T>(args: I) -> anyhow::Result<()>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = Cli::parse_from(args);
+    match cli.command {
+        None => run_gui(None),
+        Some(Command::Gui { mesh }) => run_gui(mesh),
+        Some(Command::Mesh(a)) => mesh_cmd::run(&a),
+        Some(Command::Info(a)) => info::run(&a),
+        Some(Command::Bench(a)) => bench_cmd::run(&a),
+        #[cfg(feature = "gui")]
+        Some(Command::Screenshot { mesh, output }) => {
+            let p = crate::app::run_screenshot(mesh, output)?;
+            println!("wrote {}", p.display());
+            Ok(())
+        }
+    }
+}
+
+#[cfg(feature = "gui")]
+fn run_gui(mesh: Option<PathBuf>) -> anyhow::Result<()> {
+    crate::app::run(mesh)
+}
+
+#[cfg(not(feature = "gui"))]
+fn run_gui(_mesh: Option<PathBuf>) -> anyhow::Result<()> {
+    anyhow::bail!("this softgrasp was built without the `gui` feature; run a subcommand (see --help)")
+}

@@ -1,0 +1,25 @@
+//! # softgrasp
+//!
+//! Displacement-based grasping of deformable objects with two fingers, after the dissertation
+//! *Displacement-based grasping of deformable objects* (Iowa State University, 2014).
+//!
+//! The headless core is split by concept:
+//! - [`mesh`]: planar triangle meshes, validation, quality, generation;
+//! - [`fem`]: plane-stress material, the 3-node triangle, sparse assembly, gravity loads;
+//! - [`solve`]: rigid null space, sparse Cholesky solves, K⁺ and the spectral reference;
+//! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
+//! - [`bench`]: measured figures for the `softgrasp bench` command.
+//!
+//! `cli` is the command line; `app` (feature `gui`) the Bevy workbench. Neither is used by
+//! the core.
+
+pub mod bench;
+pub mod fem;
+pub mod io;
+pub mod mesh;
+pub mod solve;
+
+pub mod cli;
+
+#[cfg(feature = "gui")]
+pub mod app;

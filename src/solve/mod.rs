@@ -1,0 +1,57 @@
+//! Linear solves with the stiffness matrix: the rigid null space (3.4), constrained sparse
+//! Cholesky solves with reusable symbolic factorization, the pseudo-inverse K⁺ applied to
+//! self-equilibrated loads, and the dense spectral decomposition (3.6) used as the reference.
+
+mod constrained;
+mod pseudo_inverse;
+mod rigid;
+mod spectral;
+
+pub use constrained::{ConstrainedSolution, ConstrainedSolver};
+pub use pseudo_inverse::{EQUILIBRIUM_TOL, SparsePseudoInverse, rigid_pins};
+pub use rigid::RigidModes2d;
+pub use spectral::{SPECTRAL_MAX_DOFS, SpectralDecomposition};
+
+/// Errors of the solve layer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// A vector or matrix has the wrong size.
+    #[error("dimension mismatch: expected {expected}, got {got}")]
+    DimensionMismatch { expected: usize, got: usize },
+    /// A constrained DOF index is out of range.
+    #[error("DOF {dof} does not exist (the system has {dofs})")]
+    InvalidDof { dof: usize, dofs: usize },
+    /// Every DOF is fixed.
+    #[error("every degree of freedom is fixed; nothing is left to solve for")]
+    NothingFree,
+    /// The matrix restricted to the free DOFs is not positive definite.
+    #[error(
+        "the stiffness restricted to the free DOFs is not positive definite (at DOF {dof}): the constraints leave a rigid motion free, or an element is degenerate"
+    )]
+    NotPositiveDefinite { dof: usize },
+    /// The load has a resultant force or moment, so K Δ = F has no solution.
+    #[error(
+        "the load is not self-equilibrated: resultant force ({fx:e}, {fy:e}) N and moment {moment:e} N·m (relative size {relative:e})"
+    )]
+    NotEquilibrated {
+        fx: f64,
+        fy: f64,
+        moment: f64,
+        relative: f64,
+    },
+    /// A refactorization was given a matrix with another sparsity pattern.
+    #[error("the new matrix has a different sparsity pattern from the factorised one")]
+    PatternMismatch,
+    /// An input that must be finite was not.
+    #[error("{what} has a non-finite entry")]
+    NonFinite { what: &'static str },
+    /// The problem is too large for the dense method.
+    #[error("{dofs} DOFs are too many for a dense decomposition (limit {limit})")]
+    TooLarge { dofs: usize, limit: usize },
+    /// The sparse factorization failed for a non-numerical reason (e.g. memory).
+    #[error("factorization failed: {0}")]
+    Factorization(String),
+    /// The dense eigen-decomposition failed to converge.
+    #[error("eigen-decomposition failed: {0}")]
+    Eigen(String),
+}
