@@ -18,7 +18,7 @@ fn material() -> Material {
 fn stiffness_is_symmetric_psd_with_rank_2n_minus_3_and_rigid_null_space() {
     for (name, mesh) in small_meshes() {
         let k = assemble_stiffness(&mesh, &material()).unwrap();
-        let d = dense(&k);
+        let d = k.as_ref().to_dense();
         let n = d.nrows();
         let kmax = (0..n).map(|i| d[(i, i)]).fold(0.0, f64::max);
         for i in 0..n {
@@ -158,6 +158,7 @@ fn pure_bending_converges_to_the_elasticity_solution() {
         assert!(w[1] < w[0], "error does not decrease under refinement: {errs:?}");
     }
     let order = (errs[2] / errs[3]).ln() / (sizes[2] / sizes[3]).ln();
+    eprintln!("pure bending: sizes {sizes:?}, relative errors {errs:?}, observed order {order:.2}");
     assert!(order > 1.5, "observed order {order} (errors {errs:?})");
     assert!(errs[3] < 0.03, "finest error {} (errors {errs:?})", errs[3]);
 }
@@ -210,6 +211,7 @@ fn column_error(size: f64) -> f64 {
 #[test]
 fn column_under_its_own_weight_converges() {
     let errs: Vec<f64> = [0.01, 0.005, 0.0025].iter().map(|&s| column_error(s)).collect();
+    eprintln!("column under gravity: max nodal error / tip deflection {errs:?}");
     assert!(errs[2] < errs[0], "no convergence: {errs:?}");
     assert!(errs[2] < 0.01, "finest error {errs:?}");
 }

@@ -12,6 +12,8 @@ fn side_panel(
     bench: Res<Workbench>,
     mut orbit: ResMut<OrbitCamera>,
     mut out: MessageWriter<WorkbenchCommand>,
+    mut camera: Single<&mut Camera, With<Camera3d>>,
+    window: Single<&Window, With<bevy::window::PrimaryWindow>>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
@@ -21,7 +23,7 @@ fn side_panel(
             .layer_id(egui::LayerId::background())
             .max_rect(ctx.viewport_rect()),
     );
-    egui::Panel::left("object")
+    let panel = egui::Panel::left("object")
         .default_size(260.0)
         .show(&mut root, |ui| {
             ui.heading("softgrasp");
@@ -92,6 +94,16 @@ fn side_panel(
                 ui.small("drag: orbit · right-drag: pan · wheel: zoom · drop a file to open");
             });
         });
+    // The 3D view fills the window right of the panel.
+    let left = (panel.response.rect.width() * window.scale_factor()) as u32;
+    let (w, h) = (window.physical_width(), window.physical_height());
+    if left < w && h > 0 {
+        camera.viewport = Some(bevy::camera::Viewport {
+            physical_position: UVec2::new(left, 0),
+            physical_size: UVec2::new(w - left, h),
+            ..default()
+        });
+    }
     Ok(())
 }
 

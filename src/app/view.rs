@@ -125,10 +125,28 @@ fn setup(
     bench: Res<Workbench>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<StandardMaterial>>,
+    mut egui_settings: ResMut<bevy_egui::EguiGlobalSettings>,
 ) {
     let orbit = OrbitCamera::framing(&bench.mesh);
     commands.insert_resource(orbit);
     commands.spawn((Camera3d::default(), orbit.transform()));
+    // egui gets its own camera over the whole window, so the 3D camera's viewport can leave
+    // room for the panels.
+    egui_settings.auto_create_primary_context = false;
+    commands.spawn((
+        bevy_egui::PrimaryEguiContext,
+        Camera2d,
+        bevy::camera::visibility::RenderLayers::none(),
+        Camera {
+            order: 1,
+            output_mode: bevy::camera::CameraOutputMode::Write {
+                blend_state: Some(bevy::render::render_resource::BlendState::ALPHA_BLENDING),
+                clear_color: ClearColorConfig::None,
+            },
+            clear_color: ClearColorConfig::Custom(Color::NONE),
+            ..default()
+        },
+    ));
     commands.spawn((
         DirectionalLight {
             illuminance: 8_000.0,

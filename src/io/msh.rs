@@ -27,7 +27,7 @@ fn element_name(ty: u32) -> &'static str {
         10 => "9-node quadrangle",
         11 => "10-node tetrahedron",
         16 => "8-node quadrangle",
-        20 | 21 | 22 | 23 | 24 | 25 => "higher-order triangle",
+        20..=25 => "higher-order triangle",
         _ => "element",
     }
 }

@@ -26,13 +26,7 @@ impl SpectralDecomposition {
                 limit: SPECTRAL_MAX_DOFS,
             });
         }
-        let (col_ptr, row_idx, vals) = (k.symbolic().col_ptr(), k.symbolic().row_idx(), k.val());
-        let mut dense = Mat::<f64>::zeros(n, n);
-        for j in 0..n {
-            for p in col_ptr[j]..col_ptr[j + 1] {
-                dense[(row_idx[p], j)] = vals[p];
-            }
-        }
+        let dense = k.as_ref().to_dense();
         Self::from_dense(dense.as_ref())
     }
 

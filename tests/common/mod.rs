@@ -4,20 +4,6 @@
 use nalgebra::Point2;
 use softgrasp::mesh::{MeshOptions, Shape, TriMesh2d};
 
-/// Dense copy of a sparse matrix.
-pub fn dense(k: &faer::sparse::SparseColMat<usize, f64>) -> faer::Mat<f64> {
-    let n = k.nrows();
-    let (cp, ri, v) = (k.symbolic().col_ptr(), k.symbolic().row_idx(), k.val());
-    let mut d = faer::Mat::<f64>::zeros(n, k.ncols());
-    for j in 0..k.ncols() {
-        for p in cp[j]..cp[j + 1] {
-            d[(ri[p], j)] = v[p];
-        }
-    }
-    let _ = n;
-    d
-}
-
 /// y = K x.
 pub fn matvec(k: &faer::sparse::SparseColMat<usize, f64>, x: &[f64]) -> Vec<f64> {
     let (cp, ri, v) = (k.symbolic().col_ptr(), k.symbolic().row_idx(), k.val());
