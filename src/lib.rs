@@ -7,6 +7,9 @@
 //! - [`mesh`]: planar triangle meshes, validation, quality, generation;
 //! - [`fem`]: plane-stress material, the 3-node triangle, sparse assembly, gravity loads;
 //! - [`solve`]: rigid null space, sparse Cholesky solves, K⁺ and the spectral reference;
+//! - [`grasp`]: squeeze grasps with point contacts (Chapter 4): two engines, ρ-squeeze
+//!   test, grasp maps, independent segments;
+//! - [`task`]: progress and cancellation of long computations;
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
 //! - [`bench`]: measured figures for the `softgrasp bench` command.
 //!
@@ -15,9 +18,11 @@
 
 pub mod bench;
 pub mod fem;
+pub mod grasp;
 pub mod io;
 pub mod mesh;
 pub mod solve;
+pub mod task;
 
 pub mod cli;
 

@@ -1,0 +1,493 @@
+//! The squeeze solve (Theorem 3) behind one interface, with two engines.
+//!
+//! Both write the deformation as Δ = f K⁺a + N y: a force of magnitude f along the contact
+//! segment (a = (+r at the still node, −r at the moving node), r the unit vector from the still
+//! to the moving contact, Props. 1–2), plus a rigid motion N y. The four unknowns (f, y) follow
+//! from δ_still = 0 and δ_moving = d: the 4 × 4 system (4.21).
+//!
+//! - [`EngineKind::Spectral`]: the thesis's method. K = UΛUᵀ once (dense, O(n³)); each
+//!   placement needs P = Λ⁺Uᵀa (O(n)) and rows of U.
+//! - [`EngineKind::Compliance`]: no dense decomposition. A sparse Cholesky of K (rigid modes
+//!   pinned) gives the compliance K⁺ between all boundary DOFs (2m solves, rigid part removed);
+//!   each placement is then O(1), and a full deformed shape O(n).
+
+use std::sync::Arc;
+
+use faer::Mat;
+use nalgebra::{Matrix4, Point2, Vector2, Vector4};
+
+use super::GraspError;
+use crate::fem::{Material, StiffnessAssembler};
+use crate::mesh::TriMesh2d;
+use crate::solve::{RigidModes2d, SparsePseudoInverse, SpectralDecomposition};
+
+/// Which engine solves squeezes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EngineKind {
+    /// Dense spectral decomposition (the thesis's reference method, §4.5.1).
+    Spectral,
+    /// Sparse factorization plus boundary compliance (the default).
+    #[default]
+    Compliance,
+}
+
+impl std::str::FromStr for EngineKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "spectral" => Ok(Self::Spectral),
+            "compliance" => Ok(Self::Compliance),
+            other => Err(format!("unknown engine {other:?} (spectral or compliance)")),
+        }
+    }
+}
+
+/// The solution of one squeeze: finger placement, finger displacement, contact force and the
+/// rigid part of the deformation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Squeeze {
+    /// Node held by the still finger (δ = 0 there).
+    pub still: usize,
+    /// Node held by the moving finger (δ = d there).
+    pub moving: usize,
+    /// Displacement of the moving finger.
+    pub d: Vector2<f64>,
+    /// Force magnitude f (positive when the fingers press on the object).
+    pub f: f64,
+    /// Unit vector from the still to the moving contact.
+    pub r: Vector2<f64>,
+    /// Coefficients of the rigid motion in the engine's null-space basis.
+    null: [f64; 3],
+    /// Spectral engine only: P = Λ⁺Uᵀa (4.19), length 2n.
+    p: Option<Vec<f64>>,
+}
+
+impl Squeeze {
+    /// The force the moving finger applies to the object (toward the still finger).
+    pub fn force_moving(&self) -> Vector2<f64> {
+        -self.f * self.r
+    }
+
+    /// The force the still finger applies to the object (Prop. 1: opposite to the other).
+    pub fn force_still(&self) -> Vector2<f64> {
+        self.f * self.r
+    }
+}
+
+/// A general finger displacement reduced to its equivalent pure squeeze (Prop. 3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeneralSqueeze {
+    /// The pure squeeze of the same depth.
+    pub pure: Squeeze,
+    /// Squeeze depth ‖p_m − p_s‖ − ‖p_m + d − p_s‖ (m).
+    pub depth: f64,
+    /// Relative depth ρ = depth / ‖p_m − p_s‖.
+    pub rho: f64,
+    /// Rotation (rad, counter-clockwise) about the still contact that takes the pure squeeze's
+    /// deformed shape to the shape reached by the general displacement.
+    pub rotation: f64,
+}
+
+enum Core {
+    Spectral {
+        /// Uᵀ (rows of U are its columns, contiguous).
+        ut: Mat<f64>,
+        /// 1/λ for the positive eigenvalues, 0 for the three rigid ones.
+        inv: Vec<f64>,
+    },
+    Compliance {
+        modes: RigidModes2d,
+        /// Node → position among the boundary nodes (`usize::MAX` inside).
+        bindex: Vec<usize>,
+        /// K⁺ between boundary DOFs (2m × 2m).
+        c: Mat<f64>,
+        /// K⁺ columns of the boundary DOFs over all DOFs (2n × 2m), kept when affordable.
+        full: Option<Mat<f64>>,
+        pinv: SparsePseudoInverse,
+    },
+}
+
+/// Largest number of entries (2n · 2m) for which full compliance columns are kept (≈ 200 MB).
+const FULL_COLUMNS_BUDGET: usize = 25_000_000;
+
+/// Squeeze solves on one mesh and material, with the expensive set-up done once.
+pub struct SqueezeSolver {
+    mesh: Arc<TriMesh2d>,
+    kind: EngineKind,
+    core: Core,
+}
+
+impl std::fmt::Debug for SqueezeSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SqueezeSolver")
+            .field("kind", &self.kind)
+            .field("vertices", &self.mesh.num_vertices())
+            .finish()
+    }
+}
+
+impl SqueezeSolver {
+    /// Assembles K and runs the engine's preprocessing (dense decomposition, or sparse
+    /// factorization plus boundary compliance).
+    pub fn new(mesh: Arc<TriMesh2d>, material: &Material, kind: EngineKind) -> Result<Self, GraspError> {
+        let k = StiffnessAssembler::new(&mesh)?.assemble(&mesh, material)?;
+        let core = match kind {
+            EngineKind::Spectral => {
+                let spec = SpectralDecomposition::new(&k)?;
+                let ev = spec.eigenvalues();
+                let max = ev.last().copied().unwrap_or(0.0);
+                if ev.len() < 4 || ev[3] <= 1e-12 * max {
+                    return Err(crate::solve::SolveError::NotPositiveDefinite { dof: 3 }.into());
+                }
+                let inv = ev
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &l)| if i < 3 { 0.0 } else { 1.0 / l })
+                    .collect();
+                Core::Spectral {
+                    ut: spec.eigenvectors().transpose().to_owned(),
+                    inv,
+                }
+            }
+            EngineKind::Compliance => Self::compliance_core(&mesh, k)?,
+        };
+        Ok(Self { mesh, kind, core })
+    }
+
+    fn compliance_core(
+        mesh: &TriMesh2d,
+        k: faer::sparse::SparseColMat<usize, f64>,
+    ) -> Result<Core, GraspError> {
+        let n = mesh.num_vertices();
+        let pinv = SparsePseudoInverse::new(k, mesh.vertices())?;
+        let modes = pinv.rigid_modes().clone();
+        let nodes: Vec<usize> = mesh
+            .loops()
+            .iter()
+            .flat_map(|l| l.nodes.iter().copied())
+            .collect();
+        let mut bindex = vec![usize::MAX; n];
+        for (b, &v) in nodes.iter().enumerate() {
+            bindex[v] = b;
+        }
+        let nb = 2 * nodes.len();
+        let keep_full = 2 * n * nb <= FULL_COLUMNS_BUDGET;
+        let mut c = Mat::<f64>::zeros(nb, nb);
+        let mut full = keep_full.then(|| Mat::<f64>::zeros(2 * n, nb));
+        let basis = modes.basis();
+        const BLOCK: usize = 64;
+        let mut start = 0;
+        while start < nb {
+            let cols = BLOCK.min(nb - start);
+            let mut rhs = Mat::<f64>::zeros(2 * n, cols);
+            for jc in 0..cols {
+                let col = start + jc;
+                let dof = 2 * nodes[col / 2] + col % 2;
+                // e_dof with its rigid part removed: K⁺e = K⁺(e − NNᵀe).
+                rhs[(dof, jc)] = 1.0;
+                for b in basis.iter() {
+                    let w = b[dof];
+                    for i in 0..2 * n {
+                        rhs[(i, jc)] -= w * b[i];
+                    }
+                }
+            }
+            pinv.apply_unchecked_in_place(rhs.as_mut());
+            for jc in 0..cols {
+                let col = start + jc;
+                for (row, &v) in nodes.iter().enumerate() {
+                    c[(2 * row, col)] = rhs[(2 * v, jc)];
+                    c[(2 * row + 1, col)] = rhs[(2 * v + 1, jc)];
+                }
+                if let Some(full) = full.as_mut() {
+                    for i in 0..2 * n {
+                        full[(i, col)] = rhs[(i, jc)];
+                    }
+                }
+            }
+            start += cols;
+        }
+        Ok(Core::Compliance {
+            modes,
+            bindex,
+            c,
+            full,
+            pinv,
+        })
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> &TriMesh2d {
+        &self.mesh
+    }
+
+    /// The shared mesh handle.
+    pub fn mesh_arc(&self) -> &Arc<TriMesh2d> {
+        &self.mesh
+    }
+
+    /// The engine in use.
+    pub fn kind(&self) -> EngineKind {
+        self.kind
+    }
+
+    fn check_node(&self, v: usize) -> Result<(), GraspError> {
+        if v >= self.mesh.num_vertices() || self.mesh.boundary_position(v).is_none() {
+            return Err(GraspError::NotOnBoundary { node: v });
+        }
+        Ok(())
+    }
+
+    /// (K⁺a)_k for a = (+r at `still`, −r at `moving`), given P for the spectral engine.
+    fn response(
+        &self,
+        still: usize,
+        moving: usize,
+        r: Vector2<f64>,
+        p: Option<&[f64]>,
+        k: usize,
+    ) -> Vector2<f64> {
+        match &self.core {
+            Core::Compliance { bindex, c, full, .. } => {
+                let (bi, bj) = (bindex[still], bindex[moving]);
+                let bk = bindex[k];
+                let entry = |row: usize, col: usize| -> f64 {
+                    if bk != usize::MAX {
+                        c[(2 * bk + row, col)]
+                    } else if let Some(full) = full {
+                        full[(2 * k + row, col)]
+                    } else {
+                        f64::NAN
+                    }
+                };
+                let mut g = Vector2::zeros();
+                for row in 0..2 {
+                    g[row] = entry(row, 2 * bi) * r.x + entry(row, 2 * bi + 1) * r.y
+                        - entry(row, 2 * bj) * r.x
+                        - entry(row, 2 * bj + 1) * r.y;
+                }
+                g
+            }
+            Core::Spectral { ut, .. } => {
+                let p = p.expect("spectral squeezes carry P");
+                let dot = |dof: usize| {
+                    ut.col_as_slice(dof)
+                        .iter()
+                        .zip(p)
+                        .map(|(a, b)| a * b)
+                        .sum::<f64>()
+                };
+                Vector2::new(dot(2 * k), dot(2 * k + 1))
+            }
+        }
+    }
+
+    /// Rows of the null-space basis at node k (2 × 3).
+    fn null_rows(&self, k: usize) -> [[f64; 3]; 2] {
+        match &self.core {
+            Core::Compliance { modes, .. } => {
+                let b = modes.basis();
+                [
+                    [b[0][2 * k], b[1][2 * k], b[2][2 * k]],
+                    [b[0][2 * k + 1], b[1][2 * k + 1], b[2][2 * k + 1]],
+                ]
+            }
+            Core::Spectral { ut, .. } => [
+                [ut[(0, 2 * k)], ut[(1, 2 * k)], ut[(2, 2 * k)]],
+                [ut[(0, 2 * k + 1)], ut[(1, 2 * k + 1)], ut[(2, 2 * k + 1)]],
+            ],
+        }
+    }
+
+    /// Solves the squeeze with the still finger on node `still` and the moving finger on node
+    /// `moving` displaced by `d` (Theorem 3, (4.21)).
+    pub fn squeeze(&self, still: usize, moving: usize, d: Vector2<f64>) -> Result<Squeeze, GraspError> {
+        self.check_node(still)?;
+        self.check_node(moving)?;
+        if still == moving {
+            return Err(GraspError::CoincidentFingers { node: still });
+        }
+        if !(d.x.is_finite() && d.y.is_finite()) {
+            return Err(GraspError::NonFiniteDisplacement(d.x, d.y));
+        }
+        let v = self.mesh.vertices();
+        let r = (v[moving] - v[still]).normalize();
+        let p = match &self.core {
+            Core::Spectral { ut, inv } => {
+                // P = Λ⁺ Uᵀ a: a combination of the four rows of U at the finger DOFs.
+                let a = [
+                    (2 * still, r.x),
+                    (2 * still + 1, r.y),
+                    (2 * moving, -r.x),
+                    (2 * moving + 1, -r.y),
+                ];
+                let mut p = vec![0.0; inv.len()];
+                for (dof, w) in a {
+                    for (pk, u) in p.iter_mut().zip(ut.col_as_slice(dof)) {
+                        *pk += w * u;
+                    }
+                }
+                for (pk, l) in p.iter_mut().zip(inv) {
+                    *pk *= l;
+                }
+                Some(p)
+            }
+            Core::Compliance { .. } => None,
+        };
+        let gi = self.response(still, moving, r, p.as_deref(), still);
+        let gj = self.response(still, moving, r, p.as_deref(), moving);
+        let ni = self.null_rows(still);
+        let nj = self.null_rows(moving);
+        let m = Matrix4::new(
+            gi.x, ni[0][0], ni[0][1], ni[0][2], //
+            gi.y, ni[1][0], ni[1][1], ni[1][2], //
+            gj.x, nj[0][0], nj[0][1], nj[0][2], //
+            gj.y, nj[1][0], nj[1][1], nj[1][2],
+        );
+        let sol = m
+            .lu()
+            .solve(&Vector4::new(0.0, 0.0, d.x, d.y))
+            .filter(|s| s.iter().all(|x| x.is_finite()))
+            .ok_or(GraspError::Singular { still, moving })?;
+        Ok(Squeeze {
+            still,
+            moving,
+            d,
+            f: sol[0],
+            r,
+            null: [sol[1], sol[2], sol[3]],
+            p,
+        })
+    }
+
+    /// The pure squeeze of relative depth ρ: d = ρ (p_still − p_moving).
+    pub fn pure_squeeze(&self, still: usize, moving: usize, rho: f64) -> Result<Squeeze, GraspError> {
+        super::check_rho(rho)?;
+        self.check_node(still)?;
+        self.check_node(moving)?;
+        let v = self.mesh.vertices();
+        self.squeeze(still, moving, (v[still] - v[moving]) * rho)
+    }
+
+    /// Reduces a general displacement `d` of the moving finger to the equivalent pure squeeze
+    /// and a rotation about the still contact (Prop. 3).
+    pub fn general_squeeze(
+        &self,
+        still: usize,
+        moving: usize,
+        d: Vector2<f64>,
+    ) -> Result<GeneralSqueeze, GraspError> {
+        self.check_node(still)?;
+        self.check_node(moving)?;
+        if !(d.x.is_finite() && d.y.is_finite()) {
+            return Err(GraspError::NonFiniteDisplacement(d.x, d.y));
+        }
+        let v = self.mesh.vertices();
+        let before = v[moving] - v[still];
+        let after = before + d;
+        let len = before.norm();
+        let depth = len - after.norm();
+        let rho = super::check_rho(depth / len)?;
+        let rotation = before.perp(&after).atan2(before.dot(&after));
+        Ok(GeneralSqueeze {
+            pure: self.pure_squeeze(still, moving, rho)?,
+            depth,
+            rho,
+            rotation,
+        })
+    }
+
+    /// Displacement δ_k of node k under a squeeze: O(1) for boundary nodes with the compliance
+    /// engine (O(n) for interior ones without full columns … then use [`Self::displacement`]),
+    /// O(n) with the spectral engine.
+    pub fn displacement_at(&self, sq: &Squeeze, k: usize) -> Vector2<f64> {
+        let g = self.response(sq.still, sq.moving, sq.r, sq.p.as_deref(), k);
+        let nr = self.null_rows(k);
+        let rigid = |row: usize| nr[row][0] * sq.null[0] + nr[row][1] * sq.null[1] + nr[row][2] * sq.null[2];
+        let u = g * sq.f + Vector2::new(rigid(0), rigid(1));
+        if u.x.is_nan() {
+            // Interior node without stored columns.
+            let full = self.displacement(sq);
+            return Vector2::new(full[2 * k], full[2 * k + 1]);
+        }
+        u
+    }
+
+    /// The full deformation Δ (2n entries): O(n) with stored compliance columns, one sparse
+    /// solve without them, O(n²) with the spectral engine.
+    pub fn displacement(&self, sq: &Squeeze) -> Vec<f64> {
+        let n = self.mesh.num_vertices();
+        let mut u = match &self.core {
+            Core::Compliance {
+                bindex, full, pinv, ..
+            } => {
+                let (bi, bj) = (bindex[sq.still], bindex[sq.moving]);
+                if let Some(full) = full {
+                    let w = [
+                        (2 * bi, sq.r.x),
+                        (2 * bi + 1, sq.r.y),
+                        (2 * bj, -sq.r.x),
+                        (2 * bj + 1, -sq.r.y),
+                    ];
+                    let mut u = vec![0.0; 2 * n];
+                    for (col, wt) in w {
+                        for (ui, c) in u.iter_mut().zip(full.col_as_slice(col)) {
+                            *ui += sq.f * wt * c;
+                        }
+                    }
+                    u
+                } else {
+                    let mut load = vec![0.0; 2 * n];
+                    let fs = sq.force_still();
+                    let fm = sq.force_moving();
+                    load[2 * sq.still] = fs.x;
+                    load[2 * sq.still + 1] = fs.y;
+                    load[2 * sq.moving] = fm.x;
+                    load[2 * sq.moving + 1] = fm.y;
+                    pinv.apply(&load).expect("a squeeze load is self-equilibrated")
+                }
+            }
+            Core::Spectral { ut, .. } => {
+                // Δ = U (f P + y), y in the three null coordinates.
+                let p = sq.p.as_deref().expect("spectral squeezes carry P");
+                let mut q: Vec<f64> = p.iter().map(|x| sq.f * x).collect();
+                q[..3].copy_from_slice(&sq.null);
+                return (0..2 * n)
+                    .map(|dof| ut.col_as_slice(dof).iter().zip(&q).map(|(a, b)| a * b).sum())
+                    .collect();
+            }
+        };
+        for k in 0..n {
+            let nr = self.null_rows(k);
+            for row in 0..2 {
+                u[2 * k + row] += nr[row][0] * sq.null[0] + nr[row][1] * sq.null[1] + nr[row][2] * sq.null[2];
+            }
+        }
+        u
+    }
+
+    /// Snaps a point to the nearest boundary node; errors if it is farther than 5 % of the
+    /// mesh's bounding-box diagonal.
+    pub fn snap(&self, p: Point2<f64>) -> Result<usize, GraspError> {
+        snap_to_boundary(&self.mesh, p)
+    }
+}
+
+/// Snaps a point to the nearest boundary node of `mesh`; errors if it is farther than 5 % of
+/// the bounding-box diagonal, or not finite.
+pub fn snap_to_boundary(mesh: &TriMesh2d, p: Point2<f64>) -> Result<usize, GraspError> {
+    let (lo, hi) = mesh.bounding_box();
+    let limit = 0.05 * (hi - lo).norm();
+    let (nearest, distance) = mesh.nearest_boundary_vertex(&p);
+    if !(p.x.is_finite() && p.y.is_finite()) || distance > limit {
+        return Err(GraspError::FarFromBoundary {
+            x: p.x,
+            y: p.y,
+            distance,
+            nearest,
+            limit,
+        });
+    }
+    Ok(nearest)
+}
