@@ -96,16 +96,18 @@ enum Core {
         /// 1/λ for the positive eigenvalues, 0 for the three rigid ones.
         inv: Vec<f64>,
     },
-    Compliance {
-        modes: RigidModes2d,
-        /// Node → position among the boundary nodes (`usize::MAX` inside).
-        bindex: Vec<usize>,
-        /// K⁺ between boundary DOFs (2m × 2m).
-        c: Mat<f64>,
-        /// K⁺ columns of the boundary DOFs over all DOFs (2n × 2m), kept when affordable.
-        full: Option<Mat<f64>>,
-        pinv: SparsePseudoInverse,
-    },
+    Compliance(Box<ComplianceCore>),
+}
+
+struct ComplianceCore {
+    modes: RigidModes2d,
+    /// Node → position among the boundary nodes (`usize::MAX` inside).
+    bindex: Vec<usize>,
+    /// K⁺ between boundary DOFs (2m × 2m).
+    c: Mat<f64>,
+    /// K⁺ columns of the boundary DOFs over all DOFs (2n × 2m), kept when affordable.
+    full: Option<Mat<f64>>,
+    pinv: SparsePseudoInverse,
 }
 
 /// Largest number of entries (2n · 2m) for which full compliance columns are kept (≈ 200 MB).
@@ -208,13 +210,13 @@ impl SqueezeSolver {
             }
             start += cols;
         }
-        Ok(Core::Compliance {
+        Ok(Core::Compliance(Box::new(ComplianceCore {
             modes,
             bindex,
             c,
             full,
             pinv,
-        })
+        })))
     }
 
     /// The mesh.
@@ -249,7 +251,8 @@ impl SqueezeSolver {
         k: usize,
     ) -> Vector2<f64> {
         match &self.core {
-            Core::Compliance { bindex, c, full, .. } => {
+            Core::Compliance(cc) => {
+                let ComplianceCore { bindex, c, full, .. } = &**cc;
                 let (bi, bj) = (bindex[still], bindex[moving]);
                 let bk = bindex[k];
                 let entry = |row: usize, col: usize| -> f64 {
@@ -286,8 +289,8 @@ impl SqueezeSolver {
     /// Rows of the null-space basis at node k (2 × 3).
     fn null_rows(&self, k: usize) -> [[f64; 3]; 2] {
         match &self.core {
-            Core::Compliance { modes, .. } => {
-                let b = modes.basis();
+            Core::Compliance(cc) => {
+                let b = cc.modes.basis();
                 [
                     [b[0][2 * k], b[1][2 * k], b[2][2 * k]],
                     [b[0][2 * k + 1], b[1][2 * k + 1], b[2][2 * k + 1]],
@@ -333,7 +336,7 @@ impl SqueezeSolver {
                 }
                 Some(p)
             }
-            Core::Compliance { .. } => None,
+            Core::Compliance(_) => None,
         };
         let gi = self.response(still, moving, r, p.as_deref(), still);
         let gj = self.response(still, moving, r, p.as_deref(), moving);
@@ -419,9 +422,10 @@ impl SqueezeSolver {
     pub fn displacement(&self, sq: &Squeeze) -> Vec<f64> {
         let n = self.mesh.num_vertices();
         let mut u = match &self.core {
-            Core::Compliance {
-                bindex, full, pinv, ..
-            } => {
+            Core::Compliance(cc) => {
+                let ComplianceCore {
+                    bindex, full, pinv, ..
+                } = &**cc;
                 let (bi, bj) = (bindex[sq.still], bindex[sq.moving]);
                 if let Some(full) = full {
                     let w = [
