@@ -125,3 +125,48 @@ pub fn fem_bench_mesh(mesh: &TriMesh2d, reps: usize) -> Result<FemBenchRow, Benc
         solve_s,
     })
 }
+
+/// One engine's whole-map timing on one mesh (seconds).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MapTiming {
+    pub nodes: usize,
+    pub boundary: usize,
+    /// Unordered placements tested (m(m−1)/2 for the loop).
+    pub pairs: usize,
+    /// Engine preprocessing (assembly, decomposition or factorization plus compliance).
+    pub preprocess_s: f64,
+    /// Testing all placements after preprocessing.
+    pub map_s: f64,
+    /// Preprocessing plus map.
+    pub total_s: f64,
+    /// Graspable ordered placements found.
+    pub graspable: usize,
+}
+
+/// Times the whole grasp map of loop 0 with one engine; returns the timing and the map.
+pub fn time_grasp_map(
+    mesh: &std::sync::Arc<TriMesh2d>,
+    kind: crate::grasp::EngineKind,
+    rho: f64,
+    mu: f64,
+) -> Result<(MapTiming, crate::grasp::GraspMap), crate::grasp::GraspError> {
+    let t0 = Instant::now();
+    let solver = crate::grasp::SqueezeSolver::new(mesh.clone(), &Material::foam(), kind)?;
+    let preprocess_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let map = solver.grasp_map(0, rho, mu, None)?;
+    let map_s = t1.elapsed().as_secs_f64();
+    let m = map.len();
+    Ok((
+        MapTiming {
+            nodes: mesh.num_vertices(),
+            boundary: mesh.num_boundary_vertices(),
+            pairs: m * (m - 1) / 2,
+            preprocess_s,
+            map_s,
+            total_s: preprocess_s + map_s,
+            graspable: map.count(),
+        },
+        map,
+    ))
+}

@@ -11,6 +11,7 @@
 //!   test, grasp maps, independent segments;
 //! - [`task`]: progress and cancellation of long computations;
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
+//! - [`report`]: PNG plots (grasp maps);
 //! - [`bench`]: measured figures for the `softgrasp bench` command.
 //!
 //! `cli` is the command line; `app` (feature `gui`) the Bevy workbench. Neither is used by
@@ -21,6 +22,7 @@ pub mod fem;
 pub mod grasp;
 pub mod io;
 pub mod mesh;
+pub mod report;
 pub mod solve;
 pub mod task;
 

@@ -132,3 +132,241 @@ fn bad_input_gets_a_one_line_error_and_a_non_zero_exit() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn squeeze_json_has_the_documented_keys() {
+    let out = softgrasp(&[
+        "squeeze",
+        &meshes("lobed_tri3_3111.msh"),
+        "--at",
+        "0.06,0",
+        "--at",
+        "-0.04,0.0",
+        "--rho",
+        "0.1",
+        "--mu",
+        "0.5",
+        "--young",
+        "5e4",
+        "--poisson",
+        "0.3",
+        "--thickness",
+        "0.0254",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "nodes",
+        "displacement",
+        "fixed",
+        "moving",
+        "force_moving",
+        "force_fixed",
+        "cones",
+        "grasp",
+        "reason",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(v["nodes"].as_array().unwrap().len(), 3111);
+    assert_eq!(v["displacement"].as_array().unwrap().len(), 3111);
+    for key in ["half_angle", "before", "after"] {
+        assert!(v["cones"].get(key).is_some(), "missing cones.{key}");
+    }
+    assert!((v["cones"]["half_angle"].as_f64().unwrap() - 0.5f64.atan()).abs() < 1e-12);
+    // The fingers press toward each other with equal and opposite forces.
+    let fm: Vec<f64> = v["force_moving"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let ff: Vec<f64> = v["force_fixed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!((fm[0] + ff[0]).abs() < 1e-9 && (fm[1] + ff[1]).abs() < 1e-9);
+    assert!(
+        fm[0] > 0.0,
+        "the moving finger (left) pushes right, toward the still one"
+    );
+    assert_eq!(v["grasp"], true);
+    assert!(v["reason"].is_null());
+    // The spectral engine gives the same answer.
+    let spec = softgrasp(&[
+        "squeeze",
+        &meshes("square_tri3_751.msh"),
+        "--at",
+        "0.05,0.01",
+        "--at",
+        "-0.05,-0.01",
+        "--rho",
+        "0.1",
+        "--mu",
+        "0.3",
+        "--engine",
+        "spectral",
+        "--json",
+    ]);
+    let comp = softgrasp(&[
+        "squeeze",
+        &meshes("square_tri3_751.msh"),
+        "--at",
+        "0.05,0.01",
+        "--at",
+        "-0.05,-0.01",
+        "--rho",
+        "0.1",
+        "--mu",
+        "0.3",
+        "--json",
+    ]);
+    let (s, c): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_slice(&spec.stdout).unwrap(),
+        serde_json::from_slice(&comp.stdout).unwrap(),
+    );
+    assert_eq!(s["grasp"], c["grasp"]);
+    let f = |v: &serde_json::Value| v["force_moving"][0].as_f64().unwrap();
+    assert!((f(&s) - f(&c)).abs() < 1e-8 * f(&c).abs());
+}
+
+#[test]
+fn grasp_map_writes_json_and_png() {
+    let dir = std::env::temp_dir().join(format!("softgrasp-cli-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("map.png");
+    let out = softgrasp(&[
+        "grasp-map",
+        &meshes("lobed_tri3_3111.msh"),
+        "--mu",
+        "0.5",
+        "--rho",
+        "0.1",
+        "-o",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m = v["arc_length"].as_array().unwrap().len();
+    assert_eq!(m, 156);
+    let matrix = v["matrix"].as_array().unwrap();
+    assert_eq!(matrix.len(), m);
+    for (i, row) in matrix.iter().enumerate() {
+        for (j, cell) in row.as_array().unwrap().iter().enumerate() {
+            assert_eq!(*cell, matrix[j][i], "symmetric");
+        }
+    }
+    let a = v["segments"]["a"].as_array().unwrap();
+    let b = v["segments"]["b"].as_array().unwrap();
+    assert_eq!((a.len(), b.len()), (2, 2));
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(
+        bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 20_000,
+        "a real image"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn grasp_commands_refuse_bad_input() {
+    let lobed = meshes("lobed_tri3_3111.msh");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec![
+                "squeeze", &lobed, "--at", "0,0", "--at", "-0.04,0", "--rho", "0.1", "--mu", "0.5",
+            ],
+            "nearest boundary node",
+        ),
+        (
+            vec![
+                "squeeze", &lobed, "--at", "0.06,0", "--at", "0.06,0", "--rho", "0.1", "--mu", "0.5",
+            ],
+            "both fingers",
+        ),
+        (
+            vec![
+                "squeeze", &lobed, "--at", "0.06,0", "--at", "-0.04,0", "--rho", "0.1", "--mu", "-0.2",
+            ],
+            "friction",
+        ),
+        (
+            vec![
+                "squeeze", &lobed, "--at", "0.06,0", "--at", "-0.04,0", "--rho", "0", "--mu", "0.5",
+            ],
+            "depth",
+        ),
+        (
+            vec![
+                "squeeze", &lobed, "--at", "0.06,0", "--at", "-0.04,0", "--rho", "1", "--mu", "0.5",
+            ],
+            "depth",
+        ),
+        (
+            vec![
+                "squeeze",
+                &lobed,
+                "--at",
+                "0.06,0",
+                "--at",
+                "-0.04,0",
+                "--rho",
+                "0.1",
+                "--mu",
+                "0.5",
+                "--poisson",
+                "0.5",
+            ],
+            "Poisson",
+        ),
+        (
+            vec![
+                "squeeze", &lobed, "--at", "0.06,0", "--at", "-0.04,0", "--rho", "0.1", "--mu", "0.5",
+                "--young", "0",
+            ],
+            "Young",
+        ),
+        (
+            vec![
+                "grasp-map",
+                &lobed,
+                "--mu",
+                "0.5",
+                "--rho",
+                "0.1",
+                "--loop",
+                "2",
+                "--json",
+            ],
+            "loop 2",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = softgrasp(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let dir = std::env::temp_dir().join(format!("softgrasp-cli-gbad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let broken = dir.join("broken.msh");
+    std::fs::write(&broken, "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n").unwrap();
+    let out = softgrasp(&[
+        "squeeze",
+        broken.to_str().unwrap(),
+        "--at",
+        "0,0",
+        "--at",
+        "1,0",
+        "--rho",
+        "0.1",
+        "--mu",
+        "0.5",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    std::fs::remove_dir_all(&dir).ok();
+}

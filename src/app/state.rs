@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use bevy::prelude::*;
 
 use crate::cli::MeshInfo;
-use crate::mesh::{MeshOptions, Shape, TriMesh2d};
+use crate::mesh::TriMesh2d;
 
 /// The object on the bench and what the UI shows about it.
 #[derive(Resource, Debug, Clone)]
@@ -51,22 +51,8 @@ impl Workbench {
 /// The built-in default object: the lobed solid of about 3,100 vertices, 156 on the boundary
 /// (the scale of the thesis's Fig. 3.3).
 pub fn default_mesh() -> TriMesh2d {
-    let shape = Shape::Lobed {
-        radius: 0.05,
-        amplitude: 0.18,
-        lobes: 3,
-    };
-    shape
-        .mesh(&DEFAULT_MESH_OPTIONS)
-        .expect("the built-in default shape always meshes")
+    crate::mesh::reference::lobed_solid()
 }
-
-/// Mesh options of the built-in default object (also used for `meshes/lobed_tri3_*.msh`).
-pub const DEFAULT_MESH_OPTIONS: MeshOptions = MeshOptions {
-    size: 0.00217,
-    boundary_size: Some(0.00217),
-    min_angle_deg: 25.0,
-};
 
 /// Requests the workbench acts on.
 #[derive(Message, Debug, Clone, PartialEq)]

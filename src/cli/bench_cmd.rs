@@ -4,7 +4,10 @@ use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::bench::{FemBenchRow, fem_bench_mesh, fitted_exponent, square_with_vertices};
+use crate::bench::{
+    FemBenchRow, MapTiming, fem_bench_mesh, fitted_exponent, square_with_vertices, time_grasp_map,
+};
+use crate::grasp::EngineKind;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -26,6 +29,42 @@ pub enum BenchKind {
         #[arg(long)]
         json: bool,
     },
+    /// Whole graspable map of one solid with both engines, and the compliance engine's growth.
+    GraspMap {
+        /// Mesh to map (default: the built-in ~3,100-vertex lobed solid, meshes/lobed_tri3_3111.msh).
+        #[arg(long)]
+        mesh: Option<std::path::PathBuf>,
+        /// Vertex counts of refined lobed solids for the compliance engine's growth (0 to skip).
+        #[arg(long, value_delimiter = ',', default_values_t = vec![10_000usize, 100_000])]
+        sizes: Vec<usize>,
+        /// Relative squeeze depth.
+        #[arg(long, default_value_t = 0.1)]
+        rho: f64,
+        /// Friction coefficient.
+        #[arg(long, default_value_t = 0.5)]
+        mu: f64,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Debug, Serialize)]
+struct GraspBenchReport {
+    nodes: usize,
+    boundary: usize,
+    spectral_s: f64,
+    compliance_s: f64,
+    ratio: f64,
+    per_test_us: f64,
+    /// Whether both engines produced the same map.
+    maps_agree: bool,
+    spectral: MapTiming,
+    compliance: MapTiming,
+    /// Compliance engine on refined meshes (the first row is the mesh above).
+    scaling: Vec<MapTiming>,
+    /// Fitted exponent of the compliance engine's whole-map time against vertices.
+    exponent: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -87,6 +126,73 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                     "growth exponents (t ∝ n^k): assembly {:.2}, symbolic {:.2}, numeric {:.2}, solve {:.2}",
                     e.assembly, e.symbolic, e.numeric, e.solve
                 );
+            }
+            Ok(())
+        }
+        BenchKind::GraspMap {
+            mesh,
+            sizes,
+            rho,
+            mu,
+            json,
+        } => {
+            let mesh = std::sync::Arc::new(match mesh {
+                Some(p) => crate::io::load_mesh(p, None)?,
+                None => crate::mesh::reference::lobed_solid(),
+            });
+            let spinner = ProgressBar::new_spinner();
+            spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+            spinner.set_message("compliance engine");
+            let (compliance, cmap) = time_grasp_map(&mesh, EngineKind::Compliance, *rho, *mu)?;
+            spinner.set_message("spectral engine (dense decomposition, O(n³))");
+            let (spectral, smap) = time_grasp_map(&mesh, EngineKind::Spectral, *rho, *mu)?;
+            let mut scaling = vec![compliance.clone()];
+            for &s in sizes.iter().filter(|&&s| s > 0) {
+                spinner.set_message(format!("compliance engine, ~{s} vertices"));
+                let refined = std::sync::Arc::new(crate::mesh::reference::lobed_solid_with_vertices(s));
+                scaling.push(time_grasp_map(&refined, EngineKind::Compliance, *rho, *mu)?.0);
+            }
+            spinner.finish_and_clear();
+            let exponent = (scaling.len() >= 2).then(|| {
+                let n: Vec<f64> = scaling.iter().map(|r| r.nodes as f64).collect();
+                let t: Vec<f64> = scaling.iter().map(|r| r.total_s).collect();
+                fitted_exponent(&n, &t)
+            });
+            let report = GraspBenchReport {
+                nodes: compliance.nodes,
+                boundary: compliance.boundary,
+                spectral_s: spectral.total_s,
+                compliance_s: compliance.total_s,
+                ratio: spectral.total_s / compliance.total_s,
+                per_test_us: 1e6 * compliance.map_s / compliance.pairs as f64,
+                maps_agree: cmap.matrix() == smap.matrix(),
+                spectral,
+                compliance,
+                scaling,
+                exponent,
+            };
+            if *json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{} vertices, {} boundary: whole map spectral {:.3} s, compliance {:.4} s, ratio {:.0}x, {:.2} µs per placement test; maps agree: {}",
+                    report.nodes,
+                    report.boundary,
+                    report.spectral_s,
+                    report.compliance_s,
+                    report.ratio,
+                    report.per_test_us,
+                    report.maps_agree
+                );
+                for r in &report.scaling {
+                    println!(
+                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.3} s, map {:.3} s",
+                        r.nodes, r.boundary, r.pairs, r.preprocess_s, r.map_s
+                    );
+                }
+                if let Some(k) = report.exponent {
+                    println!("  whole-map time ∝ n^{k:.2}");
+                }
             }
             Ok(())
         }

@@ -2,6 +2,7 @@
 //! the user as one line through `anyhow` (see `main.rs`).
 
 mod bench_cmd;
+mod grasp_cmd;
 mod info;
 mod mesh_cmd;
 
@@ -31,6 +32,10 @@ pub enum Command {
     Mesh(mesh_cmd::MeshArgs),
     /// Print statistics of a mesh (or of an outline after meshing it).
     Info(info::InfoArgs),
+    /// Squeeze an object between two fingers and test the placement (ρ-squeeze grasp, Ch. 4).
+    Squeeze(grasp_cmd::SqueezeArgs),
+    /// Map the graspable finger placements over one boundary loop (Figs. 4.8, 4.9).
+    GraspMap(grasp_cmd::GraspMapArgs),
     /// Run a benchmark and print measured figures.
     Bench(bench_cmd::BenchArgs),
     /// Render the workbench headless (e.g. under Xvfb) into a PNG; refuses blank images.
@@ -56,6 +61,8 @@ where
         Some(Command::Gui { mesh }) => run_gui(mesh),
         Some(Command::Mesh(a)) => mesh_cmd::run(&a),
         Some(Command::Info(a)) => info::run(&a),
+        Some(Command::Squeeze(a)) => grasp_cmd::squeeze(&a),
+        Some(Command::GraspMap(a)) => grasp_cmd::grasp_map(&a),
         Some(Command::Bench(a)) => bench_cmd::run(&a),
         #[cfg(feature = "gui")]
         Some(Command::Screenshot { mesh, output }) => {

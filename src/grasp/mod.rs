@@ -10,7 +10,7 @@ mod engine;
 mod map;
 mod rho_squeeze;
 
-pub use engine::{EngineKind, GeneralSqueeze, Squeeze, SqueezeSolver};
+pub use engine::{EngineKind, GeneralSqueeze, Squeeze, SqueezeSolver, snap_to_boundary};
 pub use map::{GraspMap, IndependentSegments, TwoLevelMap, max_independent_segments};
 pub use rho_squeeze::{ConeFailure, ContactRole, GraspTest, Stage};
 

@@ -5,6 +5,7 @@ mod error;
 mod generate;
 pub mod geometry;
 mod quality;
+pub mod reference;
 mod tri_mesh;
 
 pub use error::MeshError;
