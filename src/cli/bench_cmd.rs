@@ -109,22 +109,37 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             };
             let report = FemBenchReport { rows, exponents };
             if *json {
-                println!("{}", serde_json::to_string_pretty(&report)?);
+                outln!("{}", serde_json::to_string_pretty(&report)?);
             } else {
-                println!(
+                outln!(
                     "{:>9} {:>9} {:>11} {:>11} {:>11} {:>11} {:>11}",
-                    "vertices", "dofs", "pattern_s", "assembly_s", "symbolic_s", "numeric_s", "solve_s"
+                    "vertices",
+                    "dofs",
+                    "pattern_s",
+                    "assembly_s",
+                    "symbolic_s",
+                    "numeric_s",
+                    "solve_s"
                 );
                 for r in &report.rows {
-                    println!(
+                    outln!(
                         "{:>9} {:>9} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e}",
-                        r.vertices, r.dofs, r.pattern_s, r.assembly_s, r.symbolic_s, r.numeric_s, r.solve_s
+                        r.vertices,
+                        r.dofs,
+                        r.pattern_s,
+                        r.assembly_s,
+                        r.symbolic_s,
+                        r.numeric_s,
+                        r.solve_s
                     );
                 }
                 let e = &report.exponents;
-                println!(
+                outln!(
                     "growth exponents (t ∝ n^k): assembly {:.2}, symbolic {:.2}, numeric {:.2}, solve {:.2}",
-                    e.assembly, e.symbolic, e.numeric, e.solve
+                    e.assembly,
+                    e.symbolic,
+                    e.numeric,
+                    e.solve
                 );
             }
             Ok(())
@@ -172,9 +187,9 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                 exponent,
             };
             if *json {
-                println!("{}", serde_json::to_string_pretty(&report)?);
+                outln!("{}", serde_json::to_string_pretty(&report)?);
             } else {
-                println!(
+                outln!(
                     "{} vertices, {} boundary: whole map spectral {:.3} s, compliance {:.4} s, ratio {:.0}x, {:.2} µs per placement test; maps agree: {}",
                     report.nodes,
                     report.boundary,
@@ -185,13 +200,17 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                     report.maps_agree
                 );
                 for r in &report.scaling {
-                    println!(
+                    outln!(
                         "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.3} s, map {:.3} s",
-                        r.nodes, r.boundary, r.pairs, r.preprocess_s, r.map_s
+                        r.nodes,
+                        r.boundary,
+                        r.pairs,
+                        r.preprocess_s,
+                        r.map_s
                     );
                 }
                 if let Some(k) = report.exponent {
-                    println!("  whole-map time ∝ n^{k:.2}");
+                    outln!("  whole-map time ∝ n^{k:.2}");
                 }
             }
             Ok(())

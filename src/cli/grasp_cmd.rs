@@ -137,18 +137,21 @@ pub fn squeeze(a: &SqueezeArgs) -> anyhow::Result<()> {
         engine: a.engine,
     };
     if a.json {
-        println!("{}", serde_json::to_string(&report)?);
+        outln!("{}", serde_json::to_string(&report)?);
     } else {
-        println!(
+        outln!(
             "still finger at node {still} ({:.5}, {:.5}), moving finger at node {moving} ({:.5}, {:.5})",
-            report.fixed[0], report.fixed[1], report.moving[0], report.moving[1]
+            report.fixed[0],
+            report.fixed[1],
+            report.moving[0],
+            report.moving[1]
         );
-        println!(
+        outln!(
             "squeeze depth {:.4e} m, contact force {:.4e} N",
             test.squeeze.d.norm(),
             test.squeeze.f
         );
-        println!(
+        outln!(
             "cone half-angle {:.2}°; segment to cone axis before [{:.2}°, {:.2}°], after [{:.2}°, {:.2}°]",
             test.half_angle.to_degrees(),
             test.before[0].to_degrees(),
@@ -157,8 +160,8 @@ pub fn squeeze(a: &SqueezeArgs) -> anyhow::Result<()> {
             test.after[1].to_degrees()
         );
         match test.reason() {
-            None => println!("grasp: yes"),
-            Some(r) => println!("grasp: no — {r}"),
+            None => outln!("grasp: yes"),
+            Some(r) => outln!("grasp: no — {r}"),
         }
     }
     Ok(())
@@ -276,23 +279,28 @@ pub fn grasp_map(a: &GraspMapArgs) -> anyhow::Result<()> {
                 .count(),
             loop_length: map.loop_length,
         };
-        println!("{}", serde_json::to_string(&report)?);
+        outln!("{}", serde_json::to_string(&report)?);
     } else {
         let m = map.len();
-        println!(
+        outln!(
             "{} of {} placements graspable ({} if the object were rigid)",
             map.count() / 2,
             m * (m - 1) / 2,
             map.rigid_count() / 2
         );
         if let Some(s) = segs {
-            println!(
+            outln!(
                 "independent segments: a = [{:.4}, {:.4}] m ({} nodes), b = [{:.4}, {:.4}] m ({} nodes)",
-                s.a_arc[0], s.a_arc[1], s.a_len, s.b_arc[0], s.b_arc[1], s.b_len
+                s.a_arc[0],
+                s.a_arc[1],
+                s.a_len,
+                s.b_arc[0],
+                s.b_arc[1],
+                s.b_len
             );
         }
         if let Some(out) = &a.output {
-            println!("wrote {}", out.display());
+            outln!("wrote {}", out.display());
         }
     }
     Ok(())

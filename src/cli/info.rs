@@ -97,9 +97,9 @@ impl MeshInfo {
 pub(crate) fn print_info(mesh: &TriMesh2d, json: bool) -> anyhow::Result<()> {
     let info = MeshInfo::of(mesh);
     if json {
-        println!("{}", serde_json::to_string(&info)?);
+        outln!("{}", serde_json::to_string(&info)?);
     } else {
-        print!("{}", info.text());
+        crate::cli::emit(&info.text());
     }
     Ok(())
 }

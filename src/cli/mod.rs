@@ -1,6 +1,27 @@
 //! The `softgrasp` command line. Every subcommand only calls the headless core; errors reach
 //! the user as one line through `anyhow` (see `main.rs`).
 
+/// `println!` for command output: a closed pipe (`softgrasp … | head`) ends the program
+/// quietly instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::emit(&format!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// Writes command output to stdout; exits with status 0 if the reader has gone away.
+pub(crate) fn emit(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to stdout: {e}");
+        std::process::exit(1);
+    }
+}
+
 mod bench_cmd;
 mod grasp_cmd;
 mod info;
@@ -67,7 +88,7 @@ where
         #[cfg(feature = "gui")]
         Some(Command::Screenshot { mesh, output }) => {
             let p = crate::app::run_screenshot(mesh, output)?;
-            println!("wrote {}", p.display());
+            outln!("wrote {}", p.display());
             Ok(())
         }
     }
