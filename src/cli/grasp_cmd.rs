@@ -212,6 +212,8 @@ struct MapReport {
     matrix_rho2: Option<Vec<Vec<u8>>>,
     /// Placements graspable if the object were rigid but not as deformed (Fig. 4.6).
     rigid_only: usize,
+    /// 1 where the rigid and the deformable verdicts differ (Fig. 4.6).
+    disagreement: Vec<Vec<u8>>,
     loop_length: f64,
 }
 
@@ -277,6 +279,7 @@ pub fn grasp_map(a: &GraspMapArgs) -> anyhow::Result<()> {
                 .flat_map(|i| (0..m).map(move |j| (i, j)))
                 .filter(|&(i, j)| map.rigid_graspable(i, j) && !map.graspable(i, j))
                 .count(),
+            disagreement: map.disagreement(),
             loop_length: map.loop_length,
         };
         outln!("{}", serde_json::to_string(&report)?);

@@ -9,7 +9,7 @@ use spade::{AngleLimit, ConstrainedDelaunayTriangulation, RefinementParameters, 
 
 use super::TriMesh2d;
 use super::error::MeshError;
-use super::geometry::{find_loop_crossing, orient2d, point_in_polygon, polygon_signed_area};
+use super::geometry::{ensure_no_crossing, orient2d, point_in_polygon, polygon_signed_area};
 
 /// A planar region bounded by closed polygonal loops: `loops[0]` is the outer boundary and
 /// the others are holes. Orientation is normalised on construction (outer counter-clockwise,
@@ -77,16 +77,7 @@ impl Outline {
             clean.push(pts);
         }
         let refs: Vec<&[Point2<f64>]> = clean.iter().map(|l| l.as_slice()).collect();
-        if let Some((a, b, x)) = find_loop_crossing(&refs) {
-            return Err(MeshError::SelfIntersecting {
-                loop_a: a.loop_index,
-                seg_a: a.segment,
-                loop_b: b.loop_index,
-                seg_b: b.segment,
-                x: x.x,
-                y: x.y,
-            });
-        }
+        ensure_no_crossing(&refs)?;
         // Simple loops now: orient the outer one counter-clockwise and the holes clockwise.
         for (li, pts) in clean.iter_mut().enumerate() {
             if (polygon_signed_area(pts) > 0.0) != (li == 0) {

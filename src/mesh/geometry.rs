@@ -165,6 +165,22 @@ pub fn find_loop_crossing(loops: &[&[Point2<f64>]]) -> Option<(SegmentId, Segmen
     None
 }
 
+/// [`find_loop_crossing`] as a validation step: the first crossing becomes
+/// [`MeshError::SelfIntersecting`].
+pub fn ensure_no_crossing(loops: &[&[Point2<f64>]]) -> Result<(), super::MeshError> {
+    match find_loop_crossing(loops) {
+        None => Ok(()),
+        Some((a, b, x)) => Err(super::MeshError::SelfIntersecting {
+            loop_a: a.loop_index,
+            seg_a: a.segment,
+            loop_b: b.loop_index,
+            seg_b: b.segment,
+            x: x.x,
+            y: x.y,
+        }),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use nalgebra::Point2;
 
 use super::error::MeshError;
-use super::geometry::{bounding_box as bbox, find_loop_crossing, orient2d, polygon_signed_area};
+use super::geometry::{bounding_box as bbox, ensure_no_crossing, orient2d, polygon_signed_area};
 
 /// One closed boundary loop of a [`TriMesh2d`], in traversal order.
 ///
@@ -488,16 +488,7 @@ fn boundary_loops(
         .map(|l| l.nodes.iter().map(|&v| vertices[v]).collect())
         .collect();
     let refs: Vec<&[Point2<f64>]> = pts.iter().map(|p| p.as_slice()).collect();
-    if let Some((a, b, x)) = find_loop_crossing(&refs) {
-        return Err(MeshError::SelfIntersecting {
-            loop_a: a.loop_index,
-            seg_a: a.segment,
-            loop_b: b.loop_index,
-            seg_b: b.segment,
-            x: x.x,
-            y: x.y,
-        });
-    }
+    ensure_no_crossing(&refs)?;
     Ok(loops)
 }
 
