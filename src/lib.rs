@@ -12,6 +12,7 @@
 //! - [`task`]: progress and cancellation of long computations;
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
 //! - [`report`]: PNG plots (grasp maps);
+//! - [`scene`]: versioned workbench scenes (JSON);
 //! - [`bench`]: measured figures for the `softgrasp bench` command.
 //!
 //! `cli` is the command line; `app` (feature `gui`) the Bevy workbench. Neither is used by
@@ -23,6 +24,7 @@ pub mod grasp;
 pub mod io;
 pub mod mesh;
 pub mod report;
+pub mod scene;
 pub mod solve;
 pub mod task;
 

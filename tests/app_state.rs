@@ -1,49 +1,171 @@
-//! The workbench's state logic, headless: MinimalPlugins and the state plugin only.
+//! The workbench's state logic, headless: MinimalPlugins and the state plugin only, with a
+//! fixed time step, driven by the same messages the UI sends.
 #![cfg(feature = "gui")]
 
+use std::time::{Duration, Instant};
+
 use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
 use softgrasp::app::state::{self, Workbench, WorkbenchCommand};
+use softgrasp::scene::Scene;
 
 fn app() -> App {
     let mut app = App::new();
-    app.add_plugins(MinimalPlugins).add_plugins(state::plugin);
-    app.update();
+    app.add_plugins(MinimalPlugins)
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(100)))
+        .add_plugins(state::plugin);
+    settle(&mut app);
     app
 }
 
-#[test]
-fn starts_on_the_default_scene() {
-    let app = app();
-    let b = app.world().resource::<Workbench>();
-    assert_eq!(b.info.boundary_nodes, 156);
-    assert!((3000..3300).contains(&b.info.nodes));
-    assert!(b.error.is_none());
+/// Updates until the background work is done (engine preprocessing, maps).
+fn settle(app: &mut App) {
+    let start = Instant::now();
+    loop {
+        app.update();
+        if app.world().resource::<Workbench>().is_idle() {
+            return;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "background work did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn send(app: &mut App, c: WorkbenchCommand) {
+    app.world_mut().write_message(c);
+    settle(app);
+}
+
+fn bench(app: &App) -> &Workbench {
+    app.world().resource::<Workbench>()
 }
 
 #[test]
-fn opening_a_mesh_replaces_the_object_and_a_broken_file_reports_an_error() {
+fn starts_on_a_default_scene_that_grasps() {
+    let app = app();
+    let b = bench(&app);
+    assert_eq!(b.info.boundary_nodes, 156);
+    assert!(b.error.is_none(), "{:?}", b.error);
+    let t = b.current.as_ref().expect("the default placement is solved");
+    assert!(t.grasp, "{:?}", t.reason());
+    assert_eq!(b.displacement.len(), 2 * b.info.nodes);
+}
+
+#[test]
+fn placing_fingers_and_changing_parameters_update_the_squeeze() {
     let mut app = app();
-    let good = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("meshes/square_tri3_751.msh");
-    app.world_mut().write_message(WorkbenchCommand::Open(good));
-    app.update();
-    let b = app.world().resource::<Workbench>();
-    assert_eq!(b.info.nodes, 751);
-    assert_eq!(b.revision, 1);
+    let v = bench(&app).mesh.vertices().to_vec();
+    let l = bench(&app).mesh.loops()[0].nodes.clone();
+    // Clicks near two boundary nodes place the still, then the moving finger.
+    let (a, b) = (l[10], l[90]);
+    send(
+        &mut app,
+        WorkbenchCommand::PlaceAt(nalgebra::Point2::new(v[a].x * 1.01, v[a].y * 1.01)),
+    );
+    send(&mut app, WorkbenchCommand::PlaceAt(v[b]));
+    assert_eq!(bench(&app).placement(), Some([a, b]));
+    let f1 = bench(&app).current.as_ref().unwrap().squeeze.f;
+    // The depth scales the force (Cor. 1).
+    send(&mut app, WorkbenchCommand::SetDepth(0.3));
+    let f2 = bench(&app).current.as_ref().unwrap().squeeze.f;
+    assert!((f2 / f1 - 0.3 / 0.6).abs() < 1e-9, "{f1} {f2}");
+    // A larger ρ squeezes harder; μ changes the cone half-angle.
+    send(&mut app, WorkbenchCommand::SetRho(0.2));
+    let f3 = bench(&app).current.as_ref().unwrap().squeeze.f;
+    assert!((f3 / f2 - 2.0).abs() < 1e-9);
+    send(&mut app, WorkbenchCommand::SetMu(0.1));
+    assert!((bench(&app).current.as_ref().unwrap().half_angle - 0.1f64.atan()).abs() < 1e-12);
+    // Dragging moves a finger; swapping exchanges roles.
+    send(
+        &mut app,
+        WorkbenchCommand::SetFinger {
+            which: 1,
+            node: l[80],
+        },
+    );
+    assert_eq!(bench(&app).placement(), Some([a, l[80]]));
+    send(&mut app, WorkbenchCommand::SwapFingers);
+    assert_eq!(bench(&app).placement(), Some([l[80], a]));
+    // Bad values are refused with a message; the state stays.
+    send(&mut app, WorkbenchCommand::SetMu(-1.0));
+    assert!(bench(&app).error.as_ref().unwrap().contains("μ"));
+    assert!((bench(&app).scene.mu - 0.1).abs() < 1e-15);
+}
 
-    let bad = std::env::temp_dir().join(format!("softgrasp-app-{}.msh", std::process::id()));
-    std::fs::write(&bad, "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n").unwrap();
-    app.world_mut().write_message(WorkbenchCommand::Open(bad.clone()));
-    app.update();
-    let b = app.world().resource::<Workbench>();
-    let err = b.error.clone().expect("an error is shown");
+#[test]
+fn playing_animates_the_depth_to_the_full_squeeze() {
+    let mut app = app();
+    send(&mut app, WorkbenchCommand::SetDepth(0.0));
+    send(&mut app, WorkbenchCommand::SetPlaying(true));
+    let mut last = 0.0;
+    for _ in 0..10 {
+        app.update();
+        let d = bench(&app).scene.depth;
+        assert!(d >= last);
+        last = d;
+    }
+    assert!(last > 0.2 && last < 1.0, "depth after 1 s of play: {last}");
+    for _ in 0..40 {
+        app.update();
+    }
+    assert_eq!(bench(&app).scene.depth, 1.0);
+    assert!(!bench(&app).playing, "stops at the full depth");
+}
+
+#[test]
+fn scenes_round_trip_and_broken_files_report_errors() {
+    let mut app = app();
+    send(&mut app, WorkbenchCommand::SetMu(0.37));
+    send(&mut app, WorkbenchCommand::SetDepth(0.45));
+    let before = bench(&app).current.clone().unwrap();
+    let dir = std::env::temp_dir().join(format!("softgrasp-app-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scene.json");
+    send(&mut app, WorkbenchCommand::SaveScene(path.clone()));
+    assert_eq!(Scene::load(&path).unwrap(), bench(&app).scene);
+
+    let mut other = self::app();
+    send(&mut other, WorkbenchCommand::Open(path.clone()));
+    let after = bench(&other).current.clone().unwrap();
+    assert_eq!(after.grasp, before.grasp);
+    assert_eq!(after.squeeze.f, before.squeeze.f, "identical result");
+    assert_eq!(after.after, before.after);
+    assert_eq!(bench(&other).recent[0], path);
+
+    let broken = dir.join("broken.msh");
+    std::fs::write(&broken, "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n").unwrap();
+    send(&mut other, WorkbenchCommand::Open(broken));
+    let err = bench(&other).error.clone().expect("an error is shown");
     assert!(err.contains("no 3-node triangles"), "{err}");
-    assert_eq!(b.info.nodes, 751, "the previous object stays");
-    std::fs::remove_file(bad).ok();
+    assert_eq!(bench(&other).info.nodes, 3111, "the previous object stays");
+    send(&mut other, WorkbenchCommand::DismissError);
+    assert!(bench(&other).error.is_none());
+    std::fs::remove_dir_all(&dir).ok();
+}
 
-    app.world_mut().write_message(WorkbenchCommand::DismissError);
-    app.world_mut()
-        .write_message(WorkbenchCommand::SetShowEdges(false));
-    app.update();
-    let b = app.world().resource::<Workbench>();
-    assert!(b.error.is_none() && !b.show_edges);
+#[test]
+fn the_map_is_computed_in_the_background_and_cells_set_the_placement() {
+    let mut app = app();
+    send(&mut app, WorkbenchCommand::SetShowMap(true));
+    let (m, seg) = {
+        let b = bench(&app);
+        let map = b.map.as_ref().expect("map computed");
+        (map.len(), b.segments.expect("independent segments"))
+    };
+    assert_eq!(m, 156);
+    let (i, j) = (seg.a.0, seg.b.0);
+    send(&mut app, WorkbenchCommand::PickCell(i, j));
+    let b = bench(&app);
+    let map = b.map.as_ref().unwrap();
+    assert_eq!(b.placement(), Some([map.nodes[i], map.nodes[j]]));
+    assert!(
+        b.full.as_ref().unwrap().grasp,
+        "a cell of the independent segments grasps"
+    );
+    // Changing μ recomputes the map.
+    send(&mut app, WorkbenchCommand::SetMu(0.8));
+    assert!((bench(&app).map.as_ref().unwrap().mu - 0.8).abs() < 1e-15);
 }

@@ -3,6 +3,7 @@
 
 pub mod screenshot;
 pub mod state;
+pub mod tasks;
 pub mod ui;
 pub mod view;
 
@@ -11,7 +12,7 @@ use std::path::PathBuf;
 use bevy::prelude::*;
 use bevy::window::WindowResolution;
 
-pub use state::{Workbench, WorkbenchCommand, default_mesh};
+pub use state::{Workbench, WorkbenchCommand};
 
 /// The whole workbench on top of `DefaultPlugins` (added by the caller).
 pub fn plugin(app: &mut App) {
@@ -19,17 +20,25 @@ pub fn plugin(app: &mut App) {
         .add_plugins((state::plugin, view::plugin, ui::plugin));
 }
 
-fn base_app(mesh: Option<PathBuf>, title: &str) -> anyhow::Result<App> {
-    let mut app = App::new();
-    if let Some(path) = mesh {
-        let m = crate::io::load_mesh(&path, None)
-            .map_err(|e| anyhow::anyhow!("cannot open {}: {e}", path.display()))?;
-        app.insert_resource(Workbench::new(m, path.display().to_string()));
+/// The workbench on a scene (`.json`) or a mesh/outline file, or on the built-in default scene.
+pub fn workbench_for(path: Option<PathBuf>) -> anyhow::Result<Workbench> {
+    let mut bench = Workbench::default_scene();
+    if let Some(p) = path {
+        bench.open(&p);
+        if let Some(e) = bench.error.take() {
+            anyhow::bail!(e);
+        }
     }
+    Ok(bench)
+}
+
+fn base_app(path: Option<PathBuf>, title: &str) -> anyhow::Result<App> {
+    let mut app = App::new();
+    app.insert_resource(workbench_for(path)?);
     app.add_plugins(DefaultPlugins.set(WindowPlugin {
         primary_window: Some(Window {
             title: title.into(),
-            resolution: WindowResolution::new(1280, 800),
+            resolution: WindowResolution::new(1400, 860),
             ..default()
         }),
         ..default()
@@ -38,19 +47,19 @@ fn base_app(mesh: Option<PathBuf>, title: &str) -> anyhow::Result<App> {
     Ok(app)
 }
 
-/// Opens the workbench window (on `mesh`, or on the built-in default scene).
-pub fn run(mesh: Option<PathBuf>) -> anyhow::Result<()> {
-    let mut app = base_app(mesh, "softgrasp workbench")?;
+/// Opens the workbench window (on a scene or mesh file, or on the built-in default scene).
+pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
+    let mut app = base_app(path, "softgrasp workbench")?;
     match app.run() {
         AppExit::Success => Ok(()),
         AppExit::Error(code) => anyhow::bail!("the workbench exited with code {code}"),
     }
 }
 
-/// Renders the workbench on `mesh` (or the default scene) into a PNG after a warm-up and
-/// exits; refuses to write a blank image.
-pub fn run_screenshot(mesh: Option<PathBuf>, output: PathBuf) -> anyhow::Result<PathBuf> {
-    let mut app = base_app(mesh, "softgrasp screenshot")?;
+/// Renders the workbench on a scene or mesh (or the default scene) into a PNG once its
+/// background work is done and after a warm-up; refuses to write a blank image.
+pub fn run_screenshot(path: Option<PathBuf>, output: PathBuf) -> anyhow::Result<PathBuf> {
+    let mut app = base_app(path, "softgrasp screenshot")?;
     let outcome = screenshot::ScreenshotOutcome::default();
     app.insert_resource(screenshot::ScreenshotRequest::new(output))
         .insert_resource(outcome.clone())

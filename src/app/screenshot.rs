@@ -60,7 +60,11 @@ pub fn rgb_spread(rgb: &[u8]) -> f64 {
     (rgb.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
 
-fn tick(mut commands: Commands, mut req: ResMut<ScreenshotRequest>) {
+fn tick(mut commands: Commands, mut req: ResMut<ScreenshotRequest>, bench: Option<Res<super::Workbench>>) {
+    // Frames count only once the background work (engine, map) is done.
+    if bench.is_some_and(|b| !b.is_idle()) {
+        return;
+    }
     req.frame += 1;
     if req.in_flight || req.frame < req.warmup_frames {
         return;

@@ -1,89 +1,514 @@
 //! Workbench state as plain data, and the messages that change it. Nothing here draws, so it
-//! is tested headless with `MinimalPlugins`.
+//! is tested headless with `MinimalPlugins`. Expensive work (engine preprocessing, grasp
+//! maps) runs as [`BackgroundTask`]s polled each frame.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use bevy::prelude::*;
+use nalgebra::Point2;
 
+use super::tasks::BackgroundTask;
 use crate::cli::MeshInfo;
-use crate::mesh::TriMesh2d;
+use crate::fem::Material;
+use crate::grasp::{EngineKind, GraspMap, GraspTest, IndependentSegments, SqueezeSolver};
+use crate::mesh::{BoundaryPicker, TriMesh2d};
+use crate::scene::{ColorMode, ObjectSource, Scene};
 
-/// The object on the bench and what the UI shows about it.
-#[derive(Resource, Debug, Clone)]
+/// Seconds for a full squeeze (depth 0 → ρ) when playing.
+pub const PLAY_SECONDS: f64 = 2.5;
+
+/// The object on the bench, the grasp under study and what the UI shows about it.
+#[derive(Resource)]
 pub struct Workbench {
+    /// Everything a scene file stores.
+    pub scene: Scene,
     /// The object's mesh.
-    pub mesh: TriMesh2d,
-    /// Where it came from (a file path or the built-in scene's name).
+    pub mesh: Arc<TriMesh2d>,
+    /// Nearest-boundary-node queries for clicks.
+    pub picker: BoundaryPicker,
+    /// Where the object came from (a file path or the built-in name).
     pub source: String,
     /// Statistics shown in the side panel.
     pub info: MeshInfo,
-    /// The last error (a file that failed to load, …), shown in the UI until dismissed.
+    /// The squeeze engine for the current mesh and material, once its preprocessing is done.
+    pub solver: Option<Arc<SqueezeSolver>>,
+    /// The ρ-squeeze test at the full depth ρ.
+    pub full: Option<GraspTest>,
+    /// Δ at the full depth.
+    pub full_displacement: Vec<f64>,
+    /// The test at the current depth (fraction `scene.depth` of ρ).
+    pub current: Option<GraspTest>,
+    /// Δ at the current depth (true scale; the view multiplies by the deformation scale).
+    pub displacement: Vec<f64>,
+    /// The graspable map of the outer loop, when computed.
+    pub map: Option<GraspMap>,
+    /// Its maximum independent segments.
+    pub segments: Option<IndependentSegments>,
+    /// The map cell under the pointer: shown as a placement on the object.
+    pub hover: Option<(usize, usize)>,
+    /// Whether the depth animates.
+    pub playing: bool,
+    /// Which finger a click on the boundary places next (0 = still, 1 = moving).
+    pub next_finger: usize,
+    /// The last error, shown in the UI until dismissed.
     pub error: Option<String>,
-    /// Whether mesh edges are drawn.
-    pub show_edges: bool,
-    /// Bumped whenever the mesh changes so the view rebuilds its geometry.
+    /// Recently opened files, newest first.
+    pub recent: Vec<PathBuf>,
+    /// Bumped when the mesh changes (the view rebuilds its geometry).
     pub revision: u64,
+    /// Bumped when the deformation or the verdict changes (the view updates positions).
+    pub shape_revision: u64,
+    solver_task: Option<BackgroundTask<Result<SqueezeSolver, String>>>,
+    map_task: Option<BackgroundTask<Result<GraspMap, String>>>,
+    squeeze_dirty: bool,
+    map_dirty: bool,
 }
 
 impl Workbench {
-    /// A workbench holding `mesh`.
-    pub fn new(mesh: TriMesh2d, source: impl Into<String>) -> Self {
-        Self {
+    /// A workbench on `scene` (its mesh already resolved).
+    pub fn new(scene: Scene, mesh: TriMesh2d, source: impl Into<String>) -> Self {
+        let mut b = Self {
             info: MeshInfo::of(&mesh),
-            mesh,
+            picker: BoundaryPicker::new(&mesh),
+            mesh: Arc::new(mesh),
             source: source.into(),
+            scene,
+            solver: None,
+            full: None,
+            full_displacement: Vec::new(),
+            current: None,
+            displacement: Vec::new(),
+            map: None,
+            segments: None,
+            hover: None,
+            playing: false,
+            next_finger: 0,
             error: None,
-            show_edges: true,
+            recent: Vec::new(),
             revision: 0,
+            shape_revision: 0,
+            solver_task: None,
+            map_task: None,
+            squeeze_dirty: true,
+            map_dirty: true,
+        };
+        b.start_solver();
+        b
+    }
+
+    /// The built-in default scene.
+    pub fn default_scene() -> Self {
+        let scene = Scene::default();
+        let mesh = scene.resolve_mesh().expect("the default scene resolves");
+        Self::new(scene, mesh, "built-in: lobed solid")
+    }
+
+    /// Labels and progress (0–1) of the running background tasks.
+    pub fn tasks(&self) -> Vec<(String, f64)> {
+        let mut t = Vec::new();
+        if let Some(s) = &self.solver_task {
+            t.push((s.label.clone(), s.progress.fraction()));
+        }
+        if let Some(m) = &self.map_task {
+            t.push((m.label.clone(), m.progress.fraction()));
+        }
+        t
+    }
+
+    /// True when no background work is pending and the displayed state is up to date.
+    pub fn is_idle(&self) -> bool {
+        self.solver_task.is_none()
+            && self.map_task.is_none()
+            && !self.squeeze_dirty
+            && !(self.scene.view.show_map && self.map_dirty)
+    }
+
+    fn start_solver(&mut self) {
+        if let Some(t) = self.solver_task.take() {
+            t.cancel();
+        }
+        self.solver = None;
+        self.squeeze_dirty = true;
+        self.map_dirty = true;
+        self.map = None;
+        self.segments = None;
+        let (mesh, material, kind) = (self.mesh.clone(), self.scene.material, self.scene.engine);
+        let label = match kind {
+            EngineKind::Compliance => "preparing the compliance engine",
+            EngineKind::Spectral => "dense spectral decomposition (slow for large meshes)",
+        };
+        self.solver_task = Some(BackgroundTask::spawn(label, move |_p| {
+            SqueezeSolver::new(mesh, &material, kind).map_err(|e| e.to_string())
+        }));
+    }
+
+    fn invalidate_map(&mut self) {
+        if let Some(t) = self.map_task.take() {
+            t.cancel();
+        }
+        self.map = None;
+        self.segments = None;
+        self.hover = None;
+        self.map_dirty = true;
+    }
+
+    fn set_mesh(&mut self, scene: Scene, mesh: TriMesh2d, source: String) {
+        self.info = MeshInfo::of(&mesh);
+        self.picker = BoundaryPicker::new(&mesh);
+        self.mesh = Arc::new(mesh);
+        self.source = source;
+        self.scene = scene;
+        self.full = None;
+        self.current = None;
+        self.displacement.clear();
+        self.full_displacement.clear();
+        self.next_finger = 0;
+        self.revision += 1;
+        self.shape_revision += 1;
+        self.invalidate_map();
+        self.start_solver();
+    }
+
+    fn remember(&mut self, path: &Path) {
+        self.recent.retain(|p| p != path);
+        self.recent.insert(0, path.to_path_buf());
+        self.recent.truncate(8);
+    }
+
+    /// Opens a scene (`.json`) or a mesh/outline file; errors go to [`Self::error`].
+    pub fn open(&mut self, path: &Path) {
+        let is_scene = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let result = if is_scene {
+            Scene::load(path)
+                .and_then(|s| s.resolve_mesh().map(|m| (s, m)))
+                .map_err(|e| e.to_string())
+        } else {
+            crate::io::load_mesh(path, None)
+                .map(|m| (Scene::with_object(ObjectSource::File(path.to_path_buf())), m))
+                .map_err(|e| e.to_string())
+        };
+        match result {
+            Ok((scene, mesh)) => {
+                let source = path.display().to_string();
+                let keep_view = scene.view.clone();
+                self.set_mesh(scene, mesh, source);
+                self.scene.view = keep_view;
+                self.remember(path);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(format!("cannot open {}: {e}", path.display())),
         }
     }
 
-    /// Replaces the object.
-    pub fn set_mesh(&mut self, mesh: TriMesh2d, source: impl Into<String>) {
-        self.info = MeshInfo::of(&mesh);
-        self.mesh = mesh;
-        self.source = source.into();
-        self.error = None;
-        self.revision += 1;
+    /// Places the next finger at the boundary node nearest to `p` (alternating still, moving).
+    pub fn place_at(&mut self, p: Point2<f64>) {
+        let Some((node, _)) = self.picker.nearest_node(p) else {
+            return;
+        };
+        self.set_finger(self.next_finger, node);
+        self.next_finger = 1 - self.next_finger;
+    }
+
+    /// Puts finger `which` (0 still, 1 moving) on `node`.
+    pub fn set_finger(&mut self, which: usize, node: usize) {
+        if self.mesh.boundary_position(node).is_none() || which > 1 {
+            self.error = Some(format!("node {node} is not on the boundary"));
+            return;
+        }
+        let mut f = self.scene.fingers.unwrap_or([node, node]);
+        f[which] = node;
+        if self.scene.fingers.is_none() {
+            // First finger only: the other one is placed by the next click.
+            f[1 - which] = usize::MAX;
+        }
+        self.scene.fingers = Some(f);
+        self.squeeze_dirty = true;
+    }
+
+    /// The finger nodes if both are placed on distinct nodes.
+    pub fn placement(&self) -> Option<[usize; 2]> {
+        self.scene
+            .fingers
+            .filter(|f| f[0] != f[1] && f.iter().all(|&n| n < self.mesh.num_vertices()))
+    }
+
+    fn set_checked(&mut self, what: &str, ok: bool, apply: impl FnOnce(&mut Self)) {
+        if ok {
+            apply(self);
+        } else {
+            self.error = Some(format!("invalid {what}"));
+        }
+    }
+
+    /// Applies one command.
+    pub fn apply(&mut self, c: &WorkbenchCommand) {
+        match c {
+            WorkbenchCommand::Open(path) => self.open(path),
+            WorkbenchCommand::SaveScene(path) => match self.scene.save(path) {
+                Ok(()) => self.remember(path),
+                Err(e) => self.error = Some(format!("cannot save the scene: {e}")),
+            },
+            WorkbenchCommand::PlaceAt(p) => self.place_at(*p),
+            WorkbenchCommand::SetFinger { which, node } => self.set_finger(*which, *node),
+            WorkbenchCommand::SwapFingers => {
+                if let Some(f) = self.scene.fingers.as_mut() {
+                    f.swap(0, 1);
+                    self.squeeze_dirty = true;
+                }
+            }
+            WorkbenchCommand::SetMu(mu) => {
+                let ok = crate::grasp::check_mu(*mu).is_ok();
+                self.set_checked(&format!("friction coefficient μ = {mu}"), ok, |b| {
+                    b.scene.mu = *mu;
+                    b.squeeze_dirty = true;
+                    b.invalidate_map();
+                })
+            }
+            WorkbenchCommand::SetRho(rho) => {
+                let ok = crate::grasp::check_rho(*rho).is_ok();
+                self.set_checked(&format!("squeeze depth ρ = {rho}"), ok, |b| {
+                    b.scene.rho = *rho;
+                    b.squeeze_dirty = true;
+                    b.invalidate_map();
+                })
+            }
+            WorkbenchCommand::SetMaterial(m) => match m.validate() {
+                Ok(()) => {
+                    self.scene.material = *m;
+                    self.invalidate_map();
+                    self.start_solver();
+                }
+                Err(e) => self.error = Some(e.to_string()),
+            },
+            WorkbenchCommand::SetEngine(k) => {
+                if self.scene.engine != *k {
+                    self.scene.engine = *k;
+                    self.start_solver();
+                }
+            }
+            WorkbenchCommand::SetDepth(t) => {
+                let ok = (0.0..=1.0).contains(t);
+                self.set_checked(&format!("depth fraction {t}"), ok, |b| {
+                    b.scene.depth = *t;
+                    b.update_current();
+                })
+            }
+            WorkbenchCommand::SetPlaying(p) => self.playing = *p,
+            WorkbenchCommand::SetColor(c) => {
+                self.scene.view.color = *c;
+                self.shape_revision += 1;
+            }
+            WorkbenchCommand::SetScale(s) => {
+                let ok = s.is_finite() && *s > 0.0;
+                self.set_checked(&format!("deformation scale {s}"), ok, |b| {
+                    b.scene.view.deformation_scale = *s;
+                    b.shape_revision += 1;
+                })
+            }
+            WorkbenchCommand::SetShowEdges(on) => self.scene.view.show_edges = *on,
+            WorkbenchCommand::SetShowMap(on) => self.scene.view.show_map = *on,
+            WorkbenchCommand::HoverCell(c) => self.hover = *c,
+            WorkbenchCommand::PickCell(i, j) => {
+                if let Some(map) = &self.map
+                    && *i < map.len()
+                    && *j < map.len()
+                    && i != j
+                {
+                    self.scene.fingers = Some([map.nodes[*i], map.nodes[*j]]);
+                    self.squeeze_dirty = true;
+                }
+            }
+            WorkbenchCommand::CancelTasks => {
+                if let Some(t) = self.map_task.take() {
+                    t.cancel();
+                }
+                self.map_dirty = false;
+                self.scene.view.show_map = false;
+            }
+            WorkbenchCommand::DismissError => self.error = None,
+        }
+    }
+
+    /// Collects finished background work and starts what is needed; recomputes the squeeze.
+    pub fn step(&mut self) {
+        if let Some(t) = self.solver_task.as_mut()
+            && let Some(r) = t.poll()
+        {
+            self.solver_task = None;
+            match r {
+                Ok(s) => {
+                    self.solver = Some(Arc::new(s));
+                    self.squeeze_dirty = true;
+                }
+                Err(e) => self.error = Some(format!("engine preprocessing failed: {e}")),
+            }
+        }
+        if let Some(t) = self.map_task.as_mut()
+            && let Some(r) = t.poll()
+        {
+            self.map_task = None;
+            match r {
+                Ok(m) => {
+                    self.segments = m.independent_segments();
+                    self.map = Some(m);
+                    self.map_dirty = false;
+                }
+                Err(e) if e == crate::grasp::GraspError::Cancelled.to_string() => {}
+                Err(e) => self.error = Some(format!("grasp map failed: {e}")),
+            }
+        }
+        if self.squeeze_dirty && self.solver.is_some() {
+            self.recompute_squeeze();
+        }
+        if self.scene.view.show_map
+            && self.map_dirty
+            && self.map_task.is_none()
+            && let Some(solver) = self.solver.clone()
+        {
+            let (rho, mu) = (self.scene.rho, self.scene.mu);
+            self.map_task = Some(BackgroundTask::spawn("graspable-region map", move |p| {
+                solver.grasp_map(0, rho, mu, Some(p)).map_err(|e| e.to_string())
+            }));
+        }
+    }
+
+    /// Solves the full squeeze for the current placement (O(1) + O(n) with the compliance
+    /// engine) and the state at the current depth.
+    pub fn recompute_squeeze(&mut self) {
+        self.squeeze_dirty = false;
+        let (Some(solver), Some([s, m])) = (self.solver.clone(), self.placement()) else {
+            self.full = None;
+            self.current = None;
+            self.displacement.clear();
+            self.shape_revision += 1;
+            return;
+        };
+        match solver.grasp_test(s, m, self.scene.rho, self.scene.mu) {
+            Ok(t) => {
+                self.full_displacement = solver.displacement(&t.squeeze);
+                self.full = Some(t);
+                self.update_current();
+            }
+            Err(e) => {
+                self.error = Some(e.to_string());
+                self.full = None;
+                self.current = None;
+            }
+        }
+    }
+
+    /// The state at the current depth: everything scales with the depth (Cor. 1).
+    fn update_current(&mut self) {
+        if let (Some(solver), Some(full)) = (&self.solver, &self.full) {
+            let t = self.scene.depth;
+            self.current = Some(solver.test_squeeze(full.squeeze.scaled(t), full.half_angle));
+            self.displacement.clear();
+            self.displacement
+                .extend(self.full_displacement.iter().map(|u| u * t));
+        }
+        self.shape_revision += 1;
+    }
+
+    /// Advances the depth animation by `dt` seconds.
+    pub fn advance(&mut self, dt: f64) {
+        if !self.playing {
+            return;
+        }
+        let mut t = self.scene.depth + dt / PLAY_SECONDS;
+        if t >= 1.0 {
+            t = 1.0;
+            self.playing = false;
+        }
+        self.scene.depth = t;
+        self.update_current();
+    }
+
+    /// Per-vertex scalar for the colour mode (None for plain colour).
+    pub fn vertex_field(&self) -> Option<Vec<f64>> {
+        let n = self.mesh.num_vertices();
+        if self.displacement.len() != 2 * n {
+            return None;
+        }
+        match self.scene.view.color {
+            ColorMode::Plain => None,
+            ColorMode::Displacement => Some(
+                self.displacement
+                    .chunks(2)
+                    .map(|c| (c[0] * c[0] + c[1] * c[1]).sqrt())
+                    .collect(),
+            ),
+            ColorMode::StrainEnergy => {
+                let sed =
+                    crate::fem::strain_energy_density(&self.mesh, &self.scene.material, &self.displacement);
+                let mut acc = vec![0.0; n];
+                let mut cnt = vec![0.0; n];
+                for (t, e) in self.mesh.triangles().iter().zip(sed) {
+                    for &v in t {
+                        acc[v] += e;
+                        cnt[v] += 1.0;
+                    }
+                }
+                Some(acc.iter().zip(&cnt).map(|(a, c)| a / c).collect())
+            }
+        }
     }
 }
 
-/// The built-in default object: the lobed solid of about 3,100 vertices, 156 on the boundary
-/// (the scale of the thesis's Fig. 3.3).
-pub fn default_mesh() -> TriMesh2d {
-    crate::mesh::reference::lobed_solid()
-}
-
-/// Requests the workbench acts on.
+/// Requests the workbench acts on (the UI and tests send them; nothing else mutates the state).
 #[derive(Message, Debug, Clone, PartialEq)]
 pub enum WorkbenchCommand {
-    /// Load a mesh or outline file.
+    /// Open a scene (`.json`) or a mesh/outline file.
     Open(PathBuf),
-    /// Toggle drawing of mesh edges.
+    /// Save the scene as JSON.
+    SaveScene(PathBuf),
+    /// Place the next finger at the boundary node nearest to a point of the plane.
+    PlaceAt(Point2<f64>),
+    /// Put finger 0 (still) or 1 (moving) on a boundary node (dragging).
+    SetFinger {
+        which: usize,
+        node: usize,
+    },
+    /// Exchange the still and the moving finger.
+    SwapFingers,
+    SetMu(f64),
+    SetRho(f64),
+    SetMaterial(Material),
+    SetEngine(EngineKind),
+    /// Current depth as a fraction of ρ.
+    SetDepth(f64),
+    SetPlaying(bool),
+    SetColor(ColorMode),
+    SetScale(f64),
     SetShowEdges(bool),
-    /// Dismiss the error message.
+    SetShowMap(bool),
+    HoverCell(Option<(usize, usize)>),
+    /// Use the placement of a map cell.
+    PickCell(usize, usize),
+    /// Stop the map computation and hide the map.
+    CancelTasks,
     DismissError,
 }
 
-/// Applies [`WorkbenchCommand`]s to the [`Workbench`].
-pub fn apply_commands(mut commands: MessageReader<WorkbenchCommand>, mut bench: ResMut<Workbench>) {
+fn apply_commands(mut commands: MessageReader<WorkbenchCommand>, mut bench: ResMut<Workbench>) {
     for c in commands.read() {
-        match c {
-            WorkbenchCommand::Open(path) => match crate::io::load_mesh(path, None) {
-                Ok(mesh) => bench.set_mesh(mesh, path.display().to_string()),
-                Err(e) => bench.error = Some(format!("cannot open {}: {e}", path.display())),
-            },
-            WorkbenchCommand::SetShowEdges(on) => bench.show_edges = *on,
-            WorkbenchCommand::DismissError => bench.error = None,
-        }
+        bench.apply(c);
     }
 }
 
-/// State and command handling, without any rendering or windowing.
+fn step(mut bench: ResMut<Workbench>, time: Res<Time>) {
+    bench.advance(time.delta_secs_f64());
+    bench.step();
+}
+
+/// State, commands and background tasks, without any rendering or windowing.
 pub fn plugin(app: &mut App) {
     app.add_message::<WorkbenchCommand>()
-        .add_systems(Update, apply_commands);
+        .add_systems(Update, (apply_commands, step).chain());
     if !app.world().contains_resource::<Workbench>() {
-        app.insert_resource(Workbench::new(default_mesh(), "built-in: lobed solid"));
+        app.insert_resource(Workbench::default_scene());
     }
 }

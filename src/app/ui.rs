@@ -1,21 +1,41 @@
-//! The egui side panel: file menu, statistics of the object, view toggles, errors.
+//! The egui panels: file and scene, object, material and friction, fingers, the squeeze
+//! timeline and verdict, view settings with the colour legend, background tasks, and the
+//! graspable-region map. Panels only send [`WorkbenchCommand`]s.
 
 use bevy::prelude::*;
 use bevy::window::FileDragAndDrop;
 use bevy_egui::{EguiContexts, egui};
 
 use super::state::{Workbench, WorkbenchCommand};
-use super::view::OrbitCamera;
+use super::view::{Legend, OrbitCamera, ramp};
+use crate::grasp::EngineKind;
+use crate::scene::ColorMode;
 
-fn side_panel(
+const FILE_TYPES: [&str; 8] = ["json", "msh", "obj", "svg", "xy", "txt", "outline", "csv"];
+
+/// The map image uploaded to egui, keyed by the map it shows.
+#[derive(Default)]
+struct MapTexture {
+    key: Option<(usize, u64, u64, usize)>,
+    handle: Option<egui::TextureHandle>,
+}
+
+fn color32(c: [f32; 4]) -> egui::Color32 {
+    egui::Color32::from_rgb((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn panels(
     mut contexts: EguiContexts,
     bench: Res<Workbench>,
+    legend: Res<Legend>,
     mut orbit: ResMut<OrbitCamera>,
     mut out: MessageWriter<WorkbenchCommand>,
     mut camera: Single<&mut Camera, With<Camera3d>>,
     window: Single<&Window, With<bevy::window::PrimaryWindow>>,
+    mut tex: Local<MapTexture>,
 ) -> Result {
-    let ctx = contexts.ctx_mut()?;
+    let ctx = contexts.ctx_mut()?.clone();
     let mut root = egui::Ui::new(
         ctx.clone(),
         "root".into(),
@@ -23,65 +43,192 @@ fn side_panel(
             .layer_id(egui::LayerId::background())
             .max_rect(ctx.viewport_rect()),
     );
-    let panel = egui::Panel::left("object")
-        .default_size(260.0)
-        .show(&mut root, |ui| {
+    let scene = &bench.scene;
+    let left = egui::Panel::left("controls").default_size(300.0).show(&mut root, |ui| {
+        egui::ScrollArea::vertical().show(ui, |ui| {
             ui.heading("softgrasp");
             ui.horizontal(|ui| {
                 if ui.button("Open…").clicked()
-                    && let Some(path) = rfd::FileDialog::new()
-                        .add_filter(
-                            "meshes and outlines",
-                            &["msh", "obj", "svg", "xy", "txt", "outline", "csv"],
-                        )
-                        .pick_file()
+                    && let Some(path) = rfd::FileDialog::new().add_filter("scenes, meshes, outlines", &FILE_TYPES).pick_file()
                 {
                     out.write(WorkbenchCommand::Open(path));
+                }
+                if ui.button("Save scene…").clicked()
+                    && let Some(path) = rfd::FileDialog::new().add_filter("scene", &["json"]).set_file_name("scene.json").save_file()
+                {
+                    out.write(WorkbenchCommand::SaveScene(path));
                 }
                 if ui.button("Reset view").clicked() {
                     *orbit = OrbitCamera::framing(&bench.mesh);
                 }
             });
+            if !bench.recent.is_empty() {
+                ui.collapsing("Recent files", |ui| {
+                    for p in &bench.recent {
+                        if ui.link(p.display().to_string()).clicked() {
+                            out.write(WorkbenchCommand::Open(p.clone()));
+                        }
+                    }
+                });
+            }
             ui.separator();
             ui.label(egui::RichText::new(&bench.source).strong());
             let i = &bench.info;
-            egui::Grid::new("stats")
-                .num_columns(2)
-                .striped(true)
-                .show(ui, |ui| {
-                    ui.label("nodes");
-                    ui.label(i.nodes.to_string());
-                    ui.end_row();
-                    ui.label("triangles");
-                    ui.label(i.triangles.to_string());
-                    ui.end_row();
-                    ui.label("boundary nodes");
-                    ui.label(i.boundary_nodes.to_string());
-                    ui.end_row();
-                    ui.label("area");
-                    ui.label(format!("{:.4e} m²", i.area));
-                    ui.end_row();
-                    ui.label("min / max angle");
-                    ui.label(format!("{:.1}° / {:.1}°", i.min_angle_deg, i.max_angle_deg));
-                    ui.end_row();
-                    let [lo, hi] = i.bounding_box;
-                    ui.label("size");
-                    ui.label(format!("{:.4} × {:.4} m", hi[0] - lo[0], hi[1] - lo[1]));
-                    ui.end_row();
-                });
+            ui.label(format!(
+                "{} nodes, {} triangles, {} boundary nodes, {} loop(s)",
+                i.nodes,
+                i.triangles,
+                i.boundary_nodes,
+                i.loops.len()
+            ));
+
             ui.separator();
-            for (k, l) in i.loops.iter().enumerate() {
-                ui.label(format!(
-                    "loop {k}: {} nodes, {:.4} m, {}",
-                    l.nodes,
-                    l.length,
-                    if l.ccw { "outer" } else { "hole" }
-                ));
+            ui.label(egui::RichText::new("Material and friction").strong());
+            let mut m = scene.material;
+            let mut changed = false;
+            egui::Grid::new("material").num_columns(2).show(ui, |ui| {
+                ui.label("E (Pa)");
+                let speed = m.young * 0.01;
+                changed |= ui.add(egui::DragValue::new(&mut m.young).speed(speed).range(1.0..=1e12)).changed();
+                ui.end_row();
+                ui.label("ν");
+                changed |= ui.add(egui::DragValue::new(&mut m.poisson).speed(0.005).range(-0.99..=0.499)).changed();
+                ui.end_row();
+                ui.label("thickness (m)");
+                let speed = m.thickness * 0.01;
+                changed |= ui.add(egui::DragValue::new(&mut m.thickness).speed(speed).range(1e-6..=10.0)).changed();
+                ui.end_row();
+            });
+            if changed {
+                out.write(WorkbenchCommand::SetMaterial(m));
             }
+            let mut mu = scene.mu;
+            if ui.add(egui::Slider::new(&mut mu, 0.0..=1.5).text("μ")).changed() {
+                out.write(WorkbenchCommand::SetMu(mu));
+            }
+            let mut rho = scene.rho;
+            if ui.add(egui::Slider::new(&mut rho, 0.005..=0.3).text("ρ (full depth)")).changed() {
+                out.write(WorkbenchCommand::SetRho(rho));
+            }
+            ui.horizontal(|ui| {
+                ui.label("engine");
+                for (k, name) in [(EngineKind::Compliance, "compliance"), (EngineKind::Spectral, "spectral")] {
+                    if ui.selectable_label(scene.engine == k, name).clicked() {
+                        out.write(WorkbenchCommand::SetEngine(k));
+                    }
+                }
+            });
+
             ui.separator();
-            let mut edges = bench.show_edges;
+            ui.label(egui::RichText::new("Fingers").strong());
+            match bench.placement() {
+                Some([s, mv]) => {
+                    ui.label(format!("still: node {s}   moving: node {mv}"));
+                    if ui.button("Swap still / moving").clicked() {
+                        out.write(WorkbenchCommand::SwapFingers);
+                    }
+                }
+                None => {
+                    ui.label(format!(
+                        "click the boundary to place the {} finger",
+                        if bench.next_finger == 0 { "still" } else { "moving" }
+                    ));
+                }
+            }
+            ui.small("click: place · drag a finger: move it along the boundary");
+
+            ui.separator();
+            ui.label(egui::RichText::new("Squeeze").strong());
+            ui.horizontal(|ui| {
+                let label = if bench.playing { "⏸ Pause" } else { "▶ Play" };
+                if ui.button(label).clicked() {
+                    if !bench.playing && scene.depth >= 1.0 {
+                        out.write(WorkbenchCommand::SetDepth(0.0));
+                    }
+                    out.write(WorkbenchCommand::SetPlaying(!bench.playing));
+                }
+                let mut t = scene.depth;
+                if ui.add(egui::Slider::new(&mut t, 0.0..=1.0).text("of ρ")).changed() {
+                    out.write(WorkbenchCommand::SetPlaying(false));
+                    out.write(WorkbenchCommand::SetDepth(t));
+                }
+            });
+            if let Some(t) = &bench.current {
+                let sq = &t.squeeze;
+                ui.label(format!("depth {:.3e} m, force {:.3e} N", sq.d.norm(), sq.f));
+                ui.label(format!(
+                    "cone half-angle {:.1}°; segment to axis: still {:.1}°  ->  {:.1}°, moving {:.1}°  ->  {:.1}°",
+                    t.half_angle.to_degrees(),
+                    t.before[0].to_degrees(),
+                    t.after[0].to_degrees(),
+                    t.before[1].to_degrees(),
+                    t.after[1].to_degrees()
+                ));
+                match t.reason() {
+                    None => {
+                        ui.colored_label(egui::Color32::from_rgb(60, 200, 90), "GRASP — both cones contain the contact segment");
+                    }
+                    Some(r) => {
+                        ui.colored_label(egui::Color32::from_rgb(235, 80, 60), format!("NO GRASP — {r}"));
+                    }
+                }
+            } else if bench.solver.is_none() {
+                ui.label("waiting for the engine…");
+            }
+
+            ui.separator();
+            ui.label(egui::RichText::new("View").strong());
+            ui.horizontal(|ui| {
+                for (c, name) in [
+                    (ColorMode::Plain, "plain"),
+                    (ColorMode::Displacement, "|δ|"),
+                    (ColorMode::StrainEnergy, "strain energy"),
+                ] {
+                    if ui.selectable_label(scene.view.color == c, name).clicked() {
+                        out.write(WorkbenchCommand::SetColor(c));
+                    }
+                }
+            });
+            if let Some((lo, hi)) = legend.0 {
+                let (rect, _) = ui.allocate_exact_size(egui::vec2(220.0, 12.0), egui::Sense::hover());
+                let steps = 40;
+                for k in 0..steps {
+                    let x0 = rect.left() + rect.width() * k as f32 / steps as f32;
+                    let x1 = rect.left() + rect.width() * (k + 1) as f32 / steps as f32;
+                    ui.painter().rect_filled(
+                        egui::Rect::from_min_max(egui::pos2(x0, rect.top()), egui::pos2(x1, rect.bottom())),
+                        0.0,
+                        color32(ramp(k as f64 / (steps - 1) as f64)),
+                    );
+                }
+                let unit = if scene.view.color == ColorMode::StrainEnergy { "J/m³" } else { "m" };
+                ui.label(format!("{lo:.3e} … {hi:.3e} {unit}"));
+            }
+            let mut s = scene.view.deformation_scale;
+            if ui.add(egui::Slider::new(&mut s, 1.0..=50.0).logarithmic(true).text("× deformation (drawn)")).changed() {
+                out.write(WorkbenchCommand::SetScale(s));
+            }
+            if s > 1.0 {
+                ui.small(format!("deformation drawn exaggerated {s:.1}×; verdicts use the true scale"));
+            }
+            let mut edges = scene.view.show_edges;
             if ui.checkbox(&mut edges, "mesh edges").changed() {
                 out.write(WorkbenchCommand::SetShowEdges(edges));
+            }
+            let mut show_map = scene.view.show_map;
+            if ui.checkbox(&mut show_map, "graspable-region map").changed() {
+                out.write(WorkbenchCommand::SetShowMap(show_map));
+            }
+
+            for (label, frac) in bench.tasks() {
+                ui.separator();
+                ui.label(&label);
+                ui.horizontal(|ui| {
+                    ui.add(egui::ProgressBar::new(frac as f32).desired_width(180.0).animate(true));
+                    if ui.button("Cancel").clicked() {
+                        out.write(WorkbenchCommand::CancelTasks);
+                    }
+                });
             }
             if let Some(e) = &bench.error {
                 ui.separator();
@@ -90,17 +237,115 @@ fn side_panel(
                     out.write(WorkbenchCommand::DismissError);
                 }
             }
-            ui.with_layout(egui::Layout::bottom_up(egui::Align::Min), |ui| {
-                ui.small("drag: orbit · right-drag: pan · wheel: zoom · drop a file to open");
-            });
         });
-    // The 3D view fills the window right of the panel.
-    let left = (panel.response.rect.width() * window.scale_factor()) as u32;
+    });
+
+    let mut right_width = 0.0;
+    if scene.view.show_map {
+        let panel = egui::Panel::right("map")
+            .default_size(420.0)
+            .show(&mut root, |ui| {
+                ui.heading("Graspable placements");
+                match &bench.map {
+                    None => {
+                        ui.label("computing…");
+                    }
+                    Some(map) => {
+                        ui.label(format!(
+                            "outer loop, μ = {:.2}, ρ = {:.3}: blue = ρ-squeeze grasp, red = rigid only",
+                            map.mu, map.rho
+                        ));
+                        let m = map.len();
+                        let key = (m, map.mu.to_bits(), map.rho.to_bits(), map.count());
+                        if tex.key != Some(key) {
+                            let mut px = vec![egui::Color32::WHITE; m * m];
+                            for i in 0..m {
+                                for j in 0..m {
+                                    // Row 0 at the bottom, like the plot axes.
+                                    let c = if map.graspable(i, j) {
+                                        egui::Color32::from_rgb(40, 90, 200)
+                                    } else if map.rigid_graspable(i, j) {
+                                        egui::Color32::from_rgb(215, 70, 60)
+                                    } else {
+                                        egui::Color32::WHITE
+                                    };
+                                    px[(m - 1 - j) * m + i] = c;
+                                }
+                            }
+                            let img = egui::ColorImage::new([m, m], px);
+                            tex.handle =
+                                Some(ctx.load_texture("grasp-map", img, egui::TextureOptions::NEAREST));
+                            tex.key = Some(key);
+                        }
+                        if let Some(h) = &tex.handle {
+                            let side = ui.available_width().min(400.0);
+                            let resp = ui.add(
+                                egui::Image::new((h.id(), egui::vec2(side, side)))
+                                    .sense(egui::Sense::click()),
+                            );
+                            let rect = resp.rect;
+                            // Independent segments as a rectangle on the map.
+                            if let Some(s) = &bench.segments {
+                                let cell = side / m as f32;
+                                let x0 = rect.left() + s.a.0 as f32 * cell;
+                                let y1 = rect.bottom() - s.b.0 as f32 * cell;
+                                let r = egui::Rect::from_min_max(
+                                    egui::pos2(x0, y1 - s.b_len as f32 * cell),
+                                    egui::pos2(x0 + s.a_len as f32 * cell, y1),
+                                );
+                                ui.painter().rect_stroke(
+                                    r,
+                                    0.0,
+                                    egui::Stroke::new(2.0, egui::Color32::BLACK),
+                                    egui::StrokeKind::Middle,
+                                );
+                            }
+                            let cell_at = |pos: egui::Pos2| {
+                                let i = (((pos.x - rect.left()) / side) * m as f32).floor() as isize;
+                                let j = (((rect.bottom() - pos.y) / side) * m as f32).floor() as isize;
+                                (i >= 0 && j >= 0 && (i as usize) < m && (j as usize) < m)
+                                    .then_some((i as usize, j as usize))
+                            };
+                            let hovered = resp.hover_pos().and_then(cell_at);
+                            if hovered != bench.hover {
+                                out.write(WorkbenchCommand::HoverCell(hovered));
+                            }
+                            if resp.clicked()
+                                && let Some((i, j)) = resp.interact_pointer_pos().and_then(cell_at)
+                            {
+                                out.write(WorkbenchCommand::PickCell(i, j));
+                            }
+                            if let Some((i, j)) = hovered {
+                                ui.label(format!(
+                                    "finger 1 at s = {:.4} m, finger 2 at s = {:.4} m: {}",
+                                    map.arc_length[i],
+                                    map.arc_length[j],
+                                    if map.graspable(i, j) { "grasp" } else { "no grasp" }
+                                ));
+                            }
+                        }
+                        if let Some(s) = &bench.segments {
+                            ui.label(format!(
+                                "independent segments: [{:.4}, {:.4}] m and [{:.4}, {:.4}] m",
+                                s.a_arc[0], s.a_arc[1], s.b_arc[0], s.b_arc[1]
+                            ));
+                        }
+                        ui.small("hover: show the placement · click: use it");
+                    }
+                }
+            });
+        right_width = panel.response.rect.width();
+    }
+
+    // The 3D view fills the window between the panels.
+    let sf = window.scale_factor();
+    let l = (left.response.rect.width() * sf) as u32;
+    let r = (right_width * sf) as u32;
     let (w, h) = (window.physical_width(), window.physical_height());
-    if left < w && h > 0 {
+    if l + r < w && h > 0 {
         camera.viewport = Some(bevy::camera::Viewport {
-            physical_position: UVec2::new(left, 0),
-            physical_size: UVec2::new(w - left, h),
+            physical_position: UVec2::new(l, 0),
+            physical_size: UVec2::new(w - l - r, h),
             ..default()
         });
     }
@@ -117,6 +362,6 @@ fn drop_files(mut drops: MessageReader<FileDragAndDrop>, mut out: MessageWriter<
 
 /// The egui panels (needs bevy_egui's plugin).
 pub fn plugin(app: &mut App) {
-    app.add_systems(bevy_egui::EguiPrimaryContextPass, side_panel)
+    app.add_systems(bevy_egui::EguiPrimaryContextPass, panels)
         .add_systems(Update, drop_files);
 }

@@ -1,12 +1,16 @@
-//! The 3D view: the object drawn as a thin plate, mesh edges, lights and an orbit camera.
+//! The 3D view: the object drawn as a thin plate (deformed, coloured by a field), mesh edges,
+//! fingers, friction cones, contact forces, independent segments; an orbit camera; clicking
+//! and dragging fingers on the boundary.
 
 use bevy::asset::RenderAssetUsages;
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
+use bevy::window::PrimaryWindow;
 use bevy_egui::EguiContexts;
+use nalgebra::Point2;
 
-use super::state::Workbench;
+use super::state::{Workbench, WorkbenchCommand};
 use crate::mesh::TriMesh2d;
 
 /// Marks the plate entity.
@@ -35,8 +39,8 @@ impl OrbitCamera {
         Self {
             target: Vec3::new(c.x as f32, c.y as f32, 0.0),
             yaw: 0.0,
-            pitch: 0.35,
-            distance: 1.6 * size,
+            pitch: 0.3,
+            distance: 1.5 * size,
         }
     }
 
@@ -53,19 +57,46 @@ impl OrbitCamera {
 
 /// Visual thickness of the plate as a fraction of the object's size.
 const PLATE_THICKNESS: f32 = 0.04;
+const PLAIN: [f32; 4] = [0.93, 0.62, 0.28, 1.0];
 
-/// Builds the plate: top and bottom faces and the side walls along every boundary loop.
-pub fn plate_mesh(mesh: &TriMesh2d) -> Mesh {
+fn size_of(mesh: &TriMesh2d) -> f32 {
     let (lo, hi) = mesh.bounding_box();
-    let half = 0.5 * PLATE_THICKNESS * (hi - lo).norm() as f32;
-    let v = mesh.vertices();
-    let n = v.len() as u32;
-    let mut pos: Vec<[f32; 3]> = Vec::with_capacity(2 * v.len());
-    let mut nrm: Vec<[f32; 3]> = Vec::with_capacity(2 * v.len());
+    (hi - lo).norm() as f32
+}
+
+/// A perceptually ordered colour ramp (dark blue → teal → yellow) for t in [0, 1].
+pub fn ramp(t: f64) -> [f32; 4] {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.27, 0.00, 0.33],
+        [0.23, 0.32, 0.55],
+        [0.13, 0.57, 0.55],
+        [0.37, 0.79, 0.38],
+        [0.99, 0.91, 0.15],
+    ];
+    let t = t.clamp(0.0, 1.0) as f32 * 4.0;
+    let i = (t.floor() as usize).min(3);
+    let w = t - i as f32;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    [
+        a[0] + w * (b[0] - a[0]),
+        a[1] + w * (b[1] - a[1]),
+        a[2] + w * (b[2] - a[2]),
+        1.0,
+    ]
+}
+
+/// Builds the plate at vertex positions `pts`: top and bottom faces and the side walls.
+pub fn plate_mesh(mesh: &TriMesh2d, pts: &[Point2<f64>], colors: &[[f32; 4]]) -> Mesh {
+    let half = 0.5 * PLATE_THICKNESS * size_of(mesh);
+    let n = pts.len() as u32;
+    let mut pos: Vec<[f32; 3]> = Vec::with_capacity(2 * pts.len());
+    let mut nrm: Vec<[f32; 3]> = Vec::with_capacity(2 * pts.len());
+    let mut col: Vec<[f32; 4]> = Vec::with_capacity(2 * pts.len());
     for z in [half, -half] {
-        for p in v {
+        for (p, c) in pts.iter().zip(colors) {
             pos.push([p.x as f32, p.y as f32, z]);
             nrm.push([0.0, 0.0, z.signum()]);
+            col.push(*c);
         }
     }
     let mut idx: Vec<u32> = Vec::with_capacity(6 * mesh.num_triangles());
@@ -75,15 +106,16 @@ pub fn plate_mesh(mesh: &TriMesh2d) -> Mesh {
     }
     for l in mesh.loops() {
         for i in 0..l.len() {
-            let (a, b) = (v[l.nodes[i]], v[l.nodes[(i + 1) % l.len()]]);
+            let (ia, ib) = (l.nodes[i], l.nodes[(i + 1) % l.len()]);
+            let (a, b) = (pts[ia], pts[ib]);
             let d = b - a;
-            let out = [d.y as f32, -d.x as f32, 0.0];
-            let len = (out[0] * out[0] + out[1] * out[1]).sqrt().max(f32::MIN_POSITIVE);
-            let out = [out[0] / len, out[1] / len, 0.0];
+            let len = (d.norm() as f32).max(f32::MIN_POSITIVE);
+            let out = [d.y as f32 / len, -d.x as f32 / len, 0.0];
             let base = pos.len() as u32;
-            for (p, z) in [(a, half), (b, half), (b, -half), (a, -half)] {
+            for (p, z, c) in [(a, half, ia), (b, half, ib), (b, -half, ib), (a, -half, ia)] {
                 pos.push([p.x as f32, p.y as f32, z]);
                 nrm.push(out);
+                col.push(colors[c]);
             }
             idx.extend([base, base + 3, base + 2, base, base + 2, base + 1]);
         }
@@ -91,13 +123,13 @@ pub fn plate_mesh(mesh: &TriMesh2d) -> Mesh {
     Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
         .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
         .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, nrm)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, col)
         .with_inserted_indices(Indices::U32(idx))
 }
 
-/// The mesh edges as a line list just above the top face.
-pub fn edge_mesh(mesh: &TriMesh2d) -> Mesh {
-    let (lo, hi) = mesh.bounding_box();
-    let z = (0.5 * PLATE_THICKNESS + 0.002) * (hi - lo).norm() as f32;
+/// The mesh edges at positions `pts` as a line list just above the top face.
+pub fn edge_mesh(mesh: &TriMesh2d, pts: &[Point2<f64>]) -> Mesh {
+    let z = (0.5 * PLATE_THICKNESS + 0.002) * size_of(mesh);
     let mut edges: Vec<(usize, usize)> = mesh
         .triangles()
         .iter()
@@ -106,19 +138,48 @@ pub fn edge_mesh(mesh: &TriMesh2d) -> Mesh {
         .collect();
     edges.sort_unstable();
     edges.dedup();
-    let v = mesh.vertices();
     let pos: Vec<[f32; 3]> = edges
         .iter()
         .flat_map(|&(a, b)| {
             [
-                [v[a].x as f32, v[a].y as f32, z],
-                [v[b].x as f32, v[b].y as f32, z],
+                [pts[a].x as f32, pts[a].y as f32, z],
+                [pts[b].x as f32, pts[b].y as f32, z],
             ]
         })
         .collect();
     Mesh::new(PrimitiveTopology::LineList, RenderAssetUsages::default())
         .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
 }
+
+/// Vertex positions as drawn: p + scale · Δ.
+pub fn drawn_points(bench: &Workbench) -> Vec<Point2<f64>> {
+    let v = bench.mesh.vertices();
+    if bench.displacement.len() == 2 * v.len() {
+        bench
+            .mesh
+            .displaced_vertices(&bench.displacement, bench.scene.view.deformation_scale)
+    } else {
+        v.to_vec()
+    }
+}
+
+/// Vertex colours and the field's range for the legend.
+pub fn vertex_colors(bench: &Workbench) -> (Vec<[f32; 4]>, Option<(f64, f64)>) {
+    let n = bench.mesh.num_vertices();
+    match bench.vertex_field() {
+        None => (vec![PLAIN; n], None),
+        Some(f) => {
+            let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let span = (hi - lo).max(f64::MIN_POSITIVE);
+            (f.iter().map(|x| ramp((x - lo) / span)).collect(), Some((lo, hi)))
+        }
+    }
+}
+
+/// The colour legend's range, shared with the UI.
+#[derive(Resource, Debug, Clone, Default)]
+pub struct Legend(pub Option<(f64, f64)>);
 
 fn setup(
     mut commands: Commands,
@@ -149,60 +210,71 @@ fn setup(
     ));
     commands.spawn((
         DirectionalLight {
-            illuminance: 8_000.0,
+            illuminance: 6_000.0,
             ..default()
         },
         Transform::from_xyz(0.3, -0.5, 1.0).looking_at(Vec3::ZERO, Vec3::Z),
     ));
     commands.insert_resource(GlobalAmbientLight {
-        brightness: 600.0,
+        brightness: 900.0,
         ..default()
     });
+    let pts = drawn_points(&bench);
+    let (colors, _) = vertex_colors(&bench);
     commands.spawn((
-        Mesh3d(meshes.add(plate_mesh(&bench.mesh))),
+        Mesh3d(meshes.add(plate_mesh(&bench.mesh, &pts, &colors))),
         MeshMaterial3d(materials.add(StandardMaterial {
-            base_color: Color::srgb(0.93, 0.62, 0.28),
-            perceptual_roughness: 0.8,
+            base_color: Color::WHITE,
+            perceptual_roughness: 0.85,
             ..default()
         })),
         PlateMesh,
     ));
     commands.spawn((
-        Mesh3d(meshes.add(edge_mesh(&bench.mesh))),
+        Mesh3d(meshes.add(edge_mesh(&bench.mesh, &pts))),
         MeshMaterial3d(materials.add(StandardMaterial {
-            base_color: Color::srgb(0.15, 0.1, 0.05),
+            base_color: Color::srgba(0.1, 0.07, 0.04, 0.6),
             unlit: true,
+            alpha_mode: AlphaMode::Blend,
             ..default()
         })),
         EdgeLines,
     ));
 }
 
-/// Rebuilds the geometry when the mesh changes and applies the edge toggle.
+/// Rebuilds the geometry when the mesh or the deformation changes; applies the edge toggle.
+#[allow(clippy::too_many_arguments)]
 fn sync_geometry(
     bench: Res<Workbench>,
-    mut last: Local<u64>,
+    mut last: Local<(u64, u64)>,
     mut meshes: ResMut<Assets<Mesh>>,
     plate: Query<&Mesh3d, With<PlateMesh>>,
     mut edges: Query<(&Mesh3d, &mut Visibility), With<EdgeLines>>,
     mut orbit: ResMut<OrbitCamera>,
+    mut legend: ResMut<Legend>,
 ) {
-    if bench.revision != *last {
-        *last = bench.revision;
+    let key = (bench.revision, bench.shape_revision);
+    if key != *last {
+        if key.0 != last.0 {
+            *orbit = OrbitCamera::framing(&bench.mesh);
+        }
+        *last = key;
+        let pts = drawn_points(&bench);
+        let (colors, range) = vertex_colors(&bench);
+        legend.0 = range;
         for h in &plate {
             if let Some(mut m) = meshes.get_mut(&h.0) {
-                *m = plate_mesh(&bench.mesh);
+                *m = plate_mesh(&bench.mesh, &pts, &colors);
             }
         }
         for (h, _) in &edges {
             if let Some(mut m) = meshes.get_mut(&h.0) {
-                *m = edge_mesh(&bench.mesh);
+                *m = edge_mesh(&bench.mesh, &pts);
             }
         }
-        *orbit = OrbitCamera::framing(&bench.mesh);
     }
     for (_, mut vis) in &mut edges {
-        *vis = if bench.show_edges {
+        *vis = if bench.scene.view.show_edges {
             Visibility::Visible
         } else {
             Visibility::Hidden
@@ -210,22 +282,201 @@ fn sync_geometry(
     }
 }
 
-/// Left-drag orbits, right-drag pans, the wheel zooms (unless the pointer is over the UI).
-fn orbit_input(
+const GREEN: Color = Color::srgb(0.15, 0.8, 0.3);
+const RED: Color = Color::srgb(0.95, 0.2, 0.15);
+const STILL: Color = Color::srgb(0.2, 0.45, 1.0);
+const MOVING: Color = Color::srgb(1.0, 0.55, 0.1);
+
+/// Fingers, contact segment, friction cones (green when they contain the segment, red when
+/// not), contact forces, the independent segments and the hovered map placement.
+fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
+    let size = size_of(&bench.mesh);
+    let z = (0.5 * PLATE_THICKNESS + 0.004) * size;
+    let pts = drawn_points(&bench);
+    let at = |p: Point2<f64>| Vec3::new(p.x as f32, p.y as f32, z);
+    // Independent segments.
+    if let (Some(map), Some(s)) = (&bench.map, &bench.segments) {
+        for (start, len, color) in [
+            (s.a.0, s.a_len, Color::srgb(0.1, 0.6, 0.25)),
+            (s.b.0, s.b_len, Color::srgb(0.85, 0.45, 0.0)),
+        ] {
+            for k in 0..len.saturating_sub(1) {
+                let (a, b) = (
+                    map.nodes[(start + k) % map.len()],
+                    map.nodes[(start + k + 1) % map.len()],
+                );
+                for dz in [0.0, 0.002 * size, 0.004 * size] {
+                    gizmos.line(at(pts[a]) + Vec3::Z * dz, at(pts[b]) + Vec3::Z * dz, color);
+                }
+            }
+        }
+    }
+    if let (Some(map), Some((i, j))) = (&bench.map, bench.hover) {
+        for (k, c) in [(i, STILL), (j, MOVING)] {
+            gizmos.circle(
+                Isometry3d::from_translation(at(pts[map.nodes[k]])),
+                0.02 * size,
+                c,
+            );
+        }
+        gizmos.line(
+            at(pts[map.nodes[i]]),
+            at(pts[map.nodes[j]]),
+            Color::srgb(0.6, 0.6, 0.6),
+        );
+    }
+    let Some(f) = bench.scene.fingers else {
+        return;
+    };
+    for (k, c) in [(f[0], STILL), (f[1], MOVING)] {
+        if k < pts.len() {
+            gizmos.circle(Isometry3d::from_translation(at(pts[k])), 0.015 * size, c);
+        }
+    }
+    let Some(test) = &bench.current else {
+        return;
+    };
+    let sq = &test.squeeze;
+    let (ps, pm) = (at(pts[sq.still]), at(pts[sq.moving]));
+    gizmos.line(ps, pm, Color::srgb(0.85, 0.85, 0.85));
+    // Cones: the axis is the inward normal of the drawn shape; drawn with the true-scale
+    // deformation the verdict is computed on.
+    let mesh = &bench.mesh;
+    let half = test.half_angle as f32;
+    let cone_len = 0.22 * size;
+    for (k, (contact, angle)) in [(sq.still, test.after[0]), (sq.moving, test.after[1])]
+        .into_iter()
+        .enumerate()
+    {
+        let pos = mesh
+            .boundary_position(contact)
+            .expect("fingers are on the boundary");
+        let (prev, next) = mesh.loops()[pos.loop_index].neighbours(pos.position);
+        let t = (pts[next] - pts[prev]).normalize();
+        let axis = Vec2::new(-t.y as f32, t.x as f32);
+        let color = if angle <= test.half_angle + 1e-12 {
+            GREEN
+        } else {
+            RED
+        };
+        let apex = if k == 0 { ps } else { pm };
+        for s in [-1.0f32, 1.0] {
+            let d = Vec2::from_angle(s * half).rotate(axis);
+            gizmos.line(apex, apex + Vec3::new(d.x, d.y, 0.0) * cone_len, color);
+        }
+        // Arc closing the cone.
+        let steps = 12;
+        for i in 0..steps {
+            let a0 = -half + 2.0 * half * i as f32 / steps as f32;
+            let a1 = -half + 2.0 * half * (i + 1) as f32 / steps as f32;
+            let (d0, d1) = (
+                Vec2::from_angle(a0).rotate(axis),
+                Vec2::from_angle(a1).rotate(axis),
+            );
+            gizmos.line(
+                apex + Vec3::new(d0.x, d0.y, 0.0) * cone_len,
+                apex + Vec3::new(d1.x, d1.y, 0.0) * cone_len,
+                color,
+            );
+        }
+    }
+    // Forces the fingers apply (direction; the magnitude is in the panel).
+    if sq.f.abs() > 0.0 {
+        let len = 0.15 * size;
+        for (apex, force) in [(ps, sq.force_still()), (pm, sq.force_moving())] {
+            let d = Vec3::new(force.x as f32, force.y as f32, 0.0).normalize_or_zero();
+            gizmos.arrow(apex - d * len, apex, Color::srgb(0.9, 0.9, 0.2));
+        }
+    }
+}
+
+/// Pointer state for clicks, drags and orbiting.
+#[derive(Resource, Default, Debug)]
+struct PointerState {
+    press: Option<Vec2>,
+    dragging: Option<usize>,
+    orbiting: bool,
+}
+
+fn plane_point(camera: &Camera, gt: &GlobalTransform, cursor: Vec2, z: f32) -> Option<Point2<f64>> {
+    let offset = camera.logical_viewport_rect().map_or(Vec2::ZERO, |r| r.min);
+    let ray = camera.viewport_to_world(gt, cursor - offset).ok()?;
+    let d = ray.intersect_plane(Vec3::new(0.0, 0.0, z), InfinitePlane3d::new(Vec3::Z))?;
+    let p = ray.get_point(d);
+    Some(Point2::new(p.x as f64, p.y as f64))
+}
+
+/// Left click on the boundary places a finger; left-drag on a finger moves it along the
+/// boundary; left-drag elsewhere orbits, right-drag pans, the wheel zooms.
+#[allow(clippy::too_many_arguments)]
+fn pointer_input(
     mut contexts: EguiContexts,
     buttons: Res<ButtonInput<MouseButton>>,
     motion: Res<AccumulatedMouseMotion>,
     scroll: Res<AccumulatedMouseScroll>,
+    window: Single<&Window, With<PrimaryWindow>>,
+    camera: Single<(&Camera, &GlobalTransform), With<Camera3d>>,
+    bench: Res<Workbench>,
     mut orbit: ResMut<OrbitCamera>,
+    mut state: Local<PointerState>,
+    mut out: MessageWriter<WorkbenchCommand>,
 ) -> Result {
-    if contexts.ctx_mut()?.egui_wants_pointer_input() {
+    let over_ui = contexts.ctx_mut()?.egui_wants_pointer_input();
+    let cursor = window.cursor_position();
+    let (cam, gt) = *camera;
+    let size = size_of(&bench.mesh) as f64;
+    let z = 0.5 * PLATE_THICKNESS * size as f32;
+    let world = cursor.and_then(|c| plane_point(cam, gt, c, z));
+    if buttons.just_pressed(MouseButton::Left) && !over_ui {
+        state.press = cursor;
+        state.orbiting = false;
+        state.dragging = None;
+        if let (Some(p), Some(f)) = (world, bench.scene.fingers) {
+            let pts = drawn_points(&bench);
+            for (which, &node) in f.iter().enumerate() {
+                if node < pts.len() && (pts[node] - p).norm() < 0.03 * size {
+                    state.dragging = Some(which);
+                }
+            }
+        }
+    }
+    if buttons.pressed(MouseButton::Left) && state.press.is_some() {
+        if let Some(which) = state.dragging {
+            if let Some((node, _)) = world.and_then(|p| bench.picker.nearest_node(p))
+                && bench.scene.fingers.is_some_and(|f| f[which] != node)
+            {
+                out.write(WorkbenchCommand::SetFinger { which, node });
+            }
+        } else {
+            let moved = match (state.press, cursor) {
+                (Some(a), Some(b)) => (a - b).length() > 4.0,
+                _ => false,
+            };
+            if moved {
+                state.orbiting = true;
+            }
+            if state.orbiting {
+                let d = motion.delta;
+                orbit.yaw -= 0.008 * d.x;
+                orbit.pitch = (orbit.pitch - 0.008 * d.y).clamp(0.0, 1.5);
+            }
+        }
+    }
+    if buttons.just_released(MouseButton::Left) {
+        if state.press.is_some()
+            && state.dragging.is_none()
+            && !state.orbiting
+            && let Some(p) = world
+            && bench.picker.nearest_node(p).is_some_and(|(_, d)| d < 0.05 * size)
+        {
+            out.write(WorkbenchCommand::PlaceAt(p));
+        }
+        *state = PointerState::default();
+    }
+    if over_ui {
         return Ok(());
     }
     let d = motion.delta;
-    if buttons.pressed(MouseButton::Left) {
-        orbit.yaw -= 0.008 * d.x;
-        orbit.pitch = (orbit.pitch - 0.008 * d.y).clamp(0.0, 1.5);
-    }
     if buttons.pressed(MouseButton::Right) || buttons.pressed(MouseButton::Middle) {
         let k = 0.0015 * orbit.distance;
         let (s, c) = orbit.yaw.sin_cos();
@@ -250,6 +501,10 @@ fn apply_orbit(orbit: Res<OrbitCamera>, mut cams: Query<&mut Transform, With<Cam
 /// The 3D view (needs the render plugins).
 pub fn plugin(app: &mut App) {
     app.insert_resource(ClearColor(Color::srgb(0.12, 0.13, 0.15)))
+        .init_resource::<Legend>()
         .add_systems(Startup, setup)
-        .add_systems(Update, (sync_geometry, orbit_input, apply_orbit).chain());
+        .add_systems(
+            Update,
+            (sync_geometry, pointer_input, apply_orbit, draw_overlays).chain(),
+        );
 }

@@ -73,6 +73,17 @@ impl Squeeze {
     pub fn force_still(&self) -> Vector2<f64> {
         self.f * self.r
     }
+
+    /// The same squeeze at `t` times the displacement: everything scales linearly (Cor. 1),
+    /// so animating the depth needs no new solve.
+    pub fn scaled(&self, t: f64) -> Squeeze {
+        Squeeze {
+            d: self.d * t,
+            f: self.f * t,
+            null: self.null.map(|y| y * t),
+            ..self.clone()
+        }
+    }
 }
 
 /// A general finger displacement reduced to its equivalent pure squeeze (Prop. 3).

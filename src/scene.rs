@@ -1,0 +1,267 @@
+//! A workbench scene as a versioned JSON file: the object, its material and friction, the
+//! finger placement, the squeeze depth and the view settings. Loading a saved scene gives the
+//! identical result (meshes are referenced by file or by a deterministic built-in name).
+
+use std::path::{Path, PathBuf};
+
+use crate::fem::Material;
+use crate::grasp::EngineKind;
+use crate::mesh::TriMesh2d;
+
+/// The scene format version written by this build.
+pub const SCENE_VERSION: u32 = 1;
+
+/// Where the object comes from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectSource {
+    /// A built-in reference object by name: `lobed` (the default), `square`, `ring`, `disk`.
+    Builtin(String),
+    /// A mesh or outline file (relative paths are relative to the scene file).
+    File(PathBuf),
+}
+
+/// How the object is coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ColorMode {
+    /// One colour.
+    #[default]
+    Plain,
+    /// Magnitude of the displacement |δ|.
+    Displacement,
+    /// Strain-energy density ½ εᵀDε.
+    StrainEnergy,
+}
+
+/// View settings saved with a scene.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct ViewSettings {
+    pub color: ColorMode,
+    /// Drawn deformation = scale × Δ (1 = true scale).
+    pub deformation_scale: f64,
+    pub show_edges: bool,
+    /// Show the graspable-region map panel (computed in the background).
+    pub show_map: bool,
+}
+
+impl Default for ViewSettings {
+    fn default() -> Self {
+        Self {
+            color: ColorMode::Displacement,
+            deformation_scale: 1.0,
+            show_edges: true,
+            show_map: false,
+        }
+    }
+}
+
+/// A scene.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Scene {
+    /// Format version ([`SCENE_VERSION`]).
+    pub version: u32,
+    pub object: ObjectSource,
+    pub material: Material,
+    /// Coefficient of friction μ.
+    pub mu: f64,
+    /// Relative squeeze depth ρ of the full squeeze.
+    pub rho: f64,
+    /// Boundary nodes of the still and the moving finger.
+    pub fingers: Option<[usize; 2]>,
+    /// Current depth as a fraction of ρ, in [0, 1].
+    pub depth: f64,
+    pub engine: EngineKind,
+    #[serde(default)]
+    pub view: ViewSettings,
+}
+
+/// Why a scene could not be read, written or resolved.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: not a softgrasp scene: {message}", path.display())]
+    Format { path: PathBuf, message: String },
+    #[error("{}: scene version {found} is not supported (this build reads version {SCENE_VERSION})", path.display())]
+    Version { path: PathBuf, found: u32 },
+    #[error("unknown built-in object {0:?} (lobed, square, ring, disk)")]
+    UnknownBuiltin(String),
+    #[error("finger node {node} is not a boundary node of the object")]
+    BadFinger { node: usize },
+    #[error("invalid scene value: {0}")]
+    Invalid(String),
+    #[error(transparent)]
+    Load(#[from] crate::io::IoError),
+}
+
+impl Default for Scene {
+    /// The built-in default scene: the lobed solid squeezed across its width, a placement
+    /// that grasps at μ = 0.5, ρ = 0.1.
+    fn default() -> Self {
+        Self {
+            version: SCENE_VERSION,
+            object: ObjectSource::Builtin("lobed".into()),
+            material: Material::foam(),
+            mu: 0.5,
+            rho: 0.1,
+            fingers: Some([0, 76]),
+            depth: 0.6,
+            engine: EngineKind::Compliance,
+            view: ViewSettings::default(),
+        }
+    }
+}
+
+/// A built-in reference object by name.
+pub fn builtin_object(name: &str) -> Result<TriMesh2d, SceneError> {
+    use crate::mesh::{MeshOptions, Shape};
+    let m = match name {
+        "lobed" => Ok(crate::mesh::reference::lobed_solid()),
+        "square" => Shape::Rectangle {
+            width: 0.1,
+            height: 0.1,
+        }
+        .mesh(&MeshOptions::with_size(0.005)),
+        "ring" => Shape::Ring {
+            a: 0.082,
+            b: 0.059,
+            wall: 0.002,
+        }
+        .mesh(&MeshOptions::with_size(0.0007)),
+        "disk" => Shape::Disk { radius: 0.05 }.mesh(&MeshOptions::with_size(0.004)),
+        other => return Err(SceneError::UnknownBuiltin(other.into())),
+    }
+    .map_err(|e| SceneError::Invalid(e.to_string()))?;
+    Ok(m)
+}
+
+impl Scene {
+    /// A default scene on another object (no fingers placed yet).
+    pub fn with_object(object: ObjectSource) -> Self {
+        Self {
+            object,
+            fingers: None,
+            ..Self::default()
+        }
+    }
+
+    /// Checks the values (material ranges, μ, ρ, depth).
+    pub fn validate(&self) -> Result<(), SceneError> {
+        self.material
+            .validate()
+            .map_err(|e| SceneError::Invalid(e.to_string()))?;
+        crate::grasp::check_mu(self.mu).map_err(|e| SceneError::Invalid(e.to_string()))?;
+        crate::grasp::check_rho(self.rho).map_err(|e| SceneError::Invalid(e.to_string()))?;
+        if !(0.0..=1.0).contains(&self.depth) {
+            return Err(SceneError::Invalid(format!(
+                "depth fraction {} must be in [0, 1]",
+                self.depth
+            )));
+        }
+        if !(self.view.deformation_scale.is_finite() && self.view.deformation_scale > 0.0) {
+            return Err(SceneError::Invalid(format!(
+                "deformation scale {} must be positive",
+                self.view.deformation_scale
+            )));
+        }
+        Ok(())
+    }
+
+    /// Reads and validates a scene file; relative object paths become relative to it.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let raw: serde_json::Value = serde_json::from_str(&text).map_err(|e| SceneError::Format {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        let found = raw.get("version").and_then(|v| v.as_u64()).unwrap_or(0) as u32;
+        if found != SCENE_VERSION {
+            return Err(SceneError::Version {
+                path: path.to_path_buf(),
+                found,
+            });
+        }
+        let mut scene: Scene = serde_json::from_value(raw).map_err(|e| SceneError::Format {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        if let ObjectSource::File(p) = &scene.object
+            && p.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            scene.object = ObjectSource::File(dir.join(p));
+        }
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Writes the scene as pretty JSON.
+    pub fn save(&self, path: &Path) -> Result<(), SceneError> {
+        let text = serde_json::to_string_pretty(self).expect("scenes serialise");
+        std::fs::write(path, text).map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Loads the object's mesh and checks the finger nodes against it.
+    pub fn resolve_mesh(&self) -> Result<TriMesh2d, SceneError> {
+        let mesh = match &self.object {
+            ObjectSource::Builtin(name) => builtin_object(name)?,
+            ObjectSource::File(p) => crate::io::load_mesh(p, None)?,
+        };
+        if let Some(f) = self.fingers {
+            for node in f {
+                if node >= mesh.num_vertices() || mesh.boundary_position(node).is_none() {
+                    return Err(SceneError::BadFinger { node });
+                }
+            }
+        }
+        Ok(mesh)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_version_check() {
+        let dir = std::env::temp_dir().join(format!("softgrasp-scene-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("s.json");
+        let s = Scene::default();
+        s.save(&p).unwrap();
+        assert_eq!(Scene::load(&p).unwrap(), s);
+        std::fs::write(
+            &p,
+            serde_json::to_string(&serde_json::json!({"version": 99})).unwrap(),
+        )
+        .unwrap();
+        assert!(matches!(
+            Scene::load(&p),
+            Err(SceneError::Version { found: 99, .. })
+        ));
+        std::fs::write(&p, "{").unwrap();
+        assert!(matches!(Scene::load(&p), Err(SceneError::Format { .. })));
+        std::fs::remove_dir_all(&dir).ok();
+        let bad = Scene {
+            mu: -1.0,
+            ..Scene::default()
+        };
+        assert!(bad.validate().is_err());
+        assert!(matches!(
+            builtin_object("teapot"),
+            Err(SceneError::UnknownBuiltin(_))
+        ));
+    }
+}
