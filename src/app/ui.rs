@@ -44,6 +44,106 @@ fn panels(
             .max_rect(ctx.viewport_rect()),
     );
     let scene = &bench.scene;
+    // The map panel first: panels shown later get only the space that is left.
+    let mut right_width = 0.0;
+    if scene.view.show_map {
+        right_width = egui::Panel::right("map")
+            .exact_size(440.0)
+            .show(&mut root, |ui| {
+                ui.heading("Graspable placements");
+                match &bench.map {
+                    None => {
+                        ui.label("computing…");
+                    }
+                    Some(map) => {
+                        ui.label(format!(
+                            "outer loop, μ = {:.2}, ρ = {:.3}: blue = ρ-squeeze grasp, red = rigid only",
+                            map.mu, map.rho
+                        ));
+                        let m = map.len();
+                        let key = (m, map.mu.to_bits(), map.rho.to_bits(), map.count());
+                        if tex.key != Some(key) {
+                            let mut px = vec![egui::Color32::WHITE; m * m];
+                            for i in 0..m {
+                                for j in 0..m {
+                                    // Row 0 at the bottom, like the plot axes.
+                                    let c = if map.graspable(i, j) {
+                                        egui::Color32::from_rgb(40, 90, 200)
+                                    } else if map.rigid_graspable(i, j) {
+                                        egui::Color32::from_rgb(215, 70, 60)
+                                    } else {
+                                        egui::Color32::WHITE
+                                    };
+                                    px[(m - 1 - j) * m + i] = c;
+                                }
+                            }
+                            let img = egui::ColorImage::new([m, m], px);
+                            tex.handle =
+                                Some(ctx.load_texture("grasp-map", img, egui::TextureOptions::NEAREST));
+                            tex.key = Some(key);
+                        }
+                        if let Some(h) = &tex.handle {
+                            let side = ui.available_width().min(400.0);
+                            let resp = ui.add(
+                                egui::Image::new((h.id(), egui::vec2(side, side)))
+                                    .sense(egui::Sense::click()),
+                            );
+                            let rect = resp.rect;
+                            // Independent segments as a rectangle on the map.
+                            if let Some(s) = &bench.segments {
+                                let cell = side / m as f32;
+                                let x0 = rect.left() + s.a.0 as f32 * cell;
+                                let y1 = rect.bottom() - s.b.0 as f32 * cell;
+                                let r = egui::Rect::from_min_max(
+                                    egui::pos2(x0, y1 - s.b_len as f32 * cell),
+                                    egui::pos2(x0 + s.a_len as f32 * cell, y1),
+                                );
+                                ui.painter().rect_stroke(
+                                    r,
+                                    0.0,
+                                    egui::Stroke::new(2.0, egui::Color32::BLACK),
+                                    egui::StrokeKind::Middle,
+                                );
+                            }
+                            let cell_at = |pos: egui::Pos2| {
+                                let i = (((pos.x - rect.left()) / side) * m as f32).floor() as isize;
+                                let j = (((rect.bottom() - pos.y) / side) * m as f32).floor() as isize;
+                                (i >= 0 && j >= 0 && (i as usize) < m && (j as usize) < m)
+                                    .then_some((i as usize, j as usize))
+                            };
+                            let hovered = resp.hover_pos().and_then(cell_at);
+                            if hovered != bench.hover {
+                                out.write(WorkbenchCommand::HoverCell(hovered));
+                            }
+                            if resp.clicked()
+                                && let Some((i, j)) = resp.interact_pointer_pos().and_then(cell_at)
+                            {
+                                out.write(WorkbenchCommand::PickCell(i, j));
+                            }
+                            if let Some((i, j)) = hovered {
+                                ui.label(format!(
+                                    "finger 1 at s = {:.4} m, finger 2 at s = {:.4} m: {}",
+                                    map.arc_length[i],
+                                    map.arc_length[j],
+                                    if map.graspable(i, j) { "grasp" } else { "no grasp" }
+                                ));
+                            }
+                        }
+                        if let Some(s) = &bench.segments {
+                            ui.label(format!(
+                                "independent segments: [{:.4}, {:.4}] m and [{:.4}, {:.4}] m",
+                                s.a_arc[0], s.a_arc[1], s.b_arc[0], s.b_arc[1]
+                            ));
+                        }
+                        ui.small("hover: show the placement · click: use it");
+                    }
+                }
+            })
+            .response
+            .rect
+            .width();
+    }
+
     let left = egui::Panel::left("controls").default_size(300.0).show(&mut root, |ui| {
         egui::ScrollArea::vertical().show(ui, |ui| {
             ui.heading("softgrasp");
@@ -201,8 +301,11 @@ fn panels(
                         color32(ramp(k as f64 / (steps - 1) as f64)),
                     );
                 }
-                let unit = if scene.view.color == ColorMode::StrainEnergy { "J/m³" } else { "m" };
-                ui.label(format!("{lo:.3e} … {hi:.3e} {unit}"));
+                if scene.view.color == ColorMode::StrainEnergy {
+                    ui.label(format!("{lo:.3e} … {hi:.3e} J/m³ (log scale)"));
+                } else {
+                    ui.label(format!("{lo:.3e} … {hi:.3e} m"));
+                }
             }
             let mut s = scene.view.deformation_scale;
             if ui.add(egui::Slider::new(&mut s, 1.0..=50.0).logarithmic(true).text("× deformation (drawn)")).changed() {
@@ -239,103 +342,6 @@ fn panels(
             }
         });
     });
-
-    let mut right_width = 0.0;
-    if scene.view.show_map {
-        let panel = egui::Panel::right("map")
-            .default_size(420.0)
-            .show(&mut root, |ui| {
-                ui.heading("Graspable placements");
-                match &bench.map {
-                    None => {
-                        ui.label("computing…");
-                    }
-                    Some(map) => {
-                        ui.label(format!(
-                            "outer loop, μ = {:.2}, ρ = {:.3}: blue = ρ-squeeze grasp, red = rigid only",
-                            map.mu, map.rho
-                        ));
-                        let m = map.len();
-                        let key = (m, map.mu.to_bits(), map.rho.to_bits(), map.count());
-                        if tex.key != Some(key) {
-                            let mut px = vec![egui::Color32::WHITE; m * m];
-                            for i in 0..m {
-                                for j in 0..m {
-                                    // Row 0 at the bottom, like the plot axes.
-                                    let c = if map.graspable(i, j) {
-                                        egui::Color32::from_rgb(40, 90, 200)
-                                    } else if map.rigid_graspable(i, j) {
-                                        egui::Color32::from_rgb(215, 70, 60)
-                                    } else {
-                                        egui::Color32::WHITE
-                                    };
-                                    px[(m - 1 - j) * m + i] = c;
-                                }
-                            }
-                            let img = egui::ColorImage::new([m, m], px);
-                            tex.handle =
-                                Some(ctx.load_texture("grasp-map", img, egui::TextureOptions::NEAREST));
-                            tex.key = Some(key);
-                        }
-                        if let Some(h) = &tex.handle {
-                            let side = ui.available_width().min(400.0);
-                            let resp = ui.add(
-                                egui::Image::new((h.id(), egui::vec2(side, side)))
-                                    .sense(egui::Sense::click()),
-                            );
-                            let rect = resp.rect;
-                            // Independent segments as a rectangle on the map.
-                            if let Some(s) = &bench.segments {
-                                let cell = side / m as f32;
-                                let x0 = rect.left() + s.a.0 as f32 * cell;
-                                let y1 = rect.bottom() - s.b.0 as f32 * cell;
-                                let r = egui::Rect::from_min_max(
-                                    egui::pos2(x0, y1 - s.b_len as f32 * cell),
-                                    egui::pos2(x0 + s.a_len as f32 * cell, y1),
-                                );
-                                ui.painter().rect_stroke(
-                                    r,
-                                    0.0,
-                                    egui::Stroke::new(2.0, egui::Color32::BLACK),
-                                    egui::StrokeKind::Middle,
-                                );
-                            }
-                            let cell_at = |pos: egui::Pos2| {
-                                let i = (((pos.x - rect.left()) / side) * m as f32).floor() as isize;
-                                let j = (((rect.bottom() - pos.y) / side) * m as f32).floor() as isize;
-                                (i >= 0 && j >= 0 && (i as usize) < m && (j as usize) < m)
-                                    .then_some((i as usize, j as usize))
-                            };
-                            let hovered = resp.hover_pos().and_then(cell_at);
-                            if hovered != bench.hover {
-                                out.write(WorkbenchCommand::HoverCell(hovered));
-                            }
-                            if resp.clicked()
-                                && let Some((i, j)) = resp.interact_pointer_pos().and_then(cell_at)
-                            {
-                                out.write(WorkbenchCommand::PickCell(i, j));
-                            }
-                            if let Some((i, j)) = hovered {
-                                ui.label(format!(
-                                    "finger 1 at s = {:.4} m, finger 2 at s = {:.4} m: {}",
-                                    map.arc_length[i],
-                                    map.arc_length[j],
-                                    if map.graspable(i, j) { "grasp" } else { "no grasp" }
-                                ));
-                            }
-                        }
-                        if let Some(s) = &bench.segments {
-                            ui.label(format!(
-                                "independent segments: [{:.4}, {:.4}] m and [{:.4}, {:.4}] m",
-                                s.a_arc[0], s.a_arc[1], s.b_arc[0], s.b_arc[1]
-                            ));
-                        }
-                        ui.small("hover: show the placement · click: use it");
-                    }
-                }
-            });
-        right_width = panel.response.rect.width();
-    }
 
     // The 3D view fills the window between the panels.
     let sf = window.scale_factor();

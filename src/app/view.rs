@@ -169,8 +169,24 @@ pub fn vertex_colors(bench: &Workbench) -> (Vec<[f32; 4]>, Option<(f64, f64)>) {
     match bench.vertex_field() {
         None => (vec![PLAIN; n], None),
         Some(f) => {
-            let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if bench.scene.view.color == crate::scene::ColorMode::StrainEnergy {
+                // Energy density spans decades near point contacts: colour by its logarithm
+                // over six decades below the maximum.
+                let lo = f
+                    .iter()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min)
+                    .max(hi * 1e-6)
+                    .max(f64::MIN_POSITIVE);
+                let (l0, l1) = (lo.ln(), hi.max(lo * (1.0 + 1e-12)).ln());
+                let colors = f
+                    .iter()
+                    .map(|x| ramp((x.max(lo).ln() - l0) / (l1 - l0)))
+                    .collect();
+                return (colors, Some((lo, hi)));
+            }
+            let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
             let span = (hi - lo).max(f64::MIN_POSITIVE);
             (f.iter().map(|x| ramp((x - lo) / span)).collect(), Some((lo, hi)))
         }

@@ -29,6 +29,13 @@ pub enum BenchKind {
         #[arg(long)]
         json: bool,
     },
+    /// Workbench update time when a finger moves on the ~3,100-vertex solid (CPU side of a frame).
+    #[cfg(feature = "gui")]
+    FingerMove {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Whole graspable map of one solid with both engines, and the compliance engine's growth.
     GraspMap {
         /// Mesh to map (default: the built-in ~3,100-vertex lobed solid, meshes/lobed_tri3_3111.msh).
@@ -144,6 +151,8 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        #[cfg(feature = "gui")]
+        BenchKind::FingerMove { json } => finger_move(*json),
         BenchKind::GraspMap {
             mesh,
             sizes,
@@ -216,4 +225,79 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+#[cfg(feature = "gui")]
+#[derive(Debug, Serialize)]
+struct FingerMoveReport {
+    nodes: usize,
+    /// Finger positions tried (every boundary node).
+    moves: usize,
+    /// Mean and worst time of the state update (squeeze solve, verdict, Δ) per move (µs).
+    solve_mean_us: f64,
+    solve_max_us: f64,
+    /// Mean and worst time of the whole CPU update incl. the deformed plate and edge meshes (µs).
+    frame_mean_us: f64,
+    frame_max_us: f64,
+    /// The frame budget at 60 Hz (µs).
+    budget_us: f64,
+}
+
+/// Moves the moving finger over every boundary node of the default scene and times what one
+/// frame does on the CPU: the state update and the rebuilt plate geometry (GPU upload excluded).
+#[cfg(feature = "gui")]
+fn finger_move(json: bool) -> anyhow::Result<()> {
+    use crate::app::state::WorkbenchCommand;
+    use crate::app::view;
+    use std::time::Instant;
+    let mut bench = crate::app::Workbench::default_scene();
+    let start = Instant::now();
+    while !bench.is_idle() {
+        bench.step();
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        anyhow::ensure!(start.elapsed().as_secs() < 120, "the engine did not finish");
+    }
+    let nodes = bench.mesh.loops()[0].nodes.clone();
+    let still = bench.placement().map(|p| p[0]).unwrap_or(nodes[0]);
+    let (mut solve, mut frame) = (Vec::new(), Vec::new());
+    for &node in nodes.iter().filter(|&&n| n != still) {
+        let t0 = Instant::now();
+        bench.apply(&WorkbenchCommand::SetFinger { which: 1, node });
+        bench.step();
+        let t1 = Instant::now();
+        let pts = view::drawn_points(&bench);
+        let (colors, _) = view::vertex_colors(&bench);
+        let plate = view::plate_mesh(&bench.mesh, &pts, &colors);
+        let edges = view::edge_mesh(&bench.mesh, &pts);
+        std::hint::black_box((plate, edges));
+        let t2 = Instant::now();
+        solve.push((t1 - t0).as_secs_f64() * 1e6);
+        frame.push((t2 - t0).as_secs_f64() * 1e6);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let r = FingerMoveReport {
+        nodes: bench.mesh.num_vertices(),
+        moves: solve.len(),
+        solve_mean_us: mean(&solve),
+        solve_max_us: max(&solve),
+        frame_mean_us: mean(&frame),
+        frame_max_us: max(&frame),
+        budget_us: 1e6 / 60.0,
+    };
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        outln!(
+            "{} vertices, {} finger moves: state update {:.0} µs mean / {:.0} µs worst; with the plate and edge meshes {:.0} µs mean / {:.0} µs worst (60 Hz frame: {:.0} µs)",
+            r.nodes,
+            r.moves,
+            r.solve_mean_us,
+            r.solve_max_us,
+            r.frame_mean_us,
+            r.frame_max_us,
+            r.budget_us
+        );
+    }
+    Ok(())
 }

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Regenerates the README's screenshots with `softgrasp screenshot` under Xvfb + Mesa lavapipe.
+# Usage: bash screenshots/make.sh [path/to/softgrasp]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+sg=${1:-softgrasp}
+shot() { WGPU_BACKEND=vulkan xvfb-run -a -s "-screen 0 1600x1000x24" "$sg" screenshot "$@" 2>/dev/null; }
+shot assets/scenes/default_mid_squeeze.json -o screenshots/workbench_default.png
+shot assets/scenes/failing_placement.json -o screenshots/workbench_failing.png
+shot assets/scenes/map_panel.json -o screenshots/workbench_map.png
