@@ -46,7 +46,7 @@ pub struct Cli {
 pub enum Command {
     /// Open the workbench (the default when no subcommand is given).
     Gui {
-        /// A mesh or outline file to open instead of the built-in default scene.
+        /// A scene (.json), mesh or outline file to open instead of the built-in default scene.
         mesh: Option<PathBuf>,
     },
     /// Generate a mesh from a shape or an outline file, or convert a mesh file; writes MSH or VTK.
@@ -62,7 +62,7 @@ pub enum Command {
     /// Render the workbench headless (e.g. under Xvfb) into a PNG; refuses blank images.
     #[cfg(feature = "gui")]
     Screenshot {
-        /// A mesh or outline file (default: the built-in scene).
+        /// A scene (.json), mesh or outline file (default: the built-in scene).
         mesh: Option<PathBuf>,
         /// Output PNG file.
         #[arg(short, long)]
