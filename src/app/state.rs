@@ -192,11 +192,16 @@ impl Workbench {
                 .map_err(|e| e.to_string())
         };
         match result {
-            Ok((scene, mesh)) => {
-                let source = path.display().to_string();
-                let keep_view = scene.view.clone();
-                self.set_mesh(scene, mesh, source);
-                self.scene.view = keep_view;
+            Ok((mut scene, mesh)) => {
+                if !is_scene {
+                    // A new object keeps the current material, friction and view.
+                    scene.material = self.scene.material;
+                    scene.mu = self.scene.mu;
+                    scene.rho = self.scene.rho;
+                    scene.engine = self.scene.engine;
+                    scene.view = self.scene.view.clone();
+                }
+                self.set_mesh(scene, mesh, path.display().to_string());
                 self.remember(path);
                 self.error = None;
             }
