@@ -47,9 +47,55 @@ fn base_app(path: Option<PathBuf>, title: &str) -> anyhow::Result<App> {
     Ok(app)
 }
 
+/// Where the recent-files list is kept between sessions.
+#[derive(Resource, Debug, Clone)]
+pub struct RecentStore(pub PathBuf);
+
+impl RecentStore {
+    /// `$XDG_CONFIG_HOME/softgrasp/recent.json` or `~/.config/softgrasp/recent.json`.
+    pub fn default_location() -> Option<Self> {
+        let base = std::env::var_os("XDG_CONFIG_HOME")
+            .map(PathBuf::from)
+            .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))?;
+        Some(Self(base.join("softgrasp").join("recent.json")))
+    }
+
+    /// The stored list (empty when missing or unreadable).
+    pub fn load(&self) -> Vec<PathBuf> {
+        std::fs::read_to_string(&self.0)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default()
+    }
+}
+
+/// Writes the recent-files list when it changes (best effort: a read-only home is not an error).
+fn save_recent(bench: Res<Workbench>, store: Res<RecentStore>, mut last: Local<Option<Vec<PathBuf>>>) {
+    if last.as_ref() != Some(&bench.recent) {
+        if last.is_some()
+            && let Some(dir) = store.0.parent()
+            && std::fs::create_dir_all(dir).is_ok()
+            && let Ok(text) = serde_json::to_string_pretty(&bench.recent)
+        {
+            let _ = std::fs::write(&store.0, text);
+        }
+        *last = Some(bench.recent.clone());
+    }
+}
+
 /// Opens the workbench window (on a scene or mesh file, or on the built-in default scene).
 pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
     let mut app = base_app(path, "softgrasp workbench")?;
+    if let Some(store) = RecentStore::default_location() {
+        let stored = store.load();
+        let mut bench = app.world_mut().resource_mut::<Workbench>();
+        for p in stored {
+            if !bench.recent.contains(&p) && bench.recent.len() < 8 {
+                bench.recent.push(p);
+            }
+        }
+        app.insert_resource(store).add_systems(Update, save_recent);
+    }
     match app.run() {
         AppExit::Success => Ok(()),
         AppExit::Error(code) => anyhow::bail!("the workbench exited with code {code}"),

@@ -60,6 +60,9 @@ pub struct Workbench {
     /// Bumped when the deformation or the verdict changes (the view updates positions).
     pub shape_revision: u64,
     solver_task: Option<BackgroundTask<Result<SqueezeSolver, String>>>,
+    /// The inputs changed while the engine was being prepared: prepare again when it finishes
+    /// (so dragging a material value runs at most one preprocessing at a time).
+    solver_restart: bool,
     map_task: Option<BackgroundTask<Result<GraspMap, String>>>,
     squeeze_dirty: bool,
     map_dirty: bool,
@@ -89,6 +92,7 @@ impl Workbench {
             revision: 0,
             shape_revision: 0,
             solver_task: None,
+            solver_restart: false,
             map_task: None,
             squeeze_dirty: true,
             map_dirty: true,
@@ -125,14 +129,16 @@ impl Workbench {
     }
 
     fn start_solver(&mut self) {
-        if let Some(t) = self.solver_task.take() {
-            t.cancel();
-        }
         self.solver = None;
         self.squeeze_dirty = true;
         self.map_dirty = true;
         self.map = None;
         self.segments = None;
+        if self.solver_task.is_some() {
+            self.solver_restart = true;
+            return;
+        }
+        self.solver_restart = false;
         let (mesh, material, kind) = (self.mesh.clone(), self.scene.material, self.scene.engine);
         let label = match kind {
             EngineKind::Compliance => "preparing the compliance engine",
@@ -344,12 +350,16 @@ impl Workbench {
             && let Some(r) = t.poll()
         {
             self.solver_task = None;
-            match r {
-                Ok(s) => {
-                    self.solver = Some(Arc::new(s));
-                    self.squeeze_dirty = true;
+            if self.solver_restart {
+                self.start_solver();
+            } else {
+                match r {
+                    Ok(s) => {
+                        self.solver = Some(Arc::new(s));
+                        self.squeeze_dirty = true;
+                    }
+                    Err(e) => self.error = Some(format!("engine preprocessing failed: {e}")),
                 }
-                Err(e) => self.error = Some(format!("engine preprocessing failed: {e}")),
             }
         }
         if let Some(t) = self.map_task.as_mut()
