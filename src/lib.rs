@@ -10,6 +10,7 @@
 //! - [`grasp`]: squeeze grasps with point contacts (Chapter 4): two engines, ρ-squeeze
 //!   test, grasp maps, independent segments;
 //! - [`task`]: progress and cancellation of long computations;
+//! - [`kinematics`]: Barrett-hand finger kinematics with mounted tips (Appendix C);
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
 //! - [`report`]: PNG plots (grasp maps);
 //! - [`scene`]: versioned workbench scenes (JSON);
@@ -22,6 +23,7 @@ pub mod bench;
 pub mod fem;
 pub mod grasp;
 pub mod io;
+pub mod kinematics;
 pub mod mesh;
 pub mod report;
 pub mod scene;
