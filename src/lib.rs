@@ -9,6 +9,7 @@
 //! - [`solve`]: rigid null space, sparse Cholesky solves, K⁺ and the spectral reference;
 //! - [`grasp`]: squeeze grasps with point contacts (Chapter 4): two engines, ρ-squeeze
 //!   test, grasp maps, independent segments;
+//! - [`contact`]: area contact with round fingertips, the event-driven squeeze (Chapter 5);
 //! - [`task`]: progress and cancellation of long computations;
 //! - [`kinematics`]: Barrett-hand finger kinematics with mounted tips (Appendix C);
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
@@ -20,6 +21,7 @@
 //! the core.
 
 pub mod bench;
+pub mod contact;
 pub mod fem;
 pub mod grasp;
 pub mod io;

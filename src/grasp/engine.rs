@@ -297,6 +297,34 @@ impl SqueezeSolver {
         }
     }
 
+    /// The entry of K⁺ between DOF `ca` of node `a` and DOF `cb` of node `b` (rigid part
+    /// removed): O(1) for boundary nodes with the compliance engine (or any node when full
+    /// columns are kept), O(n) with the spectral engine. `None` when not available.
+    pub fn compliance(&self, a: usize, ca: usize, b: usize, cb: usize) -> Option<f64> {
+        match &self.core {
+            Core::Compliance(cc) => {
+                let (ia, ib) = (*cc.bindex.get(a)?, *cc.bindex.get(b)?);
+                if ib == usize::MAX {
+                    return None;
+                }
+                if ia != usize::MAX {
+                    Some(cc.c[(2 * ia + ca, 2 * ib + cb)])
+                } else {
+                    cc.full.as_ref().map(|f| f[(2 * a + ca, 2 * ib + cb)])
+                }
+            }
+            Core::Spectral { ut, inv } => {
+                let (ua, ub) = (ut.col_as_slice(2 * a + ca), ut.col_as_slice(2 * b + cb));
+                Some(ua.iter().zip(ub).zip(inv).map(|((x, y), l)| x * y * l).sum())
+            }
+        }
+    }
+
+    /// Rows (x and y) of the engine's orthonormal rigid-motion basis at node k (2 × 3).
+    pub fn rigid_rows(&self, k: usize) -> [[f64; 3]; 2] {
+        self.null_rows(k)
+    }
+
     /// Rows of the null-space basis at node k (2 × 3).
     fn null_rows(&self, k: usize) -> [[f64; 3]; 2] {
         match &self.core {
