@@ -370,3 +370,76 @@ fn grasp_commands_refuse_bad_input() {
     assert_eq!(out.status.code(), Some(1));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn squeeze_area_json_has_the_documented_keys() {
+    let dir = std::env::temp_dir().join(format!("softgrasp-cli-area-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("profiles.png");
+    let out = softgrasp(&[
+        "squeeze-area",
+        &meshes("square_tri3_751.msh"),
+        "--at",
+        "0,-0.05",
+        "--at",
+        "0,0.05",
+        "--radius",
+        "0.02",
+        "--depth",
+        "0.01",
+        "--mu",
+        "0.3",
+        "--young",
+        "5e4",
+        "--poisson",
+        "0.3",
+        "--thickness",
+        "0.0254",
+        "--json",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["success"], true);
+    assert!(v["reason"].is_null());
+    let e = &v["events"][0];
+    for key in ["depth", "node", "finger", "kind"] {
+        assert!(e.get(key).is_some(), "events[].{key}");
+    }
+    assert_eq!(e["kind"], "new_contact");
+    let f = &v["final"];
+    for key in ["depth", "force_finger1", "force_finger2", "contacts"] {
+        assert!(f.get(key).is_some(), "final.{key}");
+    }
+    let c = &f["contacts"][0];
+    for key in ["node", "finger", "state", "position", "force"] {
+        assert!(c.get(key).is_some(), "final.contacts[].{key}");
+    }
+    let (f1, f2) = (
+        f["force_finger1"][1].as_f64().unwrap(),
+        f["force_finger2"][1].as_f64().unwrap(),
+    );
+    assert!(
+        f1 > 0.0 && (f1 + f2).abs() < 1e-9 * f1,
+        "the fingers press with balanced forces"
+    );
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    let bad = softgrasp(&[
+        "squeeze-area",
+        &meshes("square_tri3_751.msh"),
+        "--at",
+        "0,-0.05",
+        "--at",
+        "0,0.05",
+        "--radius",
+        "-1",
+        "--depth",
+        "0.01",
+        "--mu",
+        "0.3",
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("radius"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -34,7 +34,7 @@ impl MaterialArgs {
     }
 }
 
-fn parse_point(s: &str) -> Result<[f64; 2], String> {
+pub(crate) fn parse_point(s: &str) -> Result<[f64; 2], String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != 2 {
         return Err(format!("expected X,Y, got {s:?}"));
@@ -49,6 +49,7 @@ fn parse_point(s: &str) -> Result<[f64; 2], String> {
 }
 
 #[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
 pub struct SqueezeArgs {
     /// Mesh (or outline) file of the object.
     pub mesh: PathBuf,
@@ -168,6 +169,7 @@ pub fn squeeze(a: &SqueezeArgs) -> anyhow::Result<()> {
 }
 
 #[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
 pub struct GraspMapArgs {
     /// Mesh (or outline) file of the object.
     pub mesh: PathBuf,

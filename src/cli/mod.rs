@@ -22,6 +22,7 @@ pub(crate) fn emit(text: &str) {
     }
 }
 
+mod area_cmd;
 mod bench_cmd;
 mod grasp_cmd;
 mod info;
@@ -55,6 +56,8 @@ pub enum Command {
     Info(info::InfoArgs),
     /// Squeeze an object between two fingers and test the placement (ρ-squeeze grasp, Ch. 4).
     Squeeze(grasp_cmd::SqueezeArgs),
+    /// Squeeze with round fingertips and area contact, tracking contact events (Ch. 5).
+    SqueezeArea(area_cmd::AreaArgs),
     /// Map the graspable finger placements over one boundary loop (Figs. 4.8, 4.9).
     GraspMap(grasp_cmd::GraspMapArgs),
     /// Run a benchmark and print measured figures.
@@ -84,6 +87,7 @@ where
         Some(Command::Info(a)) => info::run(&a),
         Some(Command::Squeeze(a)) => grasp_cmd::squeeze(&a),
         Some(Command::GraspMap(a)) => grasp_cmd::grasp_map(&a),
+        Some(Command::SqueezeArea(a)) => area_cmd::run(&a),
         Some(Command::Bench(a)) => bench_cmd::run(&a),
         #[cfg(feature = "gui")]
         Some(Command::Screenshot { mesh, output }) => {

@@ -171,3 +171,81 @@ pub fn grasp_map_png(
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
+
+/// Force profiles of an area-contact squeeze (Fig. 5.3): per finger, the contact force
+/// magnitude per unit boundary length against the polar angle on the tip at the final depth,
+/// and the moving finger's force against the squeeze depth.
+pub fn area_profiles_png(r: &crate::contact::AreaSqueezeResult, path: &Path) -> Result<(), ReportError> {
+    ensure_font();
+    let err = |e: String| ReportError::Draw {
+        path: path.to_path_buf(),
+        message: e,
+    };
+    let root = BitMapBackend::new(path, (1500, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let panels = root.split_evenly((1, 3));
+    let s = &r.final_state;
+    for (k, f) in [1u8, 2].into_iter().enumerate() {
+        let mut pts: Vec<(f64, f64)> = s
+            .contacts
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.finger == f)
+            .map(|(i, _)| (s.angles[i].to_degrees(), s.forces[i].norm()))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+        let ymax = pts.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-12);
+        let (x0, x1) = if x1 > x0 {
+            (x0 - 1.0, x1 + 1.0)
+        } else {
+            (x0 - 5.0, x0 + 5.0)
+        };
+        let mut chart = ChartBuilder::on(&panels[k])
+            .caption(
+                format!("finger {f}: nodal contact forces at d = {:.3e} m", s.depth),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, 0.0..1.1 * ymax)
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("polar angle on the fingertip (°)")
+            .y_desc("|f| (N)")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .draw_series(LineSeries::new(pts.clone(), BLUE_C.stroke_width(2)))
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLUE_C.filled())))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    let dmax = r.history.last().map_or(1.0, |h| h.0).max(1e-12);
+    let fmax = r.history.iter().map(|h| h.1).fold(0.0, f64::max).max(1e-12);
+    let mut chart = ChartBuilder::on(&panels[2])
+        .caption("moving finger force along its motion", ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..dmax, 0.0..1.1 * fmax)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("squeeze depth (m)")
+        .y_desc("force (N)")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series(LineSeries::new(r.history.iter().copied(), RED_C.stroke_width(2)))
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
