@@ -189,3 +189,76 @@ fn event_depths_converge_as_the_step_is_refined() {
     );
     assert!(d2 < 1e-5, "events located to the tolerance: {d2}");
 }
+
+/// (a) A fingertip pressed lightly on a large plate: the contact half-width matches Hertz,
+/// a = sqrt(4 F' R / (π E*)) with F' the force per unit thickness and E* = E in plane stress.
+/// The FEM half-width comes from the second moment of the nodal contact forces (∫x²p / ∫p =
+/// a²/4 for the elliptic Hertz pressure), which does not depend on where the edge falls
+/// between two nodes.
+#[test]
+fn light_contact_half_width_matches_hertz() {
+    use softgrasp::mesh::Shape;
+    let (w, h, radius) = (0.2, 0.1, 0.05);
+    let mesh = Arc::new(
+        Shape::Rectangle { width: w, height: h }
+            .mesh(&MeshOptions::with_size(0.002))
+            .unwrap(),
+    );
+    let mat = Material::new(5.0e4, 0.3, 0.0254, 0.0).unwrap();
+    let solver = SqueezeSolver::new(mesh.clone(), &mat, EngineKind::Compliance).unwrap();
+    let top = solver.snap(Point2::new(0.0, h / 2.0)).unwrap();
+    let bottom = solver.snap(Point2::new(0.0, -h / 2.0)).unwrap();
+    let params = AreaSqueezeParams {
+        still: bottom,
+        moving: top,
+        radius,
+        mu: 10.0,
+        depth: 0.001,
+        step: None,
+        tolerance: None,
+    };
+    let r = AreaSqueeze::new(&solver, params).unwrap().run().unwrap();
+    let s = &r.final_state;
+    let (mut m0, mut m2, mut count) = (0.0, 0.0, 0);
+    for (i, c) in s.contacts.iter().enumerate().filter(|(_, c)| c.finger == 2) {
+        let x = mesh.vertices()[c.node].x;
+        m0 += s.forces[i].norm();
+        m2 += s.forces[i].norm() * x * x;
+        count += 1;
+    }
+    let a_fem = 2.0 * (m2 / m0).sqrt();
+    let fprime = s.finger_force(2).norm() / mat.thickness;
+    let a_hertz = (4.0 * fprime * radius / (std::f64::consts::PI * mat.young)).sqrt();
+    eprintln!(
+        "Hertz: {count} contact nodes, a_fem {a_fem:.4e} m, a_hertz {a_hertz:.4e} m, ratio {:.3}",
+        a_fem / a_hertz
+    );
+    assert!(count >= 5, "the contact spans several nodes");
+    assert!(a_hertz < 0.1 * radius, "a light contact");
+    assert!(
+        (a_fem / a_hertz - 1.0).abs() < 0.10,
+        "a_fem {a_fem}, a_hertz {a_hertz}"
+    );
+}
+
+/// (e) The final state agrees with a much finer incremental run (20× smaller steps and
+/// event tolerance).
+#[test]
+fn final_state_agrees_with_a_much_finer_run() {
+    let (mesh, _) = mirrored_square(0.05, 0.005);
+    let coarse = run(&mesh, 0.3, 0.008, Some(0.0002));
+    let fine = run(&mesh, 0.3, 0.008, Some(0.00001));
+    let (a, b) = (&coarse.final_state, &fine.final_state);
+    assert_eq!(a.contacts.len(), b.contacts.len());
+    let rel = (a.finger_force(2) - b.finger_force(2)).norm() / b.finger_force(2).norm();
+    eprintln!("final finger force, coarse vs 20x finer run: relative difference {rel:.2e}");
+    assert!(rel < 1e-4, "{rel}");
+    for (i, c) in a.contacts.iter().enumerate() {
+        let j = b
+            .contacts
+            .iter()
+            .position(|d| d.node == c.node)
+            .expect("same contact set");
+        assert!((a.forces[i] - b.forces[j]).norm() < 1e-3 * b.finger_force(2).norm());
+    }
+}
