@@ -262,3 +262,35 @@ fn final_state_agrees_with_a_much_finer_run() {
         assert!((a.forces[i] - b.forces[j]).norm() < 1e-3 * b.finger_force(2).norm());
     }
 }
+
+#[test]
+fn the_displacement_field_puts_contact_nodes_where_the_state_says() {
+    let (mesh, _) = mirrored_square(0.05, 0.005);
+    let solver =
+        SqueezeSolver::new(Arc::new(mesh.clone()), &Material::foam(), EngineKind::Compliance).unwrap();
+    let top = solver.snap(Point2::new(0.0, 0.05)).unwrap();
+    let bottom = solver.snap(Point2::new(0.0, -0.05)).unwrap();
+    let params = AreaSqueezeParams {
+        still: bottom,
+        moving: top,
+        radius: 0.02,
+        mu: 0.3,
+        depth: 0.008,
+        step: None,
+        tolerance: None,
+    };
+    let sq = AreaSqueeze::new(&solver, params).unwrap();
+    let r = sq.run().unwrap();
+    let mid = r.state_at(0.004);
+    assert!(mid.depth <= 0.004 && mid.depth > 0.0035);
+    for s in [mid, &r.final_state] {
+        let u = sq.field(s).unwrap();
+        for (i, c) in s.contacts.iter().enumerate() {
+            let p = mesh.vertices()[c.node] + nalgebra::Vector2::new(u[2 * c.node], u[2 * c.node + 1]);
+            assert!((p - s.positions[i]).norm() < 1e-9, "node {}", c.node);
+            // Every contact node lies on its fingertip.
+            let o = sq.centre(c.finger, s.depth);
+            assert!(((p - o).norm() - sq.radius()).abs() < 1e-9);
+        }
+    }
+}

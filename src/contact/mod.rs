@@ -113,6 +113,11 @@ pub struct ContactState {
 }
 
 impl ContactState {
+    /// Coefficients of the rigid motion in the engine's basis.
+    pub fn rigid(&self) -> [f64; 3] {
+        self.rigid
+    }
+
     /// Total force finger `f` applies to the object.
     pub fn finger_force(&self, f: Finger) -> Vector2<f64> {
         self.contacts
@@ -138,6 +143,16 @@ pub struct AreaSqueezeResult {
     pub work: f64,
     /// Accepted depths and the moving finger's force along its motion, for force profiles.
     pub history: Vec<(f64, f64)>,
+    /// The state at every accepted step and right after every event, by increasing depth.
+    pub states: Vec<ContactState>,
+}
+
+impl AreaSqueezeResult {
+    /// The last recorded state at or before `depth` (the first state for smaller depths).
+    pub fn state_at(&self, depth: f64) -> &ContactState {
+        let i = self.states.partition_point(|s| s.depth <= depth);
+        &self.states[i.saturating_sub(1)]
+    }
 }
 
 /// The area-contact squeeze solver on one mesh (uses the engine's boundary compliance).
@@ -491,6 +506,7 @@ impl<'a> AreaSqueeze<'a> {
         let mut at_events = Vec::new();
         let mut work = 0.0;
         let mut history = vec![(0.0, 0.0)];
+        let mut states = vec![state.clone()];
         let mut d = 0.0;
         let mut guard = 0usize;
         while d < self.p.depth - 1e-15 {
@@ -509,6 +525,7 @@ impl<'a> AreaSqueeze<'a> {
                     * (state.finger_force(2).dot(&self.dir) + s1.finger_force(2).dot(&self.dir))
                     * (d1 - d);
                 history.push((d1, s1.finger_force(2).dot(&self.dir)));
+                states.push(s1.clone());
                 d = d1;
                 x = x1;
                 state = s1;
@@ -586,6 +603,7 @@ impl<'a> AreaSqueeze<'a> {
             x = self.solve(&contacts, d, &DVector::from_vec(xs))?;
             state = self.state(&contacts, d, &x);
             history.push((d, state.finger_force(2).dot(&self.dir)));
+            states.push(state.clone());
             for _ in 0..found.len() {
                 at_events.push(state.clone());
             }
@@ -606,6 +624,7 @@ impl<'a> AreaSqueeze<'a> {
                         final_state: state,
                         work,
                         history,
+                        states,
                     });
                 }
             }
@@ -618,7 +637,31 @@ impl<'a> AreaSqueeze<'a> {
             final_state: state,
             work,
             history,
+            states,
         })
+    }
+
+    /// The displacement of every node (2n entries) in a state: δ = K⁺F + N y.
+    pub fn field(&self, state: &ContactState) -> Result<Vec<f64>, ContactError> {
+        let n = self.solver.mesh().num_vertices();
+        let mut load = vec![0.0; 2 * n];
+        for (ct, f) in state.contacts.iter().zip(&state.forces) {
+            load[2 * ct.node] += f.x;
+            load[2 * ct.node + 1] += f.y;
+        }
+        let mut u = self.solver.apply_pseudo_inverse(&load)?;
+        for k in 0..n {
+            let nr = self.solver.rigid_rows(k);
+            for row in 0..2 {
+                u[2 * k + row] += (0..3).map(|m| nr[row][m] * state.rigid[m]).sum::<f64>();
+            }
+        }
+        Ok(u)
+    }
+
+    /// The fingertip radius.
+    pub fn radius(&self) -> f64 {
+        self.p.radius
     }
 }
 

@@ -320,6 +320,26 @@ impl SqueezeSolver {
         }
     }
 
+    /// K⁺F for a self-equilibrated nodal load F (2n entries): one sparse solve with the
+    /// compliance engine, O(n²) with the spectral one.
+    pub fn apply_pseudo_inverse(&self, load: &[f64]) -> Result<Vec<f64>, GraspError> {
+        match &self.core {
+            Core::Compliance(cc) => Ok(cc.pinv.apply(load)?),
+            Core::Spectral { ut, inv } => {
+                let n = load.len();
+                let q: Vec<f64> = (0..n)
+                    .map(|k| {
+                        let row: f64 = (0..n).map(|dof| ut[(k, dof)] * load[dof]).sum();
+                        row * inv[k]
+                    })
+                    .collect();
+                Ok((0..n)
+                    .map(|dof| ut.col_as_slice(dof).iter().zip(&q).map(|(a, b)| a * b).sum())
+                    .collect())
+            }
+        }
+    }
+
     /// Rows (x and y) of the engine's orthonormal rigid-motion basis at node k (2 × 3).
     pub fn rigid_rows(&self, k: usize) -> [[f64; 3]; 2] {
         self.null_rows(k)
