@@ -8,3 +8,4 @@ shot() { WGPU_BACKEND=vulkan xvfb-run -a -s "-screen 0 1600x1000x24" "$sg" scree
 shot assets/scenes/default_mid_squeeze.json -o screenshots/workbench_default.png
 shot assets/scenes/failing_placement.json -o screenshots/workbench_failing.png
 shot assets/scenes/map_panel.json -o screenshots/workbench_map.png
+shot assets/scenes/area_contact.json -o screenshots/workbench_area.png

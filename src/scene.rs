@@ -34,6 +34,21 @@ pub enum ColorMode {
     StrainEnergy,
 }
 
+/// Contact model of the squeeze.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactModel {
+    /// Point contacts and the ρ-squeeze test (Chapter 4).
+    #[default]
+    Point,
+    /// Round fingertips with area contact and events (Chapter 5).
+    Area,
+}
+
+fn default_radius() -> f64 {
+    0.02
+}
+
 /// View settings saved with a scene.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
@@ -75,6 +90,12 @@ pub struct Scene {
     pub engine: EngineKind,
     #[serde(default)]
     pub view: ViewSettings,
+    /// Point or area contact (default point).
+    #[serde(default)]
+    pub contact: ContactModel,
+    /// Fingertip radius for area contact (m; default 0.02).
+    #[serde(default = "default_radius")]
+    pub radius: f64,
 }
 
 /// Why a scene could not be read, written or resolved.
@@ -114,6 +135,8 @@ impl Default for Scene {
             depth: 0.6,
             engine: EngineKind::Compliance,
             view: ViewSettings::default(),
+            contact: ContactModel::Point,
+            radius: default_radius(),
         }
     }
 }
@@ -162,6 +185,12 @@ impl Scene {
             return Err(SceneError::Invalid(format!(
                 "depth fraction {} must be in [0, 1]",
                 self.depth
+            )));
+        }
+        if !(self.radius.is_finite() && self.radius > 0.0) {
+            return Err(SceneError::Invalid(format!(
+                "fingertip radius {} must be positive",
+                self.radius
             )));
         }
         if !(self.view.deformation_scale.is_finite() && self.view.deformation_scale > 0.0) {

@@ -169,3 +169,30 @@ fn the_map_is_computed_in_the_background_and_cells_set_the_placement() {
     send(&mut app, WorkbenchCommand::SetMu(0.8));
     assert!((bench(&app).map.as_ref().unwrap().mu - 0.8).abs() < 1e-15);
 }
+
+#[test]
+fn area_contact_mode_runs_the_event_driven_squeeze_in_the_background() {
+    let mut app = app();
+    send(
+        &mut app,
+        WorkbenchCommand::SetContactModel(softgrasp::scene::ContactModel::Area),
+    );
+    let (events, target) = {
+        let run = bench(&app).area.as_ref().expect("the area squeeze ran");
+        assert!(run.result.success, "{:?}", run.result.reason);
+        assert_eq!(run.fields.len(), run.result.states.len());
+        (run.result.events.clone(), run.target)
+    };
+    assert!(!events.is_empty(), "contacts grow");
+    // Jumping to an event shows the state recorded there.
+    let e = events[0];
+    send(&mut app, WorkbenchCommand::SetDepth(e.depth / target));
+    let b = bench(&app);
+    let run = b.area.as_ref().unwrap();
+    let i = run.index_at(b.scene.depth * run.target);
+    assert!((run.result.states[i].depth - e.depth).abs() < 1e-12);
+    assert_eq!(b.displacement, run.fields[i]);
+    // A new radius re-runs it.
+    send(&mut app, WorkbenchCommand::SetRadius(0.01));
+    assert!((bench(&app).area.as_ref().unwrap().radius - 0.01).abs() < 1e-15);
+}

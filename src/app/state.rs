@@ -10,10 +10,11 @@ use nalgebra::Point2;
 
 use super::tasks::BackgroundTask;
 use crate::cli::MeshInfo;
+use crate::contact::{AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult};
 use crate::fem::Material;
 use crate::grasp::{EngineKind, GraspMap, GraspTest, IndependentSegments, SqueezeSolver};
 use crate::mesh::{BoundaryPicker, TriMesh2d};
-use crate::scene::{ColorMode, ObjectSource, Scene};
+use crate::scene::{ColorMode, ContactModel, ObjectSource, Scene};
 
 /// Seconds for a full squeeze (depth 0 → ρ) when playing.
 pub const PLAY_SECONDS: f64 = 2.5;
@@ -51,6 +52,8 @@ pub struct Workbench {
     pub playing: bool,
     /// Which finger a click on the boundary places next (0 = still, 1 = moving).
     pub next_finger: usize,
+    /// The area-contact squeeze (Chapter 5) when the scene uses round fingertips.
+    pub area: Option<AreaRun>,
     /// The last error, shown in the UI until dismissed.
     pub error: Option<String>,
     /// Recently opened files, newest first.
@@ -64,8 +67,43 @@ pub struct Workbench {
     /// (so dragging a material value runs at most one preprocessing at a time).
     solver_restart: bool,
     map_task: Option<BackgroundTask<Result<GraspMap, String>>>,
+    area_task: Option<BackgroundTask<Result<AreaRun, String>>>,
     squeeze_dirty: bool,
     map_dirty: bool,
+    area_dirty: bool,
+}
+
+/// A finished area-contact squeeze with the displacement field of every recorded state.
+#[derive(Debug, Clone)]
+pub struct AreaRun {
+    pub result: AreaSqueezeResult,
+    /// Δ of each recorded state (same order as `result.states`).
+    pub fields: Vec<Vec<f64>>,
+    /// Tip centres at depth 0 and the moving finger's unit direction.
+    pub centres: [Point2<f64>; 2],
+    pub dir: nalgebra::Vector2<f64>,
+    pub radius: f64,
+    /// The target depth (m): ρ times the finger distance.
+    pub target: f64,
+}
+
+impl AreaRun {
+    /// Index of the recorded state shown at depth `d`.
+    pub fn index_at(&self, d: f64) -> usize {
+        self.result
+            .states
+            .partition_point(|s| s.depth <= d)
+            .saturating_sub(1)
+    }
+
+    /// Tip centre of finger 1 or 2 at depth d.
+    pub fn centre(&self, finger: u8, d: f64) -> Point2<f64> {
+        if finger == 1 {
+            self.centres[0]
+        } else {
+            self.centres[1] + self.dir * d
+        }
+    }
 }
 
 impl Workbench {
@@ -94,8 +132,11 @@ impl Workbench {
             solver_task: None,
             solver_restart: false,
             map_task: None,
+            area: None,
+            area_task: None,
             squeeze_dirty: true,
             map_dirty: true,
+            area_dirty: true,
         };
         b.start_solver();
         b
@@ -117,6 +158,9 @@ impl Workbench {
         if let Some(m) = &self.map_task {
             t.push((m.label.clone(), m.progress.fraction()));
         }
+        if let Some(a) = &self.area_task {
+            t.push((a.label.clone(), a.progress.fraction()));
+        }
         t
     }
 
@@ -124,6 +168,8 @@ impl Workbench {
     pub fn is_idle(&self) -> bool {
         self.solver_task.is_none()
             && self.map_task.is_none()
+            && self.area_task.is_none()
+            && !(self.scene.contact == ContactModel::Area && self.area_dirty)
             && !self.squeeze_dirty
             && !(self.scene.view.show_map && self.map_dirty)
     }
@@ -309,6 +355,22 @@ impl Workbench {
                 })
             }
             WorkbenchCommand::SetPlaying(p) => self.playing = *p,
+            WorkbenchCommand::SetContactModel(c) => {
+                if self.scene.contact != *c {
+                    self.scene.contact = *c;
+                    self.area = None;
+                    self.area_dirty = true;
+                    self.squeeze_dirty = true;
+                }
+            }
+            WorkbenchCommand::SetRadius(r) => {
+                let ok = r.is_finite() && *r > 0.0;
+                self.set_checked(&format!("fingertip radius {r}"), ok, |b| {
+                    b.scene.radius = *r;
+                    b.area = None;
+                    b.area_dirty = true;
+                })
+            }
             WorkbenchCommand::SetColor(c) => {
                 self.scene.view.color = *c;
                 self.shape_revision += 1;
@@ -376,8 +438,23 @@ impl Workbench {
                 Err(e) => self.error = Some(format!("grasp map failed: {e}")),
             }
         }
+        if let Some(t) = self.area_task.as_mut()
+            && let Some(r) = t.poll()
+        {
+            self.area_task = None;
+            match r {
+                Ok(run) => {
+                    self.area = Some(run);
+                    self.update_current();
+                }
+                Err(e) => self.error = Some(format!("area-contact squeeze failed: {e}")),
+            }
+        }
         if self.squeeze_dirty && self.solver.is_some() {
             self.recompute_squeeze();
+        }
+        if self.scene.contact == ContactModel::Area && self.area_dirty && self.area_task.is_none() {
+            self.start_area();
         }
         if self.scene.view.show_map
             && self.map_dirty
@@ -395,6 +472,8 @@ impl Workbench {
     /// engine) and the state at the current depth.
     pub fn recompute_squeeze(&mut self) {
         self.squeeze_dirty = false;
+        self.area_dirty = true;
+        self.area = None;
         let (Some(solver), Some([s, m])) = (self.solver.clone(), self.placement()) else {
             self.full = None;
             self.current = None;
@@ -416,8 +495,55 @@ impl Workbench {
         }
     }
 
+    fn start_area(&mut self) {
+        let (Some(solver), Some([s, m])) = (self.solver.clone(), self.placement()) else {
+            return;
+        };
+        self.area_dirty = false;
+        let v = self.mesh.vertices();
+        let target = self.scene.rho * (v[s] - v[m]).norm();
+        let params = AreaSqueezeParams {
+            still: s,
+            moving: m,
+            radius: self.scene.radius,
+            mu: self.scene.mu,
+            depth: target,
+            step: None,
+            tolerance: None,
+        };
+        self.area_task = Some(BackgroundTask::spawn(
+            "area-contact squeeze (events)",
+            move |_p| {
+                let sq = AreaSqueeze::new(&solver, params).map_err(|e| e.to_string())?;
+                let result = sq.run().map_err(|e| e.to_string())?;
+                let fields = result
+                    .states
+                    .iter()
+                    .map(|st| sq.field(st))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|e| e.to_string())?;
+                Ok(AreaRun {
+                    centres: [sq.centre(1, 0.0), sq.centre(2, 0.0)],
+                    dir: (sq.centre(2, 1.0) - sq.centre(2, 0.0)),
+                    radius: sq.radius(),
+                    target,
+                    result,
+                    fields,
+                })
+            },
+        ));
+    }
+
     /// The state at the current depth: everything scales with the depth (Cor. 1).
     fn update_current(&mut self) {
+        if self.scene.contact == ContactModel::Area {
+            if let Some(run) = &self.area {
+                let i = run.index_at(self.scene.depth * run.target);
+                self.displacement.clone_from(&run.fields[i]);
+            }
+            self.shape_revision += 1;
+            return;
+        }
         if let (Some(solver), Some(full)) = (&self.solver, &self.full) {
             let t = self.scene.depth;
             self.current = Some(solver.test_squeeze(full.squeeze.scaled(t), full.half_angle));
@@ -496,6 +622,10 @@ pub enum WorkbenchCommand {
     /// Current depth as a fraction of ρ.
     SetDepth(f64),
     SetPlaying(bool),
+    /// Point contacts (Chapter 4) or round fingertips with area contact (Chapter 5).
+    SetContactModel(ContactModel),
+    /// Fingertip radius (m) for area contact.
+    SetRadius(f64),
     SetColor(ColorMode),
     SetScale(f64),
     SetShowEdges(bool),

@@ -9,7 +9,7 @@ use bevy_egui::{EguiContexts, egui};
 use super::state::{Workbench, WorkbenchCommand};
 use super::view::{Legend, OrbitCamera, ramp};
 use crate::grasp::EngineKind;
-use crate::scene::ColorMode;
+use crate::scene::{ColorMode, ContactModel};
 
 const FILE_TYPES: [&str; 8] = ["json", "msh", "obj", "svg", "xy", "txt", "outline", "csv"];
 
@@ -253,27 +253,43 @@ fn panels(
                     out.write(WorkbenchCommand::SetDepth(t));
                 }
             });
-            if let Some(t) = &bench.current {
-                let sq = &t.squeeze;
-                ui.label(format!("depth {:.3e} m, force {:.3e} N", sq.d.norm(), sq.f));
-                ui.label(format!(
-                    "cone half-angle {:.1}°; segment to axis: still {:.1}°  ->  {:.1}°, moving {:.1}°  ->  {:.1}°",
-                    t.half_angle.to_degrees(),
-                    t.before[0].to_degrees(),
-                    t.after[0].to_degrees(),
-                    t.before[1].to_degrees(),
-                    t.after[1].to_degrees()
-                ));
-                match t.reason() {
-                    None => {
-                        ui.colored_label(egui::Color32::from_rgb(60, 200, 90), "GRASP — both cones contain the contact segment");
-                    }
-                    Some(r) => {
-                        ui.colored_label(egui::Color32::from_rgb(235, 80, 60), format!("NO GRASP — {r}"));
+            ui.horizontal(|ui| {
+                ui.label("contact");
+                for (c, name) in [(ContactModel::Point, "point"), (ContactModel::Area, "round tips (area)")] {
+                    if ui.selectable_label(scene.contact == c, name).clicked() {
+                        out.write(WorkbenchCommand::SetContactModel(c));
                     }
                 }
-            } else if bench.solver.is_none() {
-                ui.label("waiting for the engine…");
+            });
+            if scene.contact == ContactModel::Area {
+                let mut r = scene.radius;
+                if ui.add(egui::Slider::new(&mut r, 0.002..=0.05).logarithmic(true).text("tip radius (m)")).changed() {
+                    out.write(WorkbenchCommand::SetRadius(r));
+                }
+                area_panel(ui, &bench, &mut out);
+            } else {
+                if let Some(t) = &bench.current {
+                    let sq = &t.squeeze;
+                    ui.label(format!("depth {:.3e} m, force {:.3e} N", sq.d.norm(), sq.f));
+                    ui.label(format!(
+                        "cone half-angle {:.1}°; segment to axis: still {:.1}°  ->  {:.1}°, moving {:.1}°  ->  {:.1}°",
+                        t.half_angle.to_degrees(),
+                        t.before[0].to_degrees(),
+                        t.after[0].to_degrees(),
+                        t.before[1].to_degrees(),
+                        t.after[1].to_degrees()
+                    ));
+                    match t.reason() {
+                        None => {
+                            ui.colored_label(egui::Color32::from_rgb(60, 200, 90), "GRASP — both cones contain the contact segment");
+                        }
+                        Some(r) => {
+                            ui.colored_label(egui::Color32::from_rgb(235, 80, 60), format!("NO GRASP — {r}"));
+                        }
+                    }
+                } else if bench.solver.is_none() {
+                    ui.label("waiting for the engine…");
+                }
             }
 
             ui.separator();
@@ -356,6 +372,88 @@ fn panels(
         });
     }
     Ok(())
+}
+
+/// The area-contact squeeze: outcome, event timeline (click to jump) and the force profile
+/// along each fingertip at the current depth.
+fn area_panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<WorkbenchCommand>) {
+    let Some(run) = &bench.area else {
+        ui.label("solving the area-contact squeeze…");
+        return;
+    };
+    let r = &run.result;
+    let d = bench.scene.depth * run.target;
+    let state = &r.states[run.index_at(d)];
+    match &r.reason {
+        None => {
+            ui.colored_label(
+                egui::Color32::from_rgb(60, 200, 90),
+                format!("GRASP held to {:.3e} m", run.target),
+            );
+        }
+        Some(reason) => {
+            ui.colored_label(egui::Color32::from_rgb(235, 80, 60), format!("FAILED — {reason}"));
+        }
+    }
+    let (f1, f2) = (state.finger_force(1), state.finger_force(2));
+    ui.label(format!(
+        "depth {:.3e} m: {} contacts, |F1| = {:.3e} N, |F2| = {:.3e} N",
+        state.depth,
+        state.contacts.len(),
+        f1.norm(),
+        f2.norm()
+    ));
+    ui.label(format!("{} events (click one to jump there):", r.events.len()));
+    egui::ScrollArea::vertical()
+        .id_salt("events")
+        .max_height(120.0)
+        .show(ui, |ui| {
+            for e in &r.events {
+                let text = format!(
+                    "{:.4e} m  node {}  finger {}  {:?}",
+                    e.depth, e.node, e.finger, e.kind
+                );
+                if ui
+                    .selectable_label((e.depth - state.depth).abs() < 1e-12, text)
+                    .clicked()
+                {
+                    out.write(WorkbenchCommand::SetPlaying(false));
+                    out.write(WorkbenchCommand::SetDepth((e.depth / run.target).clamp(0.0, 1.0)));
+                }
+            }
+        });
+    let series = |f: u8| -> Vec<[f64; 2]> {
+        let mut p: Vec<[f64; 2]> = state
+            .contacts
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.finger == f)
+            .map(|(i, _)| [state.angles[i].to_degrees(), state.forces[i].norm()])
+            .collect();
+        p.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        p
+    };
+    ui.label("nodal contact force |f| (N) against the polar angle on the tip (°)");
+    for f in [1u8, 2] {
+        egui_plot::Plot::new(format!("profile{f}"))
+            .height(90.0)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .show(ui, |p| {
+                p.line(egui_plot::Line::new(
+                    format!("finger {f}"),
+                    egui_plot::PlotPoints::from(series(f)),
+                ));
+                p.points(
+                    egui_plot::Points::new(
+                        format!("finger {f} nodes"),
+                        egui_plot::PlotPoints::from(series(f)),
+                    )
+                    .radius(3.0),
+                );
+            });
+    }
 }
 
 fn drop_files(mut drops: MessageReader<FileDragAndDrop>, mut out: MessageWriter<WorkbenchCommand>) {

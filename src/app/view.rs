@@ -341,6 +341,10 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
             Color::srgb(0.6, 0.6, 0.6),
         );
     }
+    if bench.scene.contact == crate::scene::ContactModel::Area {
+        draw_area(&bench, &mut gizmos, &at, size);
+        return;
+    }
     let Some(f) = bench.scene.fingers else {
         return;
     };
@@ -403,6 +407,46 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
             let d = Vec3::new(force.x as f32, force.y as f32, 0.0).normalize_or_zero();
             gizmos.arrow(apex - d * len, apex, Color::srgb(0.9, 0.9, 0.2));
         }
+    }
+}
+
+/// Area contact: fingertip discs, contact nodes by state (stick green, slip orange) and the
+/// nodal forces.
+fn draw_area(bench: &Workbench, gizmos: &mut Gizmos, at: &dyn Fn(Point2<f64>) -> Vec3, size: f32) {
+    let Some(run) = &bench.area else {
+        if let Some(f) = bench.scene.fingers {
+            let pts = drawn_points(bench);
+            for (k, c) in [(f[0], STILL), (f[1], MOVING)] {
+                if k < pts.len() {
+                    gizmos.circle(Isometry3d::from_translation(at(pts[k])), 0.015 * size, c);
+                }
+            }
+        }
+        return;
+    };
+    let d = bench.scene.depth * run.target;
+    let state = &run.result.states[run.index_at(d)];
+    for (f, c) in [(1u8, STILL), (2u8, MOVING)] {
+        let o = run.centre(f, state.depth);
+        gizmos.circle(Isometry3d::from_translation(at(o)), run.radius as f32, c);
+    }
+    let fmax = state
+        .forces
+        .iter()
+        .map(|f| f.norm())
+        .fold(0.0, f64::max)
+        .max(1e-300);
+    let pts = drawn_points(bench);
+    for (i, c) in state.contacts.iter().enumerate() {
+        let color = match c.mode {
+            crate::contact::Mode::Stick { .. } => GREEN,
+            crate::contact::Mode::Slip { .. } => Color::srgb(1.0, 0.6, 0.1),
+        };
+        let p = at(pts[c.node]);
+        gizmos.circle(Isometry3d::from_translation(p), 0.006 * size, color);
+        let f = state.forces[i] / fmax;
+        let tail = p - Vec3::new(f.x as f32, f.y as f32, 0.0) * 0.12 * size;
+        gizmos.arrow(tail, p, Color::srgb(0.9, 0.9, 0.2));
     }
 }
 
