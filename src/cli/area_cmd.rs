@@ -119,7 +119,7 @@ pub fn run(a: &AreaArgs) -> anyhow::Result<()> {
     }
     let r = squeeze.run()?;
     if let Some(out) = &a.output {
-        crate::report::area_profiles_png(&r, out)?;
+        crate::report::area_profiles_png(&mesh, a.radius, &r, out)?;
     }
     let s = &r.final_state;
     let report = AreaReport {

@@ -108,6 +108,8 @@ pub struct ContactState {
     pub positions: Vec<Point2<f64>>,
     /// Polar angles of the contact nodes on their tips (world frame).
     pub angles: Vec<f64>,
+    /// Finger rotations α₁, α₂ at this depth (local angle = world angle − α).
+    pub alpha: [f64; 2],
     /// Rigid-motion coefficients.
     rigid: [f64; 3],
 }
@@ -398,6 +400,7 @@ impl<'a> AreaSqueeze<'a> {
             forces: (0..c).map(|l| Vector2::new(x[2 * l], x[2 * l + 1])).collect(),
             positions,
             angles,
+            alpha: (self.rotation)(d),
             rigid: [x[2 * c], x[2 * c + 1], x[2 * c + 2]],
         }
     }

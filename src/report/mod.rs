@@ -172,68 +172,172 @@ pub fn grasp_map_png(
     Ok(())
 }
 
-/// Force profiles of an area-contact squeeze (Fig. 5.3): per finger, the contact force
-/// magnitude per unit boundary length against the polar angle on the tip at the final depth,
-/// and the moving finger's force against the squeeze depth.
-pub fn area_profiles_png(r: &crate::contact::AreaSqueezeResult, path: &Path) -> Result<(), ReportError> {
+/// Force and sliding profiles of an area-contact squeeze as one PNG: for each finger the
+/// force density over arc length along the contact and the force direction (Fig. 5.3) at the
+/// event depths and the final depth, then the sliding distance of every node that slid against
+/// the squeeze depth (Fig. 5.5), and the moving finger's force against depth.
+pub fn area_profiles_png(
+    mesh: &TriMesh2d,
+    radius: f64,
+    r: &crate::contact::AreaSqueezeResult,
+    path: &Path,
+) -> Result<(), ReportError> {
+    use std::collections::BTreeMap;
     ensure_font();
     let err = |e: String| ReportError::Draw {
         path: path.to_path_buf(),
         message: e,
     };
-    let root = BitMapBackend::new(path, (1500, 500)).into_drawing_area();
+    // Boundary length attributed to each boundary node (half of each adjacent edge) and arc length.
+    let v = mesh.vertices();
+    let mut share = vec![0.0; mesh.num_vertices()];
+    let mut arc = vec![0.0; mesh.num_vertices()];
+    for l in mesh.loops() {
+        for (i, &k) in l.nodes.iter().enumerate() {
+            let (a, b) = l.neighbours(i);
+            share[k] = 0.5 * ((v[k] - v[a]).norm() + (v[b] - v[k]).norm());
+            arc[k] = l.arc_length[i];
+        }
+    }
+    // Snapshots: every tenth of the final depth (the last recorded state at or below it).
+    let dmax = r.final_state.depth.max(1e-300);
+    let snaps: Vec<&crate::contact::ContactState> =
+        (1..=5).map(|k| r.state_at(dmax * k as f64 / 5.0)).collect();
+    let colors = [
+        RGBColor(200, 200, 240),
+        RGBColor(150, 160, 230),
+        RGBColor(100, 120, 220),
+        RGBColor(60, 80, 200),
+        RGBColor(20, 30, 150),
+    ];
+    let root = BitMapBackend::new(path, (1600, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let panels = root.split_evenly((1, 3));
-    let s = &r.final_state;
-    for (k, f) in [1u8, 2].into_iter().enumerate() {
-        let mut pts: Vec<(f64, f64)> = s
-            .contacts
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| c.finger == f)
-            .map(|(i, _)| (s.angles[i].to_degrees(), s.forces[i].norm()))
-            .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.0), b.max(p.0))
-        });
-        let ymax = pts.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-12);
-        let (x0, x1) = if x1 > x0 {
-            (x0 - 1.0, x1 + 1.0)
-        } else {
-            (x0 - 5.0, x0 + 5.0)
+    let cells = root.split_evenly((2, 3));
+    for (col, f) in [1u8, 2].into_iter().enumerate() {
+        let profile = |s: &crate::contact::ContactState, what: usize| -> Vec<(f64, f64)> {
+            let mut p: Vec<(f64, f64)> = s
+                .contacts
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.finger == f)
+                .map(|(i, c)| {
+                    let y = if what == 0 {
+                        s.forces[i].norm() / share[c.node].max(1e-300)
+                    } else {
+                        s.forces[i].y.atan2(s.forces[i].x).to_degrees()
+                    };
+                    (arc[c.node], y)
+                })
+                .collect();
+            p.sort_by(|a, b| a.0.total_cmp(&b.0));
+            p
         };
-        let mut chart = ChartBuilder::on(&panels[k])
-            .caption(
-                format!("finger {f}: nodal contact forces at d = {:.3e} m", s.depth),
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, 0.0..1.1 * ymax)
-            .map_err(|e| err(e.to_string()))?;
+        for (row, (what, ylabel)) in [(0usize, "force density (N/m)"), (1, "force direction (°)")]
+            .into_iter()
+            .enumerate()
+        {
+            let all: Vec<(f64, f64)> = snaps.iter().flat_map(|s| profile(s, what)).collect();
+            if all.is_empty() {
+                continue;
+            }
+            let (x0, x1) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.0), b.max(p.0))
+            });
+            let (y0, y1) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1), b.max(p.1))
+            });
+            let pad = |a: f64, b: f64| {
+                if b > a {
+                    (a - 0.05 * (b - a), b + 0.05 * (b - a))
+                } else {
+                    (a - 1.0, b + 1.0)
+                }
+            };
+            let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(if what == 0 { 0.0 } else { y0 }, y1));
+            let mut chart = ChartBuilder::on(&cells[row * 3 + col])
+                .caption(format!("finger {f}: {ylabel}"), ("sans-serif", 18))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(65)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .configure_mesh()
+                .x_desc("arc length along the boundary (m)")
+                .y_desc(ylabel)
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|e| err(e.to_string()))?;
+            for (s, c) in snaps.iter().zip(colors) {
+                let p = profile(s, what);
+                chart
+                    .draw_series(LineSeries::new(p.clone(), c.stroke_width(2)))
+                    .map_err(|e| err(e.to_string()))?
+                    .label(format!("d = {:.2e} m", s.depth))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
+                chart
+                    .draw_series(p.iter().map(|&q| Circle::new(q, 3, c.filled())))
+                    .map_err(|e| err(e.to_string()))?;
+            }
+            if row == 0 {
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 12))
+                    .draw()
+                    .map_err(|e| err(e.to_string()))?;
+            }
+        }
+    }
+    // Sliding distance r·|θ_local − θ_local at first contact| of every node that ever slid.
+    let mut first: BTreeMap<usize, f64> = BTreeMap::new();
+    let mut slid: BTreeMap<usize, Vec<(f64, f64)>> = BTreeMap::new();
+    for s in &r.states {
+        for (i, c) in s.contacts.iter().enumerate() {
+            let local = s.angles[i] - s.alpha[(c.finger - 1) as usize];
+            let f0 = *first.entry(c.node).or_insert(local);
+            if matches!(c.mode, crate::contact::Mode::Slip { .. }) || slid.contains_key(&c.node) {
+                slid.entry(c.node)
+                    .or_default()
+                    .push((s.depth, radius * (local - f0).abs()));
+            }
+        }
+    }
+    let smax = slid
+        .values()
+        .flatten()
+        .map(|p| p.1)
+        .fold(0.0, f64::max)
+        .max(1e-12);
+    let mut chart = ChartBuilder::on(&cells[2])
+        .caption(
+            format!("sliding distance ({} nodes slid)", slid.len()),
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(65)
+        .build_cartesian_2d(0.0..dmax, 0.0..1.1 * smax)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("squeeze depth (m)")
+        .y_desc("distance slid on the tip (m)")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    for pts in slid.values() {
         chart
-            .configure_mesh()
-            .x_desc("polar angle on the fingertip (°)")
-            .y_desc("|f| (N)")
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-        chart
-            .draw_series(LineSeries::new(pts.clone(), BLUE_C.stroke_width(2)))
-            .map_err(|e| err(e.to_string()))?;
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLUE_C.filled())))
+            .draw_series(LineSeries::new(pts.clone(), SEG_B.stroke_width(2)))
             .map_err(|e| err(e.to_string()))?;
     }
-    let dmax = r.history.last().map_or(1.0, |h| h.0).max(1e-12);
     let fmax = r.history.iter().map(|h| h.1).fold(0.0, f64::max).max(1e-12);
-    let mut chart = ChartBuilder::on(&panels[2])
+    let mut chart = ChartBuilder::on(&cells[5])
         .caption("moving finger force along its motion", ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(40)
-        .y_label_area_size(60)
+        .y_label_area_size(65)
         .build_cartesian_2d(0.0..dmax, 0.0..1.1 * fmax)
         .map_err(|e| err(e.to_string()))?;
     chart
