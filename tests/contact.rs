@@ -294,3 +294,50 @@ fn the_displacement_field_puts_contact_nodes_where_the_state_says() {
         }
     }
 }
+
+/// Fingers that turn while squeezing (§5.4, here with the Barrett hand of Appendix C): the
+/// squeeze stays balanced and sticking nodes turn with their tips.
+#[test]
+fn rotating_fingers_follow_the_barrett_kinematics() {
+    use softgrasp::kinematics::BarrettHand;
+    let (mesh, _) = mirrored_square(0.05, 0.005);
+    let solver =
+        SqueezeSolver::new(Arc::new(mesh.clone()), &Material::foam(), EngineKind::Compliance).unwrap();
+    let top = solver.snap(Point2::new(0.0, 0.05)).unwrap();
+    let bottom = solver.snap(Point2::new(0.0, -0.05)).unwrap();
+    let params = AreaSqueezeParams {
+        still: bottom,
+        moving: top,
+        radius: 0.02,
+        mu: 0.5,
+        depth: 0.008,
+        step: None,
+        tolerance: None,
+    };
+    let hand = BarrettHand::default();
+    let sq = AreaSqueeze::new(&solver, params).unwrap();
+    let d0 = (sq.centre(1, 0.0) - sq.centre(2, 0.0)).norm();
+    assert!(hand.inverse(d0).is_ok() && hand.inverse(d0 - 0.008).is_ok());
+    let turning = AreaSqueeze::new(&solver, params)
+        .unwrap()
+        .with_rotation(move |d| {
+            let a = hand.alpha(d0, d0 - d).unwrap();
+            [a, -a]
+        });
+    let (r0, r1) = (sq.run().unwrap(), turning.run().unwrap());
+    let s = &r1.final_state;
+    assert!((s.finger_force(1) + s.finger_force(2)).norm() < 1e-8 * s.finger_force(2).norm());
+    assert!(s.alpha[0] > 0.0 && (s.alpha[0] + s.alpha[1]).abs() < 1e-15);
+    // Turning tips drag their sticking nodes sideways: the result differs from fixed tips.
+    assert!((r0.final_state.finger_force(2) - s.finger_force(2)).norm() > 1e-6 * s.finger_force(2).norm());
+    for (i, c) in s.contacts.iter().enumerate() {
+        if let Mode::Stick { theta } = c.mode {
+            let a = s.alpha[(c.finger - 1) as usize];
+            assert!(
+                (s.angles[i] - (theta + a)).abs() < 1e-9,
+                "node {} turns with its tip",
+                c.node
+            );
+        }
+    }
+}
