@@ -39,6 +39,40 @@ const RED_C: RGBColor = RGBColor(215, 70, 60);
 const SEG_A: RGBColor = RGBColor(20, 140, 60);
 const SEG_B: RGBColor = RGBColor(200, 110, 0);
 
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A chart with a caption and labelled axes (`grid` draws the mesh lines).
+fn axes<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    labels: (&str, &str),
+    grid: bool,
+) -> Result<Chart<'a, 'b>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(62)
+        .build_cartesian_2d(x, y)
+        .map_err(|e| e.to_string())?;
+    let mut mesh = chart.configure_mesh();
+    if !grid {
+        mesh.disable_mesh();
+    }
+    mesh.x_desc(labels.0)
+        .y_desc(labels.1)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
 fn cell_edges(map: &GraspMap) -> Vec<f64> {
     let mut e = map.arc_length.clone();
     e.push(map.loop_length);
@@ -71,21 +105,15 @@ pub fn grasp_map_png(
         ),
         None => format!("graspable placements: μ = {}, ρ = {}", map.mu, map.rho),
     };
-    let mut chart = ChartBuilder::on(&left)
-        .caption(title, ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..l, 0.0..l)
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("arc length of finger 1 (m)")
-        .y_desc("arc length of finger 2 (m)")
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
+    let mut chart = axes(
+        &left,
+        &title,
+        0.0..l,
+        0.0..l,
+        ("arc length of finger 1 (m)", "arc length of finger 2 (m)"),
+        false,
+    )
+    .map_err(err)?;
     let edges = cell_edges(map);
     let m = map.len();
     let mut cells = Vec::new();
@@ -135,20 +163,15 @@ pub fn grasp_map_png(
     let pad = 0.05 * (hi - lo).norm();
     let span = (hi.x - lo.x).max(hi.y - lo.y) / 2.0 + pad;
     let (cx, cy) = ((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0);
-    let mut obj = ChartBuilder::on(&right)
-        .caption("object and maximum independent segments", ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d(cx - span..cx + span, cy - span..cy + span)
-        .map_err(|e| err(e.to_string()))?;
-    obj.configure_mesh()
-        .disable_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
+    let mut obj = axes(
+        &right,
+        "object and maximum independent segments",
+        cx - span..cx + span,
+        cy - span..cy + span,
+        ("x (m)", "y (m)"),
+        false,
+    )
+    .map_err(err)?;
     let v = mesh.vertices();
     for lp in mesh.loops() {
         let mut pts: Vec<(f64, f64)> = lp.nodes.iter().map(|&k| (v[k].x, v[k].y)).collect();
@@ -254,20 +277,15 @@ pub fn area_profiles_png(
                 }
             };
             let ((x0, x1), (y0, y1)) = (pad(x0, x1), pad(if what == 0 { 0.0 } else { y0 }, y1));
-            let mut chart = ChartBuilder::on(&cells[row * 3 + col])
-                .caption(format!("finger {f}: {ylabel}"), ("sans-serif", 18))
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(65)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(|e| err(e.to_string()))?;
-            chart
-                .configure_mesh()
-                .x_desc("arc length along the boundary (m)")
-                .y_desc(ylabel)
-                .label_style(("sans-serif", 13))
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
+            let mut chart = axes(
+                &cells[row * 3 + col],
+                &format!("finger {f}: {ylabel}"),
+                x0..x1,
+                y0..y1,
+                ("arc length along the boundary (m)", ylabel),
+                true,
+            )
+            .map_err(err)?;
             for (s, c) in snaps.iter().zip(colors) {
                 let p = profile(s, what);
                 chart
@@ -310,43 +328,30 @@ pub fn area_profiles_png(
         .map(|p| p.1)
         .fold(0.0, f64::max)
         .max(1e-12);
-    let mut chart = ChartBuilder::on(&cells[2])
-        .caption(
-            format!("sliding distance ({} nodes slid)", slid.len()),
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(65)
-        .build_cartesian_2d(0.0..dmax, 0.0..1.1 * smax)
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .x_desc("squeeze depth (m)")
-        .y_desc("distance slid on the tip (m)")
-        .label_style(("sans-serif", 13))
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
+    let mut chart = axes(
+        &cells[2],
+        &format!("sliding distance ({} nodes slid)", slid.len()),
+        0.0..dmax,
+        0.0..1.1 * smax,
+        ("squeeze depth (m)", "distance slid on the tip (m)"),
+        true,
+    )
+    .map_err(err)?;
     for pts in slid.values() {
         chart
             .draw_series(LineSeries::new(pts.clone(), SEG_B.stroke_width(2)))
             .map_err(|e| err(e.to_string()))?;
     }
     let fmax = r.history.iter().map(|h| h.1).fold(0.0, f64::max).max(1e-12);
-    let mut chart = ChartBuilder::on(&cells[5])
-        .caption("moving finger force along its motion", ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(65)
-        .build_cartesian_2d(0.0..dmax, 0.0..1.1 * fmax)
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .x_desc("squeeze depth (m)")
-        .y_desc("force (N)")
-        .label_style(("sans-serif", 13))
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
+    let mut chart = axes(
+        &cells[5],
+        "moving finger force along its motion",
+        0.0..dmax,
+        0.0..1.1 * fmax,
+        ("squeeze depth (m)", "force (N)"),
+        true,
+    )
+    .map_err(err)?;
     chart
         .draw_series(LineSeries::new(r.history.iter().copied(), RED_C.stroke_width(2)))
         .map_err(|e| err(e.to_string()))?;
