@@ -10,6 +10,7 @@
 //! - [`grasp`]: squeeze grasps with point contacts (Chapter 4): two engines, ρ-squeeze
 //!   test, grasp maps, independent segments;
 //! - [`contact`]: area contact with round fingertips, the event-driven squeeze (Chapter 5);
+//! - [`ring`]: thin rings as curved beams (8.1) with two DOFs per node;
 //! - [`task`]: progress and cancellation of long computations;
 //! - [`kinematics`]: Barrett-hand finger kinematics with mounted tips (Appendix C);
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
@@ -28,6 +29,7 @@ pub mod io;
 pub mod kinematics;
 pub mod mesh;
 pub mod report;
+pub mod ring;
 pub mod scene;
 pub mod solve;
 pub mod task;
