@@ -10,6 +10,7 @@
 //! - [`grasp`]: squeeze grasps with point contacts (Chapter 4): two engines, ρ-squeeze
 //!   test, grasp maps, independent segments;
 //! - [`contact`]: area contact with round fingertips, the event-driven squeeze (Chapter 5);
+//! - [`lift`]: the lift set-up and reduced stiffness matrix of §8.2 (supports, fingers, gravity);
 //! - [`ring`]: thin rings as curved beams (8.1) with two DOFs per node;
 //! - [`task`]: progress and cancellation of long computations;
 //! - [`kinematics`]: Barrett-hand finger kinematics with mounted tips (Appendix C);
@@ -27,6 +28,7 @@ pub mod fem;
 pub mod grasp;
 pub mod io;
 pub mod kinematics;
+pub mod lift;
 pub mod mesh;
 pub mod report;
 pub mod ring;

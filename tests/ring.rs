@@ -66,3 +66,98 @@ fn gravity_loads_sum_to_the_weight_and_bad_input_is_refused() {
     assert!(Ring::new(vec![Point2::new(0.0, 0.0); 3], 1e-3, 1e-2, 1e6, 0.0).is_err());
     assert!(Ring::ellipse(0.08, 0.05, 40, -1.0, 0.01, 1e6, 0.0).is_err());
 }
+
+mod lift {
+    use super::*;
+    use nalgebra::{DVector, Vector2, Vector4};
+    use softgrasp::lift::LiftSetup;
+
+    /// The §8.4 ellipse (axes 0.164 × 0.118, h = 1.8 mm, w = 12 mm, ρ = 10³, E = 5×10⁷) with
+    /// nodes placed symmetrically about the vertical axis; supports beside the bottom node.
+    fn setup() -> (Ring, LiftSetup, Vec<f64>) {
+        let n = 120;
+        let nodes: Vec<Point2<f64>> = (0..n)
+            .map(|k| -PI / 2.0 + 2.0 * PI * k as f64 / n as f64)
+            .map(|t| Point2::new(0.082 * t.cos(), 0.059 * t.sin()))
+            .collect();
+        let ring = Ring::new(nodes, 1.8e-3, 0.012, 5e7, 1e3).unwrap();
+        let g = ring.gravity_loads(Vector2::new(0.0, -9.81));
+        let pinv = SparsePseudoInverse::new(ring.stiffness(), &ring.nodes).unwrap();
+        // p1, p2 beside the bottom (node 0); fingers on the two sides a little above the middle.
+        let lift = LiftSetup::new(&pinv, &ring.nodes, &g, [n - 1, 1, 5 * n / 12, n / 12]).unwrap();
+        (ring, lift, g)
+    }
+
+    #[test]
+    fn reduced_stiffness_satisfies_theorems_6_to_8() {
+        let (ring, lift, _) = setup();
+        let c = &lift.reduced.c;
+        let cmax = c.abs().max();
+        assert!((c - c.transpose()).abs().max() < 1e-9 * cmax, "C is symmetric");
+        let sv = c.clone().svd(false, false).singular_values;
+        let rank = sv.iter().filter(|&&s| s > 1e-9 * cmax).count();
+        assert_eq!(rank, 3, "Theorem 6: rank C = 3 ({sv})");
+        assert!(
+            c.clone()
+                .symmetric_eigen()
+                .eigenvalues
+                .iter()
+                .all(|&l| l > -1e-9 * cmax),
+            "PSD"
+        );
+        let [p1, p2, p3, p4] = lift.nodes.map(|k| ring.nodes[k]);
+        for null in [
+            [1.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 1.0, 1.0, 1.0],
+            [-p3.y, p3.x, -p4.y, p4.x, p1.x, p2.x],
+        ] {
+            let v = DVector::from_column_slice(&null);
+            assert!((c * &v).norm() < 1e-9 * cmax * v.norm(), "null vector {null:?}");
+        }
+        let (c1, c2, _) = lift.blocks();
+        let s1 = c1.svd(false, false).singular_values;
+        assert_eq!(
+            s1.iter().filter(|&&s| s > 1e-9 * cmax).count(),
+            3,
+            "Theorem 7: rank C1 = 3"
+        );
+        let s2 = c2.svd(false, false).singular_values;
+        assert_eq!(
+            s2.iter().filter(|&&s| s > 1e-9 * cmax).count(),
+            2,
+            "Theorem 8: rank C2 = 2"
+        );
+    }
+
+    #[test]
+    fn resting_and_squeezed_states_are_in_equilibrium_with_gravity() {
+        let (ring, lift, g) = setup();
+        let weight: f64 = -g.iter().skip(1).step_by(2).sum::<f64>();
+        // At rest: no finger force, the supports carry the weight, symmetrically here.
+        let (ft, fs) = lift.forces(&Vector4::zeros());
+        assert!(ft.norm() < 1e-9 * weight, "fingers only touch at rest: {ft}");
+        assert!((fs.x + fs.y - weight).abs() < 1e-9 * weight);
+        assert!(
+            (fs.x - fs.y).abs() < 1e-6 * weight,
+            "symmetric ring, symmetric supports: {fs}"
+        );
+        // Squeeze and lift a little: forces and moments balance with the weight.
+        let psi = Vector4::new(0.004, 0.002, -0.004, 0.002);
+        let (ft, fs) = lift.forces(&psi);
+        let [p1, p2, p3, p4] = lift.nodes.map(|k| ring.nodes[k]);
+        let fx = ft[0] + ft[2];
+        let fy = ft[1] + ft[3] + fs.x + fs.y - weight;
+        assert!(
+            fx.abs() < 1e-9 * weight && fy.abs() < 1e-9 * weight,
+            "forces balance"
+        );
+        let mut m = p3.coords.perp(&Vector2::new(ft[0], ft[1])) + p4.coords.perp(&Vector2::new(ft[2], ft[3]));
+        m += p1.x * fs.x + p2.x * fs.y;
+        for (k, p) in ring.nodes.iter().enumerate() {
+            m += p.x * g[2 * k + 1] - p.y * g[2 * k];
+        }
+        assert!(m.abs() < 1e-9 * weight * 0.1, "moments balance: {m}");
+        // Lifting the fingers unloads the supports.
+        assert!(fs.x + fs.y < weight);
+    }
+}
