@@ -161,3 +161,58 @@ mod lift {
         assert!(fs.x + fs.y < weight);
     }
 }
+
+mod lift_vs_dirichlet {
+    use super::*;
+    use nalgebra::{Vector2, Vector4};
+    use softgrasp::lift::LiftSetup;
+    use softgrasp::solve::ConstrainedSolver;
+
+    /// The reduced-stiffness forces (8.11) against an independent solve: K with the six
+    /// contact DOFs prescribed (fingers at rest sag + Ψ, supports at 0) and gravity, whose
+    /// reactions are the contact forces.
+    #[test]
+    fn reduced_stiffness_forces_match_a_direct_constrained_solve() {
+        let n = 96;
+        let nodes: Vec<Point2<f64>> = (0..n)
+            .map(|k| -PI / 2.0 + 2.0 * PI * k as f64 / n as f64)
+            .map(|t| Point2::new(0.082 * t.cos(), 0.059 * t.sin()))
+            .collect();
+        let ring = Ring::new(nodes, 1.8e-3, 0.012, 5e7, 1e3).unwrap();
+        let g = ring.gravity_loads(Vector2::new(0.0, -9.81));
+        let k = ring.stiffness();
+        let pinv = SparsePseudoInverse::new(k.clone(), &ring.nodes).unwrap();
+        let [p1, p2, p3, p4] = [n - 1, 1, 5 * n / 12, n / 12];
+        let lift = LiftSetup::new(&pinv, &ring.nodes, &g, [p1, p2, p3, p4]).unwrap();
+        let psi = Vector4::new(0.003, 0.004, -0.002, 0.001);
+        let (ft, fs) = lift.forces(&psi);
+        let d = psi + lift.rest_sag;
+        let mut prescribed = vec![
+            (2 * p3, d[0]),
+            (2 * p3 + 1, d[1]),
+            (2 * p4, d[2]),
+            (2 * p4 + 1, d[3]),
+            (2 * p1 + 1, 0.0),
+            (2 * p2 + 1, 0.0),
+        ];
+        prescribed.sort_by_key(|p| p.0);
+        let dofs: Vec<usize> = prescribed.iter().map(|p| p.0).collect();
+        let values: Vec<f64> = prescribed.iter().map(|p| p.1).collect();
+        let solver = ConstrainedSolver::new(k, &dofs).unwrap();
+        let sol = solver.solve(&g, &values).unwrap();
+        let reaction = |dof: usize| sol.reactions[dofs.iter().position(|&x| x == dof).unwrap()];
+        let want = [
+            reaction(2 * p3),
+            reaction(2 * p3 + 1),
+            reaction(2 * p4),
+            reaction(2 * p4 + 1),
+            reaction(2 * p1 + 1),
+            reaction(2 * p2 + 1),
+        ];
+        let got = [ft[0], ft[1], ft[2], ft[3], fs.x, fs.y];
+        let scale = want.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (a, b) in got.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-7 * scale, "reduced {got:?} vs direct {want:?}");
+        }
+    }
+}
