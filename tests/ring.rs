@@ -187,7 +187,7 @@ mod lift_vs_dirichlet {
         let psi = Vector4::new(0.003, 0.004, -0.002, 0.001);
         let (ft, fs) = lift.forces(&psi);
         let d = psi + lift.rest_sag;
-        let mut prescribed = vec![
+        let mut prescribed = [
             (2 * p3, d[0]),
             (2 * p3 + 1, d[1]),
             (2 * p4, d[2]),
