@@ -40,6 +40,12 @@ pub struct ReducedStiffness {
     pub gravity_forces: DVector<f64>,
     /// (K⁺G) at the specified DOFs (the ḡ of (8.6)).
     pub g_bar: DVector<f64>,
+    /// K⁺ columns of the specified DOFs (rigid part removed), K⁺G, the rigid basis and NᵀG:
+    /// what (8.4) needs to give the displacement of every node.
+    cols: Vec<Vec<f64>>,
+    kg: Vec<f64>,
+    basis: [Vec<f64>; 3],
+    ntg: DVector<f64>,
 }
 
 impl ReducedStiffness {
@@ -90,7 +96,30 @@ impl ReducedStiffness {
             h,
             gravity_forces,
             g_bar,
+            cols,
+            kg,
+            basis: basis.clone(),
+            ntg,
         })
+    }
+
+    /// The displacement of every node (2n entries) for specified displacements Δ̄ (8.4):
+    /// Δ = K⁺(F̄ + G) + N b with (F̄, b) from M⁻¹.
+    pub fn displacement(&self, delta: &DVector<f64>) -> Vec<f64> {
+        let f = self.forces(delta);
+        let b = self.e.transpose() * (delta - &self.g_bar) - &self.h * &self.ntg;
+        let mut u = self.kg.clone();
+        for (fa, col) in f.iter().zip(&self.cols) {
+            for (ui, c) in u.iter_mut().zip(col) {
+                *ui += fa * c;
+            }
+        }
+        for (bk, basis) in b.iter().zip(&self.basis) {
+            for (ui, c) in u.iter_mut().zip(basis) {
+                *ui += bk * c;
+            }
+        }
+        u
     }
 
     /// Contact forces for specified displacements Δ̄ (same order as `dofs`).
@@ -161,6 +190,39 @@ impl LiftSetup {
             SMatrix::<f64, 2, 4>::from_fn(|i, j| c[(4 + i, j)]),
             SMatrix::<f64, 2, 2>::from_fn(|i, j| c[(4 + i, 4 + j)]),
         )
+    }
+
+    /// The displacement of every node for a finger displacement Ψ from the rest pose.
+    pub fn displacement(&self, psi: &Vector4<f64>) -> Vec<f64> {
+        let d = psi + self.rest_sag;
+        self.reduced
+            .displacement(&DVector::from_column_slice(&[d[0], d[1], d[2], d[3], 0.0, 0.0]))
+    }
+
+    /// For each finger (p3, p4): the angle between its force and the inward normal of the
+    /// deformed shape (8.34) over the cone half-angle atan(κμ): the constraint (8.33) holds
+    /// while this ratio is at most 1. `neighbours[i]` are the two boundary neighbours of p3, p4
+    /// in counter-clockwise order; `v` the rest-free vertices.
+    pub fn cone_ratios(
+        &self,
+        v: &[Point2<f64>],
+        neighbours: [[usize; 2]; 2],
+        psi: &Vector4<f64>,
+        mu: f64,
+        kappa: f64,
+    ) -> [f64; 2] {
+        let u = self.displacement(psi);
+        let (ft, _) = self.forces(psi);
+        let at = |k: usize| v[k] + Vector2::new(u[2 * k], u[2 * k + 1]);
+        let half = (kappa * mu).atan();
+        [0, 1].map(|i| {
+            let [prev, next] = neighbours[i];
+            let t = at(next) - at(prev);
+            let normal = Vector2::new(-t.y, t.x).normalize();
+            let f = Vector2::new(ft[2 * i], ft[2 * i + 1]);
+            let angle = normal.perp(&f).atan2(normal.dot(&f)).abs();
+            angle / half
+        })
     }
 
     /// Finger forces (f3, f4) and support forces (f1y, f2y) for a finger displacement Ψ from

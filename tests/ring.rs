@@ -83,8 +83,9 @@ mod lift {
         let ring = Ring::new(nodes, 1.8e-3, 0.012, 5e7, 1e3).unwrap();
         let g = ring.gravity_loads(Vector2::new(0.0, -9.81));
         let pinv = SparsePseudoInverse::new(ring.stiffness(), &ring.nodes).unwrap();
-        // p1, p2 beside the bottom (node 0); fingers on the two sides a little above the middle.
-        let lift = LiftSetup::new(&pinv, &ring.nodes, &g, [n - 1, 1, 5 * n / 12, n / 12]).unwrap();
+        // p1, p2 beside the bottom (node 0); fingers at ±12° on the left (p3) and right (p4) sides,
+        // mirror images of each other (3° per node).
+        let lift = LiftSetup::new(&pinv, &ring.nodes, &g, [n - 1, 1, 86, 34]).unwrap();
         (ring, lift, g)
     }
 
@@ -157,8 +158,9 @@ mod lift {
             m += p.x * g[2 * k + 1] - p.y * g[2 * k];
         }
         assert!(m.abs() < 1e-9 * weight * 0.1, "moments balance: {m}");
-        // Lifting the fingers unloads the supports.
-        assert!(fs.x + fs.y < weight);
+        // Raising the fingers (no squeeze) unloads the supports.
+        let (_, fs_up) = lift.forces(&Vector4::new(0.0, 0.001, 0.0, 0.001));
+        assert!(fs_up.x + fs_up.y < weight, "{fs_up}");
     }
 }
 
@@ -182,7 +184,7 @@ mod lift_vs_dirichlet {
         let g = ring.gravity_loads(Vector2::new(0.0, -9.81));
         let k = ring.stiffness();
         let pinv = SparsePseudoInverse::new(k.clone(), &ring.nodes).unwrap();
-        let [p1, p2, p3, p4] = [n - 1, 1, 5 * n / 12, n / 12];
+        let [p1, p2, p3, p4] = [n - 1, 1, 69, 27];
         let lift = LiftSetup::new(&pinv, &ring.nodes, &g, [p1, p2, p3, p4]).unwrap();
         let psi = Vector4::new(0.003, 0.004, -0.002, 0.001);
         let (ft, fs) = lift.forces(&psi);
@@ -214,5 +216,23 @@ mod lift_vs_dirichlet {
         for (a, b) in got.iter().zip(&want) {
             assert!((a - b).abs() < 1e-7 * scale, "reduced {got:?} vs direct {want:?}");
         }
+        // The whole deformed shape from (8.4) matches the direct solve too.
+        let u = lift.displacement(&psi);
+        let umax = sol.displacement.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let diff = u
+            .iter()
+            .zip(&sol.displacement)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            diff < 1e-7 * umax,
+            "displacement differs by {diff:e} (max {umax:e})"
+        );
+        // Cone ratios of a horizontal squeeze: finite, and inside the cone with enough friction.
+        let squeeze = Vector4::new(0.004, 0.0, -0.004, 0.0);
+        let nb = |k: usize| [(k + n - 1) % n, (k + 1) % n];
+        let r = lift.cone_ratios(&ring.nodes, [nb(p3), nb(p4)], &squeeze, 1.0, 1.0);
+        assert!(r.iter().all(|x| x.is_finite() && *x >= 0.0), "{r:?}");
+        let tight = lift.cone_ratios(&ring.nodes, [nb(p3), nb(p4)], &squeeze, 0.01, 1.0);
+        assert!(tight[0] > r[0] && tight[1] > r[1], "less friction, tighter cones");
     }
 }
