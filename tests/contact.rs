@@ -43,27 +43,34 @@ fn mirrored_square(w: f64, size: f64) -> (TriMesh2d, HashMap<usize, usize>) {
     (mesh, map)
 }
 
-fn run(mesh: &TriMesh2d, mu: f64, depth: f64, step: Option<f64>) -> AreaSqueezeResult {
+/// The compliance engine on `mesh` and a squeeze of the top-middle node toward the
+/// bottom-middle one with 0.02 m tips.
+fn top_bottom(
+    mesh: &TriMesh2d,
+    mu: f64,
+    depth: f64,
+    step: Option<f64>,
+) -> (SqueezeSolver, AreaSqueezeParams) {
     let solver =
         SqueezeSolver::new(Arc::new(mesh.clone()), &Material::foam(), EngineKind::Compliance).unwrap();
     let w = mesh.bounding_box().1.y;
     let top = solver.snap(Point2::new(0.0, w)).unwrap();
     let bottom = solver.snap(Point2::new(0.0, -w)).unwrap();
-    AreaSqueeze::new(
-        &solver,
-        AreaSqueezeParams {
-            still: bottom,
-            moving: top,
-            radius: 0.02,
-            mu,
-            depth,
-            step,
-            tolerance: None,
-        },
-    )
-    .unwrap()
-    .run()
-    .unwrap()
+    let params = AreaSqueezeParams {
+        still: bottom,
+        moving: top,
+        radius: 0.02,
+        mu,
+        depth,
+        step,
+        tolerance: None,
+    };
+    (solver, params)
+}
+
+fn run(mesh: &TriMesh2d, mu: f64, depth: f64, step: Option<f64>) -> AreaSqueezeResult {
+    let (solver, params) = top_bottom(mesh, mu, depth, step);
+    AreaSqueeze::new(&solver, params).unwrap().run().unwrap()
 }
 
 #[test]
@@ -266,19 +273,7 @@ fn final_state_agrees_with_a_much_finer_run() {
 #[test]
 fn the_displacement_field_puts_contact_nodes_where_the_state_says() {
     let (mesh, _) = mirrored_square(0.05, 0.005);
-    let solver =
-        SqueezeSolver::new(Arc::new(mesh.clone()), &Material::foam(), EngineKind::Compliance).unwrap();
-    let top = solver.snap(Point2::new(0.0, 0.05)).unwrap();
-    let bottom = solver.snap(Point2::new(0.0, -0.05)).unwrap();
-    let params = AreaSqueezeParams {
-        still: bottom,
-        moving: top,
-        radius: 0.02,
-        mu: 0.3,
-        depth: 0.008,
-        step: None,
-        tolerance: None,
-    };
+    let (solver, params) = top_bottom(&mesh, 0.3, 0.008, None);
     let sq = AreaSqueeze::new(&solver, params).unwrap();
     let r = sq.run().unwrap();
     let mid = r.state_at(0.004);
@@ -301,19 +296,7 @@ fn the_displacement_field_puts_contact_nodes_where_the_state_says() {
 fn rotating_fingers_follow_the_barrett_kinematics() {
     use softgrasp::kinematics::BarrettHand;
     let (mesh, _) = mirrored_square(0.05, 0.005);
-    let solver =
-        SqueezeSolver::new(Arc::new(mesh.clone()), &Material::foam(), EngineKind::Compliance).unwrap();
-    let top = solver.snap(Point2::new(0.0, 0.05)).unwrap();
-    let bottom = solver.snap(Point2::new(0.0, -0.05)).unwrap();
-    let params = AreaSqueezeParams {
-        still: bottom,
-        moving: top,
-        radius: 0.02,
-        mu: 0.5,
-        depth: 0.008,
-        step: None,
-        tolerance: None,
-    };
+    let (solver, params) = top_bottom(&mesh, 0.5, 0.008, None);
     let hand = BarrettHand::default();
     let sq = AreaSqueeze::new(&solver, params).unwrap();
     let d0 = (sq.centre(1, 0.0) - sq.centre(2, 0.0)).norm();

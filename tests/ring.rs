@@ -67,6 +67,16 @@ fn gravity_loads_sum_to_the_weight_and_bad_input_is_refused() {
     assert!(Ring::ellipse(0.08, 0.05, 40, -1.0, 0.01, 1e6, 0.0).is_err());
 }
 
+/// The §8.4 ellipse (axes 0.164 × 0.118, h = 1.8 mm, w = 12 mm, ρ = 10³, E = 5×10⁷) with `n`
+/// nodes placed symmetrically about the vertical axis, node 0 at the bottom.
+fn section_8_4_ellipse(n: usize) -> Ring {
+    let nodes: Vec<Point2<f64>> = (0..n)
+        .map(|k| -PI / 2.0 + 2.0 * PI * k as f64 / n as f64)
+        .map(|t| Point2::new(0.082 * t.cos(), 0.059 * t.sin()))
+        .collect();
+    Ring::new(nodes, 1.8e-3, 0.012, 5e7, 1e3).unwrap()
+}
+
 mod lift {
     use super::*;
     use nalgebra::{DVector, Vector2, Vector4};
@@ -76,11 +86,7 @@ mod lift {
     /// nodes placed symmetrically about the vertical axis; supports beside the bottom node.
     fn setup() -> (Ring, LiftSetup, Vec<f64>) {
         let n = 120;
-        let nodes: Vec<Point2<f64>> = (0..n)
-            .map(|k| -PI / 2.0 + 2.0 * PI * k as f64 / n as f64)
-            .map(|t| Point2::new(0.082 * t.cos(), 0.059 * t.sin()))
-            .collect();
-        let ring = Ring::new(nodes, 1.8e-3, 0.012, 5e7, 1e3).unwrap();
+        let ring = section_8_4_ellipse(n);
         let g = ring.gravity_loads(Vector2::new(0.0, -9.81));
         let pinv = SparsePseudoInverse::new(ring.stiffness(), &ring.nodes).unwrap();
         // p1, p2 beside the bottom (node 0); fingers at ±12° on the left (p3) and right (p4) sides,
@@ -176,11 +182,7 @@ mod lift_vs_dirichlet {
     #[test]
     fn reduced_stiffness_forces_match_a_direct_constrained_solve() {
         let n = 96;
-        let nodes: Vec<Point2<f64>> = (0..n)
-            .map(|k| -PI / 2.0 + 2.0 * PI * k as f64 / n as f64)
-            .map(|t| Point2::new(0.082 * t.cos(), 0.059 * t.sin()))
-            .collect();
-        let ring = Ring::new(nodes, 1.8e-3, 0.012, 5e7, 1e3).unwrap();
+        let ring = section_8_4_ellipse(n);
         let g = ring.gravity_loads(Vector2::new(0.0, -9.81));
         let k = ring.stiffness();
         let pinv = SparsePseudoInverse::new(k.clone(), &ring.nodes).unwrap();

@@ -304,7 +304,6 @@ impl<'a> AreaSqueeze<'a> {
             })
             .collect();
         let alpha = (self.rotation)(d);
-        let scale_f = 1.0; // forces and displacements are both O(1) after the row scaling below
         let mut x = x0.clone();
         let rscale = self.p.radius;
         for _iter in 0..40 {
@@ -349,14 +348,13 @@ impl<'a> AreaSqueeze<'a> {
                         let rot = Rotation2::new(side * self.half);
                         let b = rot * u;
                         let f = Vector2::new(x[2 * l], x[2 * l + 1]);
-                        r[row0 + 1] = f.perp(&b) / (rscale * scale_f);
-                        jac[(row0 + 1, 2 * l)] += b.y / (rscale * scale_f);
-                        jac[(row0 + 1, 2 * l + 1)] += -b.x / (rscale * scale_f);
+                        r[row0 + 1] = f.perp(&b) / rscale;
+                        jac[(row0 + 1, 2 * l)] += b.y / rscale;
+                        jac[(row0 + 1, 2 * l + 1)] += -b.x / rscale;
                         // ∂/∂u of f × R u = (Rᵀ J f)·du with J f = (−f_y, f_x).
                         let w = rot.inverse() * Vector2::new(-f.y, f.x);
                         for k in 0..nx {
-                            jac[(row0 + 1, k)] +=
-                                (w.x * maps[l][(0, k)] + w.y * maps[l][(1, k)]) / (rscale * scale_f);
+                            jac[(row0 + 1, k)] += (w.x * maps[l][(0, k)] + w.y * maps[l][(1, k)]) / rscale;
                         }
                     }
                 }
