@@ -66,7 +66,7 @@ pub struct Workbench {
     /// The inputs changed while the engine was being prepared: prepare again when it finishes
     /// (so dragging a material value runs at most one preprocessing at a time).
     solver_restart: bool,
-    map_task: Option<BackgroundTask<Result<GraspMap, String>>>,
+    map_task: Option<BackgroundTask<Result<GraspMap, crate::grasp::GraspError>>>,
     area_task: Option<BackgroundTask<Result<AreaRun, String>>>,
     squeeze_dirty: bool,
     map_dirty: bool,
@@ -434,7 +434,7 @@ impl Workbench {
                     self.map = Some(m);
                     self.map_dirty = false;
                 }
-                Err(e) if e == crate::grasp::GraspError::Cancelled.to_string() => {}
+                Err(crate::grasp::GraspError::Cancelled) => {}
                 Err(e) => self.error = Some(format!("grasp map failed: {e}")),
             }
         }
@@ -463,7 +463,7 @@ impl Workbench {
         {
             let (rho, mu) = (self.scene.rho, self.scene.mu);
             self.map_task = Some(BackgroundTask::spawn("graspable-region map", move |p| {
-                solver.grasp_map(0, rho, mu, Some(p)).map_err(|e| e.to_string())
+                solver.grasp_map(0, rho, mu, Some(p))
             }));
         }
     }
