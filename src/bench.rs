@@ -170,3 +170,71 @@ pub fn time_grasp_map(
         map,
     ))
 }
+
+/// Planning statistics over many seeds (one sampling mode).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PlanBenchRow {
+    pub sampling: String,
+    pub seeds: usize,
+    pub successes: usize,
+    /// Seconds per plan (goal, RRT, shortcut; no dense samples): mean, median, max.
+    pub mean_s: f64,
+    pub median_s: f64,
+    pub max_s: f64,
+    pub mean_iterations: f64,
+    pub mean_raw_points: f64,
+    pub mean_short_points: f64,
+    pub mean_tree_nodes: f64,
+}
+
+/// Plans the lift of `lift` for `seeds` seeds with `sampling` and collects the statistics.
+pub fn plan_seeds(
+    lift: &crate::plan::RingLift,
+    sampling: crate::plan::Sampling,
+    name: &str,
+    seeds: usize,
+    max_iterations: usize,
+    mut tick: impl FnMut(),
+) -> PlanBenchRow {
+    use crate::plan::{RingPlanOptions, RrtParams, plan_ring};
+    let mut times = Vec::new();
+    let (mut its, mut raw, mut short, mut nodes, mut ok) = (0.0, 0.0, 0.0, 0.0, 0usize);
+    for seed in 0..seeds as u64 {
+        let options = RingPlanOptions {
+            rrt: RrtParams {
+                seed,
+                max_iterations,
+                ..RrtParams::default()
+            },
+            sampling,
+            samples: 0,
+            ..RingPlanOptions::default()
+        };
+        let t = Instant::now();
+        let r = plan_ring(lift, &options, &crate::task::Progress::new(), &mut |_, _| {});
+        times.push(t.elapsed().as_secs_f64());
+        if let Ok(p) = r {
+            ok += 1;
+            its += p.iterations as f64;
+            raw += p.raw_path.len() as f64;
+            short += p.path.len() as f64;
+            nodes += (p.trees[0].len() + p.trees[1].len()) as f64;
+        }
+        tick();
+    }
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let k = ok.max(1) as f64;
+    PlanBenchRow {
+        sampling: name.to_string(),
+        seeds,
+        successes: ok,
+        mean_s: times.iter().sum::<f64>() / seeds.max(1) as f64,
+        median_s: sorted.get(seeds / 2).copied().unwrap_or(0.0),
+        max_s: sorted.last().copied().unwrap_or(0.0),
+        mean_iterations: its / k,
+        mean_raw_points: raw / k,
+        mean_short_points: short / k,
+        mean_tree_nodes: nodes / k,
+    }
+}

@@ -11,6 +11,7 @@
 //!   test, grasp maps, independent segments;
 //! - [`contact`]: area contact with round fingertips, the event-driven squeeze (Chapter 5);
 //! - [`lift`]: the lift set-up and reduced stiffness matrix of §8.2 (supports, fingers, gravity);
+//! - [`plan`]: finger paths that lift a ring (Chapter 8): constraints, goal, RRT, shortcuts;
 //! - [`ring`]: thin rings as curved beams (8.1) with two DOFs per node;
 //! - [`task`]: progress and cancellation of long computations;
 //! - [`kinematics`]: Barrett-hand finger kinematics with mounted tips (Appendix C);
@@ -30,6 +31,7 @@ pub mod io;
 pub mod kinematics;
 pub mod lift;
 pub mod mesh;
+pub mod plan;
 pub mod report;
 pub mod ring;
 pub mod scene;

@@ -443,3 +443,35 @@ fn squeeze_area_json_has_the_documented_keys() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("radius"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn plan_json_runs_the_section_8_4_ellipse_with_the_documented_keys() {
+    let dir = std::env::temp_dir().join(format!("softgrasp-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("plan.png");
+    let out = softgrasp(&["plan", "--json", "-o", png.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "goal",
+        "raw_path",
+        "path",
+        "work",
+        "straight_failure_fraction",
+        "samples",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(v["goal"].as_array().unwrap().len(), 4);
+    assert!(v["work"].as_f64().unwrap() > 0.0);
+    let s = &v["samples"][0];
+    for key in ["t", "psi", "cone_ratio", "support_force"] {
+        assert!(s.get(key).is_some(), "missing sample key {key}");
+    }
+    assert!(v["samples"].as_array().unwrap().len() >= 400);
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    // Bad input: one line, non-zero exit.
+    let out = softgrasp(&["plan", "--mu", "-1"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: "));
+}

@@ -36,6 +36,18 @@ pub enum BenchKind {
         #[arg(long)]
         json: bool,
     },
+    /// Planning the §8.4 ring lift over many seeds: time, success rate, way-point counts.
+    Plan {
+        /// Number of seeds.
+        #[arg(long, default_value_t = 100)]
+        seeds: usize,
+        /// RRT iterations before a run counts as a failure.
+        #[arg(long, default_value_t = 20_000)]
+        iterations: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Whole graspable map of one solid with both engines, and the compliance engine's growth.
     GraspMap {
         /// Mesh to map (default: the built-in ~3,100-vertex lobed solid, meshes/lobed_tri3_3111.msh).
@@ -153,6 +165,11 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         }
         #[cfg(feature = "gui")]
         BenchKind::FingerMove { json } => finger_move(*json),
+        BenchKind::Plan {
+            seeds,
+            iterations,
+            json,
+        } => plan_bench(*seeds, *iterations, *json),
         BenchKind::GraspMap {
             mesh,
             sizes,
@@ -297,6 +314,37 @@ fn finger_move(json: bool) -> anyhow::Result<()> {
             r.frame_mean_us,
             r.frame_max_us,
             r.budget_us
+        );
+    }
+    Ok(())
+}
+
+fn plan_bench(seeds: usize, iterations: usize, json: bool) -> anyhow::Result<()> {
+    use crate::plan::{ConeRatioDistribution, RingLift, RingLiftParams, Sampling};
+    let lift = RingLift::section_8_4(120, 0.0, RingLiftParams::default())?;
+    let bar = ProgressBar::new(2 * seeds as u64);
+    let biased = Sampling::ConeBiased(ConeRatioDistribution::new([0.0, 0.0], [0.5, 0.5])?);
+    let rows = [("uniform", Sampling::Uniform), ("biased (8.43)", biased)]
+        .map(|(name, s)| crate::bench::plan_seeds(&lift, s, name, seeds, iterations, || bar.inc(1)));
+    bar.finish_and_clear();
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    outln!("§8.4 ellipse, 120 nodes, fingers at the equator, μ = 0.8, κ = 1; {seeds} seeds each");
+    for r in &rows {
+        outln!(
+            "  {:<14} success {}/{}; time mean {:.2} ms, median {:.2} ms, max {:.2} ms; iterations {:.1}; tree nodes {:.1}; way-points raw {:.2} -> shortened {:.2}",
+            r.sampling,
+            r.successes,
+            r.seeds,
+            1e3 * r.mean_s,
+            1e3 * r.median_s,
+            1e3 * r.max_s,
+            r.mean_iterations,
+            r.mean_tree_nodes,
+            r.mean_raw_points,
+            r.mean_short_points
         );
     }
     Ok(())

@@ -27,6 +27,7 @@ mod bench_cmd;
 mod grasp_cmd;
 mod info;
 mod mesh_cmd;
+mod plan_cmd;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -60,6 +61,8 @@ pub enum Command {
     SqueezeArea(area_cmd::AreaArgs),
     /// Map the graspable finger placements over one boundary loop (Figs. 4.8, 4.9).
     GraspMap(grasp_cmd::GraspMapArgs),
+    /// Plan finger paths that lift a ring off a table with minimum finger work (Ch. 8).
+    Plan(plan_cmd::PlanArgs),
     /// Run a benchmark and print measured figures.
     Bench(bench_cmd::BenchArgs),
     /// Render the workbench headless (e.g. under Xvfb) into a PNG; refuses blank images.
@@ -88,6 +91,7 @@ where
         Some(Command::Squeeze(a)) => grasp_cmd::squeeze(&a),
         Some(Command::GraspMap(a)) => grasp_cmd::grasp_map(&a),
         Some(Command::SqueezeArea(a)) => area_cmd::run(&a),
+        Some(Command::Plan(a)) => plan_cmd::run(&a),
         Some(Command::Bench(a)) => bench_cmd::run(&a),
         #[cfg(feature = "gui")]
         Some(Command::Screenshot { mesh, output }) => {

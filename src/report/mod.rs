@@ -358,3 +358,152 @@ pub fn area_profiles_png(
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
+
+/// Fig. 8.1/8.2 in one image: the ring at rest (sagged), at the path's lowest point and lifted,
+/// with the finger forces; then each finger's trajectory in the plane — tree edges (grey), the
+/// RRT path (red) and the shortened path (blue).
+pub fn plan_png(
+    lift: &crate::plan::RingLift,
+    plan: &crate::plan::RingPlan,
+    path: &Path,
+) -> Result<(), ReportError> {
+    use nalgebra::{Point2, Vector2, Vector4};
+    ensure_font();
+    let err = |e: String| ReportError::Draw {
+        path: path.to_path_buf(),
+        message: e,
+    };
+    let ring = &lift.ring;
+    let shape = |psi: &Vector4<f64>| -> Vec<(f64, f64)> {
+        let u = lift.setup.displacement(psi);
+        let mut pts: Vec<(f64, f64)> = ring
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (p.x + u[2 * k], p.y + u[2 * k + 1]))
+            .collect();
+        pts.push(pts[0]);
+        pts
+    };
+    let [_, _, p3, p4] = lift.setup.nodes;
+    let rest = lift.setup.displacement(&Vector4::zeros());
+    let finger_rest =
+        [p3, p4].map(|k| Point2::new(ring.nodes[k].x + rest[2 * k], ring.nodes[k].y + rest[2 * k + 1]));
+    let finger_at = |psi: &Vector4<f64>, i: usize| -> (f64, f64) {
+        (finger_rest[i].x + psi[2 * i], finger_rest[i].y + psi[2 * i + 1])
+    };
+    // The first intermediate way-point of the shortened path (Fig. 8.1(c)).
+    let lowest = if plan.path.len() > 2 {
+        plan.path[1]
+    } else {
+        plan.goal.psi * 0.5
+    };
+    let root = BitMapBackend::new(path, (1800, 640)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let cells = root.split_evenly((1, 3));
+    // Shapes.
+    let all: Vec<(f64, f64)> = [Vector4::zeros(), lowest, plan.goal.psi]
+        .iter()
+        .flat_map(shape)
+        .collect();
+    let (x0, x1, y0, y1) = all.iter().fold(
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
+        |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
+    );
+    let pad = 0.08 * (x1 - x0).max(y1 - y0);
+    let half = 0.5 * ((x1 - x0).max(y1 - y0) + 2.0 * pad);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let mut chart = axes(
+        &cells[0],
+        "ring: at rest (grey), at a way-point (orange), lifted (blue)",
+        cx - half..cx + half,
+        cy - half..cy + half,
+        ("x (m)", "y (m)"),
+        false,
+    )
+    .map_err(err)?;
+    let table_y = ring.nodes[lift.setup.nodes[0]].y;
+    chart
+        .draw_series(LineSeries::new(
+            vec![(cx - half, table_y), (cx + half, table_y)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+    let colours = [RGBColor(150, 150, 150), SEG_B, BLUE_C];
+    for (psi, c) in [Vector4::zeros(), lowest, plan.goal.psi].iter().zip(colours) {
+        chart
+            .draw_series(LineSeries::new(shape(psi), c.stroke_width(2)))
+            .map_err(|e| err(e.to_string()))?;
+        // Finger forces as arrows (scaled to a tenth of the frame for the goal's force).
+        let f = lift.finger_forces(psi);
+        let fmax = lift
+            .finger_forces(&plan.goal.psi)
+            .iter()
+            .map(|v| v.norm())
+            .fold(1e-300, f64::max);
+        for (i, fi) in f.iter().enumerate() {
+            let a = finger_at(psi, i);
+            let v: Vector2<f64> = fi * (0.2 * half / fmax);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![a, (a.0 + v.x, a.1 + v.y)],
+                    RED_C.stroke_width(3),
+                )))
+                .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    // Finger trajectories.
+    for i in 0..2 {
+        let pts: Vec<(f64, f64)> = plan
+            .trees
+            .iter()
+            .flatten()
+            .map(|(p, _)| finger_at(p, i))
+            .chain(plan.raw_path.iter().map(|p| finger_at(p, i)))
+            .collect();
+        let (x0, x1, y0, y1) = pts.iter().fold(
+            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
+            |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
+        );
+        let half = 0.55 * (x1 - x0).max(y1 - y0).max(1e-9);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let mut chart = axes(
+            &cells[1 + i],
+            &format!(
+                "finger {} (p{}): tree, RRT path ({} points, red), shortened ({}, blue)",
+                i + 1,
+                i + 3,
+                plan.raw_path.len(),
+                plan.path.len()
+            ),
+            cx - half..cx + half,
+            cy - half..cy + half,
+            ("x (m)", "y (m)"),
+            true,
+        )
+        .map_err(err)?;
+        for tree in &plan.trees {
+            chart
+                .draw_series(tree.iter().filter_map(|(p, parent)| {
+                    parent.map(|k| {
+                        PathElement::new(
+                            vec![finger_at(p, i), finger_at(&tree[k].0, i)],
+                            RGBColor(190, 190, 190),
+                        )
+                    })
+                }))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        for (line, c, w) in [(&plan.raw_path, RED_C, 2), (&plan.path, BLUE_C, 3)] {
+            let pts: Vec<(f64, f64)> = line.iter().map(|p| finger_at(p, i)).collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(w)))
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .draw_series(pts.iter().map(|&q| Circle::new(q, 4, c.filled())))
+                .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
