@@ -5,6 +5,7 @@
 //!   finger displacement Ψ, the minimum-work goal (8.38)–(8.42);
 //! - [`rrt`]: bidirectional RRT with exact segment checks and the thesis's shortcutting;
 //! - [`sampler`]: the truncated normal of the stability-biased sampling (8.43);
+//! - [`solid`]: solid objects (§8.3) in the (squeeze, lift) plane with area contact.
 //!
 //! [`plan_ring`] puts them together: goal, raw and shortened paths, the straight path's failure
 //! point and dense samples of the shortened path.
@@ -13,6 +14,7 @@ pub mod poly;
 pub mod ring;
 pub mod rrt;
 pub mod sampler;
+pub mod solid;
 
 use nalgebra::{Vector2, Vector3, Vector4};
 use rand::RngExt;
@@ -20,6 +22,7 @@ use rand::RngExt;
 pub use ring::{Goal, RingLift, RingLiftParams};
 pub use rrt::{ConfigurationSpace, RrtOutcome, RrtParams, Tree, rrt_connect, shortcut};
 pub use sampler::{ConeRatioDistribution, TruncatedNormal};
+pub use solid::{SolidLift, SolidLiftParams, SolidPlan, SolidProblem};
 
 use crate::lift::LiftError;
 use crate::ring::RingError;
@@ -38,6 +41,12 @@ pub enum PlanError {
     Ring(#[from] RingError),
     #[error(transparent)]
     Solve(#[from] SolveError),
+    #[error(transparent)]
+    Fem(#[from] crate::fem::FemError),
+    #[error(transparent)]
+    Grasp(#[from] crate::grasp::GraspError),
+    #[error(transparent)]
+    Contact(#[from] crate::contact::ContactError),
     #[error("invalid {name} = {value}")]
     InvalidParameter { name: &'static str, value: f64 },
     /// C2 lost rank (Theorem 8 fails): the supports do not constrain the lift.
