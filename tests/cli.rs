@@ -475,3 +475,33 @@ fn plan_json_runs_the_section_8_4_ellipse_with_the_documented_keys() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: "));
 }
+
+#[test]
+fn plan_lifts_a_solid_mesh_with_the_same_keys() {
+    let out = softgrasp(&[
+        "plan",
+        &meshes("square_tri3_751.msh"),
+        "--at",
+        "-0.05,0",
+        "--at",
+        "0.05,0",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "goal",
+        "raw_path",
+        "path",
+        "work",
+        "straight_failure_fraction",
+        "samples",
+        "rounds",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert!(v["rounds"].as_array().unwrap().len() >= 2);
+    let out = softgrasp(&["plan", &meshes("square_tri3_751.msh"), "--at", "-0.05,0"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("two fingertip placements"));
+}

@@ -13,8 +13,12 @@ use softgrasp::task::Progress;
 
 fn params(mesh: &softgrasp::mesh::TriMesh2d) -> SolidLiftParams {
     let v = mesh.vertices();
-    let (x0, x1) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.x), b.max(p.x)));
-    let (y0, y1) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.y), b.max(p.y)));
+    let (x0, x1) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+        (a.min(p.x), b.max(p.x))
+    });
+    let (y0, y1) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+        (a.min(p.y), b.max(p.y))
+    });
     let ym = 0.5 * (y0 + y1);
     SolidLiftParams {
         fingers: [
@@ -66,7 +70,11 @@ fn linear_lift_model_matches_a_direct_constrained_solve() {
         assert!((at(dofs[dofs.len() - 1]) - table).abs() < 1e-8 * scale);
         // The whole deformed shape agrees too.
         let u = lift.displacement(&phi);
-        let diff = u.iter().zip(&sol.displacement).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let diff = u
+            .iter()
+            .zip(&sol.displacement)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         let size = sol.displacement.iter().map(|x| x.abs()).fold(1e-12, f64::max);
         assert!(diff < 1e-8 * size, "{diff} vs {size}");
     }
@@ -77,12 +85,18 @@ fn goal_is_the_minimum_energy_on_the_lift_line() {
     let p = foam_square();
     let lift = p.estimate(0.005).unwrap();
     let g = lift.goal().unwrap();
-    assert!(lift.forces(&g).1.abs() < 1e-9 * lift.weight(), "table force at the goal");
+    assert!(
+        lift.forces(&g).1.abs() < 1e-9 * lift.weight(),
+        "table force at the goal"
+    );
     let r = lift.cone_ratios(&g);
     assert!(r[0] <= 1.0 && r[1] <= 1.0);
     // Scan the lift line f_low = 0 through the goal.
     let f0 = lift.forces(&Vector2::zeros()).1;
-    let grad = Vector2::new(lift.forces(&Vector2::x()).1 - f0, lift.forces(&Vector2::y()).1 - f0);
+    let grad = Vector2::new(
+        lift.forces(&Vector2::x()).1 - f0,
+        lift.forces(&Vector2::y()).1 - f0,
+    );
     let w = Vector2::new(-grad.y, grad.x).normalize();
     let n = 200_000;
     let span = 20.0 * g.norm();
@@ -105,8 +119,15 @@ fn planned_solid_lift_holds_the_constraints_densely() {
     let plan = p.plan(&RrtParams::default(), 0.5, &Progress::new()).unwrap();
     // The contact estimate was iterated until it repeated.
     let n = plan.rounds.len();
-    assert!(n >= 2 && plan.rounds[n - 1].contacts == plan.rounds[n - 2].contacts, "{:?}", plan.rounds);
-    assert!(plan.rounds[0].contacts[0].len() >= 2, "the first estimate is an area contact");
+    assert!(
+        n >= 2 && plan.rounds[n - 1].contacts == plan.rounds[n - 2].contacts,
+        "{:?}",
+        plan.rounds
+    );
+    assert!(
+        plan.rounds[0].contacts[0].len() >= 2,
+        "the first estimate is an area contact"
+    );
     assert_eq!(plan.path[0], Vector2::zeros());
     assert_eq!(*plan.path.last().unwrap(), plan.goal);
     assert!(plan.work.is_finite());
@@ -136,9 +157,24 @@ fn bad_solid_parameters_are_refused() {
         ..Material::foam()
     };
     let err = |p: SolidLiftParams, m: &Material| SolidProblem::new(mesh.clone(), m, p).err().unwrap();
-    assert!(matches!(err(good, &weightless), PlanError::InvalidParameter { .. }));
-    assert!(matches!(err(SolidLiftParams { mu: -1.0, ..good }, &Material::foam()), PlanError::InvalidParameter { .. }));
-    assert!(matches!(err(SolidLiftParams { depth: f64::NAN, ..good }, &Material::foam()), PlanError::InvalidParameter { .. }));
+    assert!(matches!(
+        err(good, &weightless),
+        PlanError::InvalidParameter { .. }
+    ));
+    assert!(matches!(
+        err(SolidLiftParams { mu: -1.0, ..good }, &Material::foam()),
+        PlanError::InvalidParameter { .. }
+    ));
+    assert!(matches!(
+        err(
+            SolidLiftParams {
+                depth: f64::NAN,
+                ..good
+            },
+            &Material::foam()
+        ),
+        PlanError::InvalidParameter { .. }
+    ));
     let same = SolidLiftParams {
         fingers: [good.fingers[0]; 2],
         ..good

@@ -22,8 +22,24 @@ pub const THESIS_GOAL: [f64; 4] = [1.521e-2, 1.162e-2, 1.521e-2, 1.164e-2];
 #[derive(Debug, Args)]
 #[command(allow_negative_numbers = true)]
 pub struct PlanArgs {
-    /// Ring outline (polyline/SVG) to lift; without it, the §8.4 ellipse.
+    /// Object to lift: a ring outline (polyline/SVG), or with --solid (or a triangle mesh file)
+    /// a solid; without it, the §8.4 ellipse ring.
     pub object: Option<PathBuf>,
+    /// Treat OBJECT as a solid (meshed if it is an outline) gripped in area contact (§8.3).
+    #[arg(long)]
+    pub solid: bool,
+    /// Solid: fingertip placements X,Y (snapped to boundary nodes).
+    #[arg(long = "at", value_parser = parse_point, num_args = 1, allow_hyphen_values = true)]
+    pub at: Vec<[f64; 2]>,
+    /// Solid: fingertip radius (m).
+    #[arg(long, default_value_t = 0.02)]
+    pub radius: f64,
+    /// Solid: squeeze depth of the first contact estimate (m).
+    #[arg(long, default_value_t = 0.005)]
+    pub depth: f64,
+    /// Solid: Poisson's ratio.
+    #[arg(long, default_value_t = 0.3)]
+    pub poisson: f64,
     /// Nodes of the §8.4 ellipse (a multiple of 8).
     #[arg(long, default_value_t = 120)]
     pub nodes: usize,
@@ -37,18 +53,19 @@ pub struct PlanArgs {
     /// For an outline: the two finger points X,Y (p3, p4; snapped to nodes).
     #[arg(long = "finger", value_parser = parse_point, num_args = 1, allow_hyphen_values = true)]
     pub finger: Vec<[f64; 2]>,
-    /// Ring cross-section thickness h (m), for an outline.
-    #[arg(long, default_value_t = 1.8e-3)]
-    pub thickness: f64,
+    /// Thickness (m): the ring's cross-section h (default 1.8e-3) or the solid plate's
+    /// (default 0.0254).
+    #[arg(long)]
+    pub thickness: Option<f64>,
     /// Ring width w (m), for an outline.
     #[arg(long, default_value_t = 0.012)]
     pub width: f64,
-    /// Young's modulus (Pa), for an outline.
-    #[arg(long, default_value_t = 5e7)]
-    pub young: f64,
-    /// Density (kg/m³), for an outline.
-    #[arg(long, default_value_t = 1e3)]
-    pub density: f64,
+    /// Young's modulus (Pa): default 5e7 for rings, 5e4 (foam) for solids.
+    #[arg(long)]
+    pub young: Option<f64>,
+    /// Density (kg/m³): default 1e3 for rings, 30 (foam) for solids.
+    #[arg(long)]
+    pub density: Option<f64>,
     /// Friction coefficient at the fingers.
     #[arg(long, default_value_t = 0.8)]
     pub mu: f64,
@@ -134,7 +151,13 @@ pub fn build_lift(a: &PlanArgs) -> anyhow::Result<RingLift> {
         anyhow::bail!("a ring outline needs --support X,Y twice and --finger X,Y twice");
     }
     let pts = outline.loops()[0].clone();
-    let ring = Ring::new(pts, a.thickness, a.width, a.young, a.density)?;
+    let ring = Ring::new(
+        pts,
+        a.thickness.unwrap_or(1.8e-3),
+        a.width,
+        a.young.unwrap_or(5e7),
+        a.density.unwrap_or(1e3),
+    )?;
     let nearest = |p: [f64; 2]| {
         let q = Point2::new(p[0], p[1]);
         (0..ring.len())
@@ -168,6 +191,15 @@ pub fn build_lift(a: &PlanArgs) -> anyhow::Result<RingLift> {
 }
 
 pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
+    if let Some(path) = &a.object
+        && (a.solid
+            || matches!(
+                crate::io::Format::from_path(path),
+                Some(crate::io::Format::Msh | crate::io::Format::Obj)
+            ))
+    {
+        return run_solid(a, path);
+    }
     let lift = build_lift(a)?;
     let sampling = if a.biased {
         Sampling::ConeBiased(ConeRatioDistribution::new([0.0, 0.0], [a.sigma, a.sigma])?)
@@ -286,4 +318,135 @@ fn print_summary(lift: &RingLift, plan: &RingPlan) {
         .map(|s| s.cone_ratio[0].max(s.cone_ratio[1]))
         .fold(0.0, f64::max);
     outln!("largest cone ratio along the path: {worst:.4} (≤ 1 inside the cones)");
+}
+
+#[derive(Debug, Serialize)]
+struct RoundOut {
+    depth: f64,
+    contacts: [Vec<usize>; 2],
+    goal_phi: [f64; 2],
+}
+
+#[derive(Debug, Serialize)]
+struct SolidOut {
+    goal: [f64; 4],
+    raw_path: Vec<[f64; 4]>,
+    path: Vec<[f64; 4]>,
+    work: f64,
+    straight_failure_fraction: Option<f64>,
+    samples: Vec<SampleOut>,
+    iterations: usize,
+    goal_phi: [f64; 2],
+    rounds: Vec<RoundOut>,
+}
+
+/// §8.3: a solid gripped by round fingertips.
+fn run_solid(a: &PlanArgs, path: &std::path::Path) -> anyhow::Result<()> {
+    use crate::plan::{SolidLiftParams, SolidProblem};
+    if a.at.len() != 2 {
+        anyhow::bail!("a solid needs two fingertip placements: --at X,Y --at X,Y");
+    }
+    let mesh = std::sync::Arc::new(
+        crate::io::load_mesh(path, None).with_context(|| format!("loading {}", path.display()))?,
+    );
+    let material = crate::fem::Material::new(
+        a.young.unwrap_or(5e4),
+        a.poisson,
+        a.thickness.unwrap_or(0.0254),
+        a.density.unwrap_or(30.0),
+    )?;
+    let snap = |p: [f64; 2]| crate::grasp::snap_to_boundary(&mesh, Point2::new(p[0], p[1]));
+    let params = SolidLiftParams {
+        fingers: [snap(a.at[0])?, snap(a.at[1])?],
+        radius: a.radius,
+        mu: a.mu,
+        kappa: a.kappa,
+        depth: a.depth,
+        max_rounds: 10,
+        tolerance: 1e-9,
+    };
+    let problem = SolidProblem::new(mesh, &material, params)?;
+    let spinner = ProgressBar::new_spinner();
+    spinner.set_message("estimating contacts and planning");
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    let rrt = RrtParams {
+        seed: a.seed,
+        max_iterations: a.iterations,
+        ..RrtParams::default()
+    };
+    let plan = problem.plan(&rrt, a.margin, &Progress::new());
+    spinner.finish_and_clear();
+    let plan = plan?;
+    let lift = &plan.lift;
+    if let Some(out) = &a.output {
+        crate::report::solid_plan_png(&problem, &plan, out)?;
+    }
+    let samples: Vec<SampleOut> = crate::plan::solid::path_samples(&plan.path, a.samples)
+        .into_iter()
+        .map(|(t, phi)| SampleOut {
+            t,
+            psi: arr(&lift.psi(&phi)),
+            cone_ratio: lift.cone_ratios(&phi),
+            support_force: [lift.forces(&phi).1, 0.0],
+        })
+        .collect();
+    if a.json {
+        let out = SolidOut {
+            goal: arr(&plan.goal_psi),
+            raw_path: plan.raw_path.iter().map(|p| arr(&lift.psi(p))).collect(),
+            path: plan.path.iter().map(|p| arr(&lift.psi(p))).collect(),
+            work: plan.work,
+            straight_failure_fraction: plan.straight_failure_fraction,
+            samples,
+            iterations: plan.iterations,
+            goal_phi: [plan.goal.x, plan.goal.y],
+            rounds: plan
+                .rounds
+                .iter()
+                .map(|r| RoundOut {
+                    depth: r.depth,
+                    contacts: r.contacts.clone(),
+                    goal_phi: [r.goal.x, r.goal.y],
+                })
+                .collect(),
+        };
+        outln!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        outln!(
+            "solid: {} vertices; table node {}; weight {:.4e} N",
+            problem.mesh.num_vertices(),
+            problem.low(),
+            lift.weight()
+        );
+        for (k, r) in plan.rounds.iter().enumerate() {
+            outln!(
+                "  contact estimate {}: squeeze depth {:.3e} m, contacts {} + {} nodes, goal (s, l) = ({:.3e}, {:.3e}) m",
+                k + 1,
+                r.depth,
+                r.contacts[0].len(),
+                r.contacts[1].len(),
+                r.goal.x,
+                r.goal.y
+            );
+        }
+        outln!(
+            "goal Ψ* = {}; finger work {:.4e} J",
+            fmt4(&plan.goal_psi),
+            plan.work
+        );
+        match plan.straight_failure_fraction {
+            Some(t) => outln!("straight path leaves the constraints at {t:.3} of the goal"),
+            None => outln!("straight path is feasible"),
+        }
+        outln!(
+            "RRT: {} iterations; way-points raw {} -> shortened {}",
+            plan.iterations,
+            plan.raw_path.len(),
+            plan.path.len()
+        );
+    }
+    if let Some(out) = &a.output {
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(())
 }

@@ -16,7 +16,7 @@ pub mod rrt;
 pub mod sampler;
 pub mod solid;
 
-use nalgebra::{Vector2, Vector3, Vector4};
+use nalgebra::{SVector, Vector2, Vector3, Vector4};
 use rand::RngExt;
 
 pub use ring::{Goal, RingLift, RingLiftParams};
@@ -292,42 +292,52 @@ pub fn plan_ring(
     })
 }
 
-/// `count` samples evenly spaced in arc length along `path` (way-points included). Where a
-/// finger force vanishes (at Ψ = 0) its ratio is the limit along the path.
-pub fn path_samples(lift: &RingLift, path: &[Vector4<f64>], count: usize) -> Vec<PathSample> {
-    if path.is_empty() {
+/// Points evenly spaced in arc length along a polyline (`count` intervals, way-points added):
+/// (arc-length fraction, point, direction of its segment).
+pub fn arc_length_samples<const D: usize>(
+    path: &[SVector<f64, D>],
+    count: usize,
+) -> Vec<(f64, SVector<f64, D>, SVector<f64, D>)> {
+    let Some(&first) = path.first() else {
         return Vec::new();
-    }
+    };
     let lengths: Vec<f64> = path.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
     let total: f64 = lengths.iter().sum();
+    if total == 0.0 {
+        return vec![(0.0, first, SVector::zeros())];
+    }
     let mut ts: Vec<f64> = (0..=count.max(1))
         .map(|k| k as f64 / count.max(1) as f64)
         .collect();
     let mut acc = 0.0;
     for l in &lengths {
         acc += l;
-        ts.push(if total > 0.0 { acc / total } else { 1.0 });
+        ts.push(acc / total);
     }
     ts.sort_by(f64::total_cmp);
     ts.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-    let at = |t: f64| -> (Vector4<f64>, Vector4<f64>) {
-        let mut s = t * total;
-        for (k, l) in lengths.iter().enumerate() {
-            if s <= *l || k == lengths.len() - 1 {
-                let u = if *l > 0.0 { (s / l).min(1.0) } else { 0.0 };
-                return (path[k] + (path[k + 1] - path[k]) * u, path[k + 1] - path[k]);
-            }
-            s -= l;
-        }
-        (path[0], Vector4::zeros())
-    };
     ts.into_iter()
         .map(|t| {
-            let (psi, dir) = if path.len() == 1 {
-                (path[0], Vector4::zeros())
-            } else {
-                at(t)
-            };
+            let mut s = t * total;
+            for (k, l) in lengths.iter().enumerate() {
+                if s <= *l || k == lengths.len() - 1 {
+                    let u = if *l > 0.0 { (s / l).min(1.0) } else { 0.0 };
+                    let d = path[k + 1] - path[k];
+                    return (t, path[k] + d * u, d);
+                }
+                s -= l;
+            }
+            (t, first, SVector::zeros())
+        })
+        .collect()
+}
+
+/// `count` samples evenly spaced in arc length along `path` (way-points included). Where a
+/// finger force vanishes (at Ψ = 0) its ratio is the limit along the path.
+pub fn path_samples(lift: &RingLift, path: &[Vector4<f64>], count: usize) -> Vec<PathSample> {
+    arc_length_samples(path, count)
+        .into_iter()
+        .map(|(t, psi, dir)| {
             let forces = lift.finger_forces(&psi);
             let mut ratio = lift.direct_cone_ratios(&psi);
             for (i, f) in forces.iter().enumerate() {

@@ -85,7 +85,10 @@ impl SolidLift {
     pub fn forces(&self, phi: &Vector2<f64>) -> (Vec<Vector2<f64>>, f64) {
         let f = self.reduced.forces(&(&self.base + &self.a * phi));
         let m = self.contacts.len();
-        ((0..m).map(|i| Vector2::new(f[2 * i], f[2 * i + 1])).collect(), f[2 * m])
+        (
+            (0..m).map(|i| Vector2::new(f[2 * i], f[2 * i + 1])).collect(),
+            f[2 * m],
+        )
     }
 
     /// The specified DOFs (contact nodes' x, y, then the table node's y) and their
@@ -169,7 +172,10 @@ impl SolidLift {
     /// The minimum-energy lift state: on f_low(Φ) = 0, minimise (8.52) subject to (8.50)–(8.51).
     pub fn goal(&self) -> Result<Vector2<f64>, PlanError> {
         let f0 = self.forces(&Vector2::zeros()).1;
-        let g = Vector2::new(self.forces(&Vector2::x()).1 - f0, self.forces(&Vector2::y()).1 - f0);
+        let g = Vector2::new(
+            self.forces(&Vector2::x()).1 - f0,
+            self.forces(&Vector2::y()).1 - f0,
+        );
         if g.norm() == 0.0 {
             return Err(PlanError::NoLiftState {
                 mu: self.mu,
@@ -240,7 +246,11 @@ pub struct SolidProblem {
 
 impl SolidProblem {
     /// Factorizes the object once (compliance engine for the squeeze, K⁺ for the lift model).
-    pub fn new(mesh: Arc<TriMesh2d>, material: &Material, params: SolidLiftParams) -> Result<Self, PlanError> {
+    pub fn new(
+        mesh: Arc<TriMesh2d>,
+        material: &Material,
+        params: SolidLiftParams,
+    ) -> Result<Self, PlanError> {
         let bad = |name, value| Err(PlanError::InvalidParameter { name, value });
         if !(params.mu.is_finite() && params.mu > 0.0) {
             return bad("mu (must be positive)", params.mu);
@@ -381,7 +391,11 @@ impl SolidProblem {
             let goal = lift.goal()?;
             let contacts = sets(&lift);
             let repeated = rounds.last().is_some_and(|r| r.contacts == contacts);
-            rounds.push(SolidRound { depth, contacts, goal });
+            rounds.push(SolidRound {
+                depth,
+                contacts,
+                goal,
+            });
             if repeated || rounds.len() >= self.params.max_rounds.max(1) {
                 break;
             }
@@ -396,7 +410,14 @@ impl SolidProblem {
         }
         let goal = rounds.last().expect("one round").goal;
         let space = SolidSpace::around(&lift, &goal, margin);
-        let out = rrt_connect(&space, &[0.0, 0.0], goal.as_slice(), rrt, progress, &mut |_, _| {})?;
+        let out = rrt_connect(
+            &space,
+            &[0.0, 0.0],
+            goal.as_slice(),
+            rrt,
+            progress,
+            &mut |_, _| {},
+        )?;
         let short = shortcut(&space, &out.path);
         let to_phi = |q: &Vec<f64>| Vector2::new(q[0], q[1]);
         Ok(SolidPlan {
@@ -463,4 +484,13 @@ impl ConfigurationSpace for SolidSpace<'_> {
         self.lift
             .first_violation(&Vector2::new(a[0], a[1]), &Vector2::new(b[0], b[1]))
     }
+}
+
+/// `count` points evenly spaced in arc length along a path in Φ (way-points included):
+/// (fraction, Φ).
+pub fn path_samples(path: &[Vector2<f64>], count: usize) -> Vec<(f64, Vector2<f64>)> {
+    super::arc_length_samples(path, count)
+        .into_iter()
+        .map(|(t, q, _)| (t, q))
+        .collect()
 }

@@ -507,3 +507,158 @@ pub fn plan_png(
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
+
+/// §8.3 plan of a solid: the object gripped at the start and lifted at the goal (boundary,
+/// table, contact forces), and the (s, l) plane with the trees, the RRT path, the shortened path
+/// and the lift line f_low = 0.
+pub fn solid_plan_png(
+    problem: &crate::plan::SolidProblem,
+    plan: &crate::plan::SolidPlan,
+    path: &Path,
+) -> Result<(), ReportError> {
+    use nalgebra::Vector2;
+    ensure_font();
+    let err = |e: String| ReportError::Draw {
+        path: path.to_path_buf(),
+        message: e,
+    };
+    let lift = &plan.lift;
+    let mesh = &problem.mesh;
+    let v = mesh.vertices();
+    let root = BitMapBackend::new(path, (1500, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (left, right) = root.split_horizontally(750);
+    let outline = |phi: &Vector2<f64>| -> Vec<Vec<(f64, f64)>> {
+        let u = lift.displacement(phi);
+        mesh.loops()
+            .iter()
+            .map(|l| {
+                let mut pts: Vec<(f64, f64)> = l
+                    .nodes
+                    .iter()
+                    .map(|&k| (v[k].x + u[2 * k], v[k].y + u[2 * k + 1]))
+                    .collect();
+                pts.push(pts[0]);
+                pts
+            })
+            .collect()
+    };
+    let (x0, x1, y0, y1) = v.iter().fold(
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
+        |(a, b, c, d), p| (a.min(p.x), b.max(p.x), c.min(p.y), d.max(p.y)),
+    );
+    let half = 0.65 * (x1 - x0).max(y1 - y0);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let mut chart = axes(
+        &left,
+        "gripped on the table (grey) and lifted (blue); contact forces in red",
+        cx - half..cx + half,
+        cy - half..cy + half,
+        ("x (m)", "y (m)"),
+        false,
+    )
+    .map_err(err)?;
+    let table = v[lift.low].y;
+    chart
+        .draw_series(LineSeries::new(
+            vec![(cx - half, table), (cx + half, table)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+    for (phi, c) in [(Vector2::zeros(), RGBColor(150, 150, 150)), (plan.goal, BLUE_C)] {
+        for l in outline(&phi) {
+            chart
+                .draw_series(LineSeries::new(l, c.stroke_width(2)))
+                .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    let (forces, _) = lift.forces(&plan.goal);
+    let u = lift.displacement(&plan.goal);
+    let fmax = forces.iter().map(|f| f.norm()).fold(1e-300, f64::max);
+    for (&(k, _), f) in lift.contacts.iter().zip(&forces) {
+        let a = (v[k].x + u[2 * k], v[k].y + u[2 * k + 1]);
+        let d = f * (0.15 * half / fmax);
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![a, (a.0 + d.x, a.1 + d.y)],
+                RED_C.stroke_width(2),
+            )))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    // The (s, l) plane.
+    let pts: Vec<(f64, f64)> = plan
+        .trees
+        .iter()
+        .flat_map(|t| t.nodes.iter().map(|q| (q[0], q[1])))
+        .chain([(0.0, 0.0), (plan.goal.x, plan.goal.y)])
+        .collect();
+    let (x0, x1, y0, y1) = pts.iter().fold(
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
+        |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
+    );
+    let half = 0.6 * (x1 - x0).max(y1 - y0).max(1e-9);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let mut chart = axes(
+        &right,
+        &format!(
+            "state space (s, l): RRT path {} points (red), shortened {} (blue)",
+            plan.raw_path.len(),
+            plan.path.len()
+        ),
+        cx - half..cx + half,
+        cy - half..cy + half,
+        ("squeeze s (m)", "lift l (m)"),
+        true,
+    )
+    .map_err(err)?;
+    // Lift line f_low(Φ) = 0 through the goal.
+    let f0 = lift.forces(&Vector2::zeros()).1;
+    let g = Vector2::new(
+        lift.forces(&Vector2::x()).1 - f0,
+        lift.forces(&Vector2::y()).1 - f0,
+    );
+    let w = Vector2::new(-g.y, g.x).normalize() * (3.0 * half);
+    let inside = |p: &(f64, f64)| (p.0 - cx).abs() <= half && (p.1 - cy).abs() <= half;
+    let line: Vec<(f64, f64)> = (0..=2000)
+        .map(|k| {
+            let t = -1.0 + k as f64 / 1000.0;
+            (plan.goal.x + t * w.x, plan.goal.y + t * w.y)
+        })
+        .filter(inside)
+        .collect();
+    chart
+        .draw_series(LineSeries::new(line, SEG_A.stroke_width(1)))
+        .map_err(|e| err(e.to_string()))?
+        .label("lift line: table force 0")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], SEG_A.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    for t in &plan.trees {
+        chart
+            .draw_series(t.nodes.iter().zip(&t.parent).filter_map(|(q, p)| {
+                p.map(|k| {
+                    PathElement::new(
+                        vec![(q[0], q[1]), (t.nodes[k][0], t.nodes[k][1])],
+                        RGBColor(190, 190, 190),
+                    )
+                })
+            }))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    for (line, c, w) in [(&plan.raw_path, RED_C, 2), (&plan.path, BLUE_C, 3)] {
+        let pts: Vec<(f64, f64)> = line.iter().map(|p| (p.x, p.y)).collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(w)))
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .draw_series(pts.iter().map(|&q| Circle::new(q, 4, c.filled())))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
