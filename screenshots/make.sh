@@ -9,3 +9,5 @@ shot assets/scenes/default_mid_squeeze.json -o screenshots/workbench_default.png
 shot assets/scenes/failing_placement.json -o screenshots/workbench_failing.png
 shot assets/scenes/map_panel.json -o screenshots/workbench_map.png
 shot assets/scenes/area_contact.json -o screenshots/workbench_area.png
+shot assets/scenes/planning_ring.json -o screenshots/workbench_plan_ring.png
+shot assets/scenes/planning_solid.json -o screenshots/workbench_plan_solid.png

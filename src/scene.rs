@@ -96,6 +96,38 @@ pub struct Scene {
     /// Fingertip radius for area contact (m; default 0.02).
     #[serde(default = "default_radius")]
     pub radius: f64,
+    /// Open in the planning mode (Chapter 8) with these settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planning: Option<PlanningScene>,
+}
+
+/// What the planning mode lifts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanTarget {
+    /// The §8.4 elliptic ring on its two supports.
+    Ring,
+    /// The scene's object as a solid, gripped at its fingers with round tips (§8.3).
+    Solid,
+}
+
+/// Planning settings saved with a scene.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PlanningScene {
+    pub target: PlanTarget,
+    /// RRT seed.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Stability-biased sampling (8.43).
+    #[serde(default)]
+    pub biased: bool,
+    /// Fraction of the planned path executed, in [0, 1].
+    #[serde(default)]
+    pub t: f64,
+}
+
+fn default_seed() -> u64 {
+    1
 }
 
 /// Why a scene could not be read, written or resolved.
@@ -137,6 +169,7 @@ impl Default for Scene {
             view: ViewSettings::default(),
             contact: ContactModel::Point,
             radius: default_radius(),
+            planning: None,
         }
     }
 }
@@ -191,6 +224,14 @@ impl Scene {
             return Err(SceneError::Invalid(format!(
                 "fingertip radius {} must be positive",
                 self.radius
+            )));
+        }
+        if let Some(p) = &self.planning
+            && !(0.0..=1.0).contains(&p.t)
+        {
+            return Err(SceneError::Invalid(format!(
+                "planning path fraction {} must be in [0, 1]",
+                p.t
             )));
         }
         if !(self.view.deformation_scale.is_finite() && self.view.deformation_scale > 0.0) {

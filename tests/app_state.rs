@@ -196,3 +196,83 @@ fn area_contact_mode_runs_the_event_driven_squeeze_in_the_background() {
     send(&mut app, WorkbenchCommand::SetRadius(0.01));
     assert!((bench(&app).area.as_ref().unwrap().radius - 0.01).abs() < 1e-15);
 }
+
+#[test]
+fn planning_mode_plans_the_ring_lift_and_executes_the_path() {
+    use softgrasp::app::planning::PlanOutcome;
+    use softgrasp::scene::PlanTarget;
+    let mut app = app();
+    send(&mut app, WorkbenchCommand::StartPlanning(PlanTarget::Ring));
+    let b = bench(&app);
+    assert!(b.error.is_none(), "{:?}", b.error);
+    let p = b.planning.as_ref().expect("planning mode");
+    let Some(PlanOutcome::Ring { lift, plan }) = &p.outcome else {
+        panic!("no ring plan");
+    };
+    assert!(plan.path.len() >= 2 && plan.path.len() <= plan.raw_path.len());
+    let (lift, goal) = (lift.clone(), plan.goal.psi);
+    // The trees' growth has been replayed: every node and both paths are drawn.
+    let o = p.overlay(&[]);
+    let nodes: usize = plan.trees.iter().map(Vec::len).sum();
+    assert_eq!(o.tree_edges.len(), 2 * (nodes - 2));
+    assert!(o.path[0].len() == plan.path.len() && o.outline.len() == lift.ring.len());
+    // Executing to the end reaches the goal, where the supports carry nothing.
+    send(&mut app, WorkbenchCommand::SetPlanT(1.0));
+    let p = bench(&app).planning.as_ref().unwrap();
+    assert!((p.psi().unwrap() - goal).norm() < 1e-12);
+    let (ratios, supports) = p.readout().unwrap();
+    assert!(supports.iter().all(|f| f.abs() < 1e-9) && ratios.iter().all(|r| *r <= 1.0 + 1e-6));
+    // Play runs the path from the start and stops at the end.
+    send(&mut app, WorkbenchCommand::SetPlanPlaying(true));
+    assert!(bench(&app).planning.as_ref().unwrap().settings.t < 1.0);
+    for _ in 0..40 {
+        app.update();
+    }
+    let p = bench(&app).planning.as_ref().unwrap();
+    assert!(!p.playing && p.settings.t == 1.0);
+    // The scene remembers the mode; leaving it restores the squeeze.
+    assert_eq!(bench(&app).scene.planning.unwrap().target, PlanTarget::Ring);
+    send(&mut app, WorkbenchCommand::ExitPlanning);
+    assert!(bench(&app).planning.is_none() && bench(&app).scene.planning.is_none());
+    assert!(bench(&app).current.is_some());
+}
+
+#[test]
+fn planning_a_solid_needs_fingers_and_deforms_the_plate() {
+    use softgrasp::app::planning::PlanOutcome;
+    use softgrasp::scene::PlanTarget;
+    let scene = Scene::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenes/planning_solid.json"
+    )))
+    .unwrap();
+    let mesh = scene.resolve_mesh().unwrap();
+    let mut app = App::new();
+    app.add_plugins(MinimalPlugins)
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(100)))
+        .insert_resource(Workbench::new(scene, mesh, "planning_solid.json"))
+        .add_plugins(state::plugin);
+    settle(&mut app);
+    let b = bench(&app);
+    assert!(b.error.is_none(), "{:?}", b.error);
+    let p = b.planning.as_ref().unwrap();
+    let Some(PlanOutcome::Solid { plan }) = &p.outcome else {
+        panic!("no solid plan");
+    };
+    assert!(plan.rounds.len() >= 2);
+    // At t = 1 the plate shows the lifted state.
+    let u = plan.lift.displacement(&plan.goal);
+    assert_eq!(b.displacement, u);
+    // Without fingers the solid cannot be planned: a message, no mode.
+    let mut app = self::app();
+    app.world_mut().resource_mut::<Workbench>().scene.fingers = None;
+    send(&mut app, WorkbenchCommand::StartPlanning(PlanTarget::Solid));
+    assert!(bench(&app).planning.is_none());
+    assert!(
+        bench(&app)
+            .error
+            .as_deref()
+            .unwrap_or("")
+            .contains("place both fingers")
+    );
+}

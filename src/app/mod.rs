@@ -1,6 +1,7 @@
 //! The Bevy + egui workbench. It only calls the headless core; its own state is plain data
 //! ([`state`]) changed by messages, so it is tested without a window.
 
+pub mod planning;
 pub mod screenshot;
 pub mod state;
 pub mod tasks;

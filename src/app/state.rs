@@ -8,13 +8,14 @@ use std::sync::Arc;
 use bevy::prelude::*;
 use nalgebra::Point2;
 
+use super::planning::Planning;
 use super::tasks::BackgroundTask;
 use crate::cli::MeshInfo;
 use crate::contact::{AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult};
 use crate::fem::Material;
 use crate::grasp::{EngineKind, GraspMap, GraspTest, IndependentSegments, SqueezeSolver};
 use crate::mesh::{BoundaryPicker, TriMesh2d};
-use crate::scene::{ColorMode, ContactModel, ObjectSource, Scene};
+use crate::scene::{ColorMode, ContactModel, ObjectSource, PlanTarget, PlanningScene, Scene};
 
 /// Seconds for a full squeeze (depth 0 → ρ) when playing.
 pub const PLAY_SECONDS: f64 = 2.5;
@@ -54,6 +55,8 @@ pub struct Workbench {
     pub next_finger: usize,
     /// The area-contact squeeze (Chapter 5) when the scene uses round fingertips.
     pub area: Option<AreaRun>,
+    /// The planning mode (Chapter 8), when active.
+    pub planning: Option<Planning>,
     /// The last error, shown in the UI until dismissed.
     pub error: Option<String>,
     /// Recently opened files, newest first.
@@ -125,6 +128,7 @@ impl Workbench {
             hover: None,
             playing: false,
             next_finger: 0,
+            planning: None,
             error: None,
             recent: Vec::new(),
             revision: 0,
@@ -139,7 +143,49 @@ impl Workbench {
             area_dirty: true,
         };
         b.start_solver();
+        if let Some(p) = b.scene.planning {
+            b.start_planning(p);
+        }
         b
+    }
+
+    /// Enters the planning mode and starts planning (in the background).
+    fn start_planning(&mut self, settings: PlanningScene) {
+        if let Some(t) = self.planning.as_ref().and_then(|p| p.task.as_ref()) {
+            t.cancel();
+        }
+        let fingers = self.placement();
+        match Planning::start(
+            settings,
+            self.mesh.clone(),
+            self.scene.material,
+            self.scene.mu,
+            self.scene.radius,
+            fingers,
+        ) {
+            Ok(p) => {
+                self.scene.planning = Some(settings);
+                self.planning = Some(p);
+                self.playing = false;
+            }
+            Err(e) => {
+                self.error = Some(e);
+                self.planning = None;
+                self.scene.planning = None;
+            }
+        }
+        self.shape_revision += 1;
+    }
+
+    /// Shows the planned state at the current execution point (solids deform the plate).
+    fn sync_planning(&mut self) {
+        if let Some(p) = &self.planning {
+            self.scene.planning = Some(p.settings);
+            if let Some(u) = p.solid_displacement() {
+                self.displacement = u;
+            }
+        }
+        self.shape_revision += 1;
     }
 
     /// The built-in default scene.
@@ -161,6 +207,9 @@ impl Workbench {
         if let Some(a) = &self.area_task {
             t.push((a.label.clone(), a.progress.fraction()));
         }
+        if let Some(p) = self.planning.as_ref().and_then(|p| p.task.as_ref()) {
+            t.push((p.label.clone(), p.progress.fraction()));
+        }
         t
     }
 
@@ -172,6 +221,10 @@ impl Workbench {
             && !(self.scene.contact == ContactModel::Area && self.area_dirty)
             && !self.squeeze_dirty
             && !(self.scene.view.show_map && self.map_dirty)
+            && self
+                .planning
+                .as_ref()
+                .is_none_or(|p| p.task.is_none() && p.reveal >= 1.0)
     }
 
     fn start_solver(&mut self) {
@@ -220,6 +273,12 @@ impl Workbench {
         self.shape_revision += 1;
         self.invalidate_map();
         self.start_solver();
+        if let Some(t) = self.planning.take().and_then(|p| p.task) {
+            t.cancel();
+        }
+        if let Some(p) = self.scene.planning {
+            self.start_planning(p);
+        }
     }
 
     fn remember(&mut self, path: &Path) {
@@ -395,8 +454,63 @@ impl Workbench {
                     self.squeeze_dirty = true;
                 }
             }
+            WorkbenchCommand::StartPlanning(target) => {
+                let mut settings = self.scene.planning.unwrap_or(PlanningScene {
+                    target: *target,
+                    seed: 1,
+                    biased: false,
+                    t: 0.0,
+                });
+                settings.target = *target;
+                settings.t = 0.0;
+                self.start_planning(settings);
+            }
+            WorkbenchCommand::SetPlanSeed(seed) => {
+                if let Some(mut s) = self.scene.planning {
+                    s.seed = *seed;
+                    s.t = 0.0;
+                    self.start_planning(s);
+                }
+            }
+            WorkbenchCommand::SetPlanBiased(on) => {
+                if let Some(mut s) = self.scene.planning {
+                    s.biased = *on;
+                    s.t = 0.0;
+                    self.start_planning(s);
+                }
+            }
+            WorkbenchCommand::SetPlanT(t) => {
+                let ok = (0.0..=1.0).contains(t);
+                self.set_checked(&format!("path fraction {t}"), ok, |b| {
+                    if let Some(p) = b.planning.as_mut() {
+                        p.settings.t = *t;
+                        p.playing = false;
+                    }
+                    b.sync_planning();
+                })
+            }
+            WorkbenchCommand::SetPlanPlaying(on) => {
+                if let Some(p) = self.planning.as_mut() {
+                    if *on && p.settings.t >= 1.0 {
+                        p.settings.t = 0.0;
+                    }
+                    p.playing = *on;
+                }
+            }
+            WorkbenchCommand::ExitPlanning => {
+                if let Some(t) = self.planning.take().and_then(|p| p.task) {
+                    t.cancel();
+                }
+                self.scene.planning = None;
+                self.squeeze_dirty = true;
+                self.area_dirty = true;
+                self.shape_revision += 1;
+            }
             WorkbenchCommand::CancelTasks => {
                 if let Some(t) = self.map_task.take() {
+                    t.cancel();
+                }
+                if let Some(t) = self.planning.as_ref().and_then(|p| p.task.as_ref()) {
                     t.cancel();
                 }
                 self.map_dirty = false;
@@ -408,6 +522,25 @@ impl Workbench {
 
     /// Collects finished background work and starts what is needed; recomputes the squeeze.
     pub fn step(&mut self) {
+        if let Some(p) = self.planning.as_mut() {
+            match p.poll() {
+                Ok(true) => self.sync_planning(),
+                Ok(false) => {
+                    if p.task.is_some() {
+                        self.shape_revision += 1;
+                    }
+                }
+                Err(e) => {
+                    self.error = Some(if e.contains("cancelled") {
+                        "planning cancelled".to_string()
+                    } else {
+                        format!("planning failed: {e}")
+                    });
+                    self.planning = None;
+                    self.scene.planning = None;
+                }
+            }
+        }
         if let Some(t) = self.solver_task.as_mut()
             && let Some(r) = t.poll()
         {
@@ -536,6 +669,10 @@ impl Workbench {
 
     /// The state at the current depth: everything scales with the depth (Cor. 1).
     fn update_current(&mut self) {
+        if self.planning.is_some() {
+            self.sync_planning();
+            return;
+        }
         if self.scene.contact == ContactModel::Area {
             if let Some(run) = &self.area {
                 let i = run.index_at(self.scene.depth * run.target);
@@ -556,6 +693,9 @@ impl Workbench {
 
     /// Advances the depth animation by `dt` seconds.
     pub fn advance(&mut self, dt: f64) {
+        if self.planning.as_mut().is_some_and(|p| p.advance(dt)) {
+            self.sync_planning();
+        }
         if !self.playing {
             return;
         }
@@ -633,7 +773,16 @@ pub enum WorkbenchCommand {
     HoverCell(Option<(usize, usize)>),
     /// Use the placement of a map cell.
     PickCell(usize, usize),
-    /// Stop the map computation and hide the map.
+    /// Enter the planning mode (Chapter 8) and plan the lift of the ring or of this solid.
+    StartPlanning(PlanTarget),
+    /// Re-plan with another RRT seed / sampling.
+    SetPlanSeed(u64),
+    SetPlanBiased(bool),
+    /// Execution point along the planned path, as a fraction in [0, 1].
+    SetPlanT(f64),
+    SetPlanPlaying(bool),
+    ExitPlanning,
+    /// Stop the map computation (and planning) and hide the map.
     CancelTasks,
     DismissError,
 }

@@ -34,6 +34,11 @@ impl OrbitCamera {
     /// A view that frames `mesh` from slightly above its plane.
     pub fn framing(mesh: &TriMesh2d) -> Self {
         let (lo, hi) = mesh.bounding_box();
+        Self::framing_box(lo, hi)
+    }
+
+    /// A view that frames the box [lo, hi] of the plane.
+    pub fn framing_box(lo: Point2<f64>, hi: Point2<f64>) -> Self {
         let c = nalgebra::center(&lo, &hi);
         let size = (hi - lo).norm() as f32;
         Self {
@@ -258,27 +263,41 @@ fn setup(
     ));
 }
 
+/// The plate's mesh handle and visibility.
+type PlateQuery<'w, 's> =
+    Query<'w, 's, (&'static Mesh3d, &'static mut Visibility), (With<PlateMesh>, Without<EdgeLines>)>;
+
 /// Rebuilds the geometry when the mesh or the deformation changes; applies the edge toggle.
 #[allow(clippy::too_many_arguments)]
 fn sync_geometry(
     bench: Res<Workbench>,
-    mut last: Local<(u64, u64)>,
+    mut last: Local<(u64, u64, bool)>,
     mut meshes: ResMut<Assets<Mesh>>,
-    plate: Query<&Mesh3d, With<PlateMesh>>,
+    mut plate: PlateQuery,
     mut edges: Query<(&Mesh3d, &mut Visibility), With<EdgeLines>>,
     mut orbit: ResMut<OrbitCamera>,
     mut legend: ResMut<Legend>,
 ) {
-    let key = (bench.revision, bench.shape_revision);
+    // Planning a ring: the plate (the scene's solid) is hidden and the ring framed instead.
+    let ring = bench
+        .planning
+        .as_ref()
+        .is_some_and(|p| p.settings.target == crate::scene::PlanTarget::Ring);
+    let key = (bench.revision, bench.shape_revision, ring);
     if key != *last {
-        if key.0 != last.0 {
-            *orbit = OrbitCamera::framing(&bench.mesh);
+        if key.0 != last.0 || key.2 != last.2 {
+            *orbit = if ring {
+                let lo = Point2::new(-0.11, -0.085);
+                OrbitCamera::framing_box(lo, Point2::new(0.11, 0.085))
+            } else {
+                OrbitCamera::framing(&bench.mesh)
+            };
         }
         *last = key;
         let pts = drawn_points(&bench);
         let (colors, range) = vertex_colors(&bench);
         legend.0 = range;
-        for h in &plate {
+        for (h, _) in &plate {
             if let Some(mut m) = meshes.get_mut(&h.0) {
                 *m = plate_mesh(&bench.mesh, &pts, &colors);
             }
@@ -289,8 +308,15 @@ fn sync_geometry(
             }
         }
     }
+    for (_, mut vis) in &mut plate {
+        *vis = if ring {
+            Visibility::Hidden
+        } else {
+            Visibility::Visible
+        };
+    }
     for (_, mut vis) in &mut edges {
-        *vis = if bench.scene.view.show_edges {
+        *vis = if bench.scene.view.show_edges && !ring {
             Visibility::Visible
         } else {
             Visibility::Hidden
@@ -310,6 +336,10 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
     let z = (0.5 * PLATE_THICKNESS + 0.004) * size;
     let pts = drawn_points(&bench);
     let at = |p: Point2<f64>| Vec3::new(p.x as f32, p.y as f32, z);
+    if let Some(planning) = &bench.planning {
+        draw_planning(&planning.overlay(&pts), &mut gizmos, z);
+        return;
+    }
     // Independent segments.
     if let (Some(map), Some(s)) = (&bench.map, &bench.segments) {
         for (start, len, color) in [
@@ -380,25 +410,7 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
             RED
         };
         let apex = if k == 0 { ps } else { pm };
-        for s in [-1.0f32, 1.0] {
-            let d = Vec2::from_angle(s * half).rotate(axis);
-            gizmos.line(apex, apex + Vec3::new(d.x, d.y, 0.0) * cone_len, color);
-        }
-        // Arc closing the cone.
-        let steps = 12;
-        for i in 0..steps {
-            let a0 = -half + 2.0 * half * i as f32 / steps as f32;
-            let a1 = -half + 2.0 * half * (i + 1) as f32 / steps as f32;
-            let (d0, d1) = (
-                Vec2::from_angle(a0).rotate(axis),
-                Vec2::from_angle(a1).rotate(axis),
-            );
-            gizmos.line(
-                apex + Vec3::new(d0.x, d0.y, 0.0) * cone_len,
-                apex + Vec3::new(d1.x, d1.y, 0.0) * cone_len,
-                color,
-            );
-        }
+        draw_cone(&mut gizmos, apex, axis, half, cone_len, color);
     }
     // Forces the fingers apply (direction; the magnitude is in the panel).
     if sq.f.abs() > 0.0 {
@@ -407,6 +419,81 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
             let d = Vec3::new(force.x as f32, force.y as f32, 0.0).normalize_or_zero();
             gizmos.arrow(apex - d * len, apex, Color::srgb(0.9, 0.9, 0.2));
         }
+    }
+}
+
+/// A friction cone with its apex at `apex` around the unit `axis`, closed by an arc.
+fn draw_cone(gizmos: &mut Gizmos, apex: Vec3, axis: Vec2, half: f32, len: f32, color: Color) {
+    for s in [-1.0f32, 1.0] {
+        let d = Vec2::from_angle(s * half).rotate(axis);
+        gizmos.line(apex, apex + Vec3::new(d.x, d.y, 0.0) * len, color);
+    }
+    let steps = 12;
+    for i in 0..steps {
+        let a0 = -half + 2.0 * half * i as f32 / steps as f32;
+        let a1 = -half + 2.0 * half * (i + 1) as f32 / steps as f32;
+        let (d0, d1) = (
+            Vec2::from_angle(a0).rotate(axis),
+            Vec2::from_angle(a1).rotate(axis),
+        );
+        gizmos.line(
+            apex + Vec3::new(d0.x, d0.y, 0.0) * len,
+            apex + Vec3::new(d1.x, d1.y, 0.0) * len,
+            color,
+        );
+    }
+}
+
+/// The planning mode: the ring (or the plate's table and contacts), cones, finger and support
+/// forces, the trees and the raw (red) and shortened (blue) paths of both fingers.
+fn draw_planning(o: &crate::app::planning::PlanOverlay, gizmos: &mut Gizmos, z: f32) {
+    let at = |p: Point2<f64>| Vec3::new(p.x as f32, p.y as f32, z);
+    let v3 = |d: nalgebra::Vector2<f64>| Vec3::new(d.x as f32, d.y as f32, 0.0);
+    let size = o.table.map_or(0.2, |(_, lo, hi)| ((hi - lo) / 1.4) as f32);
+    if o.outline.len() > 2 {
+        let ring = Color::srgb(0.93, 0.62, 0.28);
+        for dz in [0.0, 0.0015, 0.003] {
+            gizmos.linestrip(
+                o.outline
+                    .iter()
+                    .chain(o.outline.first())
+                    .map(|p| at(*p) + Vec3::Z * dz * size),
+                ring,
+            );
+        }
+    }
+    if let Some((y, lo, hi)) = o.table {
+        gizmos.line(
+            at(Point2::new(lo, y)),
+            at(Point2::new(hi, y)),
+            Color::srgb(0.7, 0.7, 0.7),
+        );
+    }
+    for e in &o.tree_edges {
+        gizmos.line(at(e[0]), at(e[1]), Color::srgba(0.75, 0.75, 0.75, 0.7));
+    }
+    for (paths, color) in [(&o.raw_path, RED), (&o.path, Color::srgb(0.3, 0.55, 1.0))] {
+        for p in paths.iter() {
+            if p.len() >= 2 {
+                gizmos.linestrip(p.iter().map(|q| at(*q) + Vec3::Z * 0.002 * size), color);
+            }
+        }
+    }
+    for (k, c) in [(0, STILL), (1, MOVING)] {
+        gizmos.circle(Isometry3d::from_translation(at(o.fingers[k])), 0.012 * size, c);
+    }
+    for (apex, axis, half, ok) in &o.cones {
+        let color = if *ok { GREEN } else { RED };
+        let axis = Vec2::new(axis.x as f32, axis.y as f32);
+        draw_cone(gizmos, at(*apex), axis, *half as f32, 0.18 * size, color);
+    }
+    for (p, f) in &o.forces {
+        let d = v3(*f) * o.force_scale as f32;
+        gizmos.arrow(at(*p) - d, at(*p), Color::srgb(0.9, 0.9, 0.2));
+    }
+    for (p, f) in &o.supports {
+        let d = Vec3::Y * (*f * o.force_scale) as f32;
+        gizmos.arrow(at(*p) - d, at(*p), Color::srgb(0.4, 0.9, 0.9));
     }
 }
 

@@ -102,7 +102,7 @@ impl Poly {
     /// The points in [lo, hi] where p changes sign (and its zeros at the knots), increasing.
     /// Each is located to within a few ulps by bisection on a piece where p is monotone.
     pub fn sign_change_roots(&self, lo: f64, hi: f64) -> Vec<f64> {
-        if !(lo <= hi) || self.degree() == 0 {
+        if lo.is_nan() || hi.is_nan() || lo > hi || self.degree() == 0 {
             return Vec::new();
         }
         // Knots: lo, the sign changes of p′ inside (lo, hi), hi. p is monotone between knots.
@@ -141,7 +141,7 @@ impl Poly {
     /// The maximal sub-intervals of [lo, hi] on which p ≥ 0, in increasing order. Isolated
     /// points where p only touches zero from below are not reported.
     pub fn nonnegative_intervals(&self, lo: f64, hi: f64) -> Vec<(f64, f64)> {
-        if !(lo <= hi) {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
             return Vec::new();
         }
         let mut cuts = vec![lo];

@@ -356,7 +356,7 @@ impl RingLift {
 
 /// The §8.4 ellipse ring with `n` nodes, node 0 at the bottom, symmetric about the y axis.
 pub fn section_8_4_ring(n: usize) -> Result<Ring, PlanError> {
-    if n < 16 || n % 8 != 0 {
+    if n < 16 || !n.is_multiple_of(8) {
         return Err(PlanError::InvalidParameter {
             name: "ring nodes (a multiple of 8, at least 16)",
             value: n as f64,

@@ -97,6 +97,11 @@ impl SolidLift {
         (&self.reduced.dofs, &self.base + &self.a * phi)
     }
 
+    /// The usable cone half-angle atan(κμ).
+    pub fn half_angle(&self) -> f64 {
+        (self.kappa * self.mu).atan()
+    }
+
     /// The object's weight (N).
     pub fn weight(&self) -> f64 {
         self.weight
@@ -261,7 +266,7 @@ impl SolidProblem {
         if !(params.depth.is_finite() && params.depth > 0.0) {
             return bad("depth (must be positive)", params.depth);
         }
-        if !(material.density > 0.0) {
+        if material.density.is_nan() || material.density <= 0.0 {
             return bad("density (a lift needs weight)", material.density);
         }
         let solver = SqueezeSolver::new(mesh.clone(), material, EngineKind::Compliance)?;
@@ -401,7 +406,7 @@ impl SolidProblem {
             }
             // The goal squeezes by s: the fingers approach each other by √2 s.
             let next = depth + 2f64.sqrt() * goal.x;
-            if !(next > 0.0) {
+            if next.is_nan() || next <= 0.0 {
                 break;
             }
             let candidate = self.estimate(next)?;
