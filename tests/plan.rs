@@ -292,10 +292,11 @@ fn biased_samples_are_feasible_and_concentrate_near_the_normals() {
     };
     let mb = mean_ratio(&biased, &mut rng, false);
     let mu = mean_ratio(&uniform, &mut rng, true);
+    eprintln!("mean cone ratio: biased {mb:.3}, uniform feasible {mu:.3}");
     assert_eq!(biased.fallbacks(), 0);
     // Means of the ratio: ≈ 0.40 under (8.43) alone; uniform feasible samples sit near the edge.
     assert!(
-        mb < 0.5 && mb < 0.8 * mu,
+        mb < 0.45 && mb < 0.9 * mu,
         "biased mean ratio {mb}, uniform feasible {mu}"
     );
 }

@@ -321,7 +321,9 @@ fn finger_move(json: bool) -> anyhow::Result<()> {
 
 fn plan_bench(seeds: usize, iterations: usize, json: bool) -> anyhow::Result<()> {
     use crate::plan::{ConeRatioDistribution, RingLift, RingLiftParams, Sampling};
+    let t0 = std::time::Instant::now();
     let lift = RingLift::section_8_4(120, 0.0, RingLiftParams::default())?;
+    let setup_ms = 1e3 * t0.elapsed().as_secs_f64();
     let bar = ProgressBar::new(2 * seeds as u64);
     let biased = Sampling::ConeBiased(ConeRatioDistribution::new([0.0, 0.0], [0.5, 0.5])?);
     let rows = [("uniform", Sampling::Uniform), ("biased (8.43)", biased)]
@@ -331,7 +333,9 @@ fn plan_bench(seeds: usize, iterations: usize, json: bool) -> anyhow::Result<()>
         outln!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(());
     }
-    outln!("§8.4 ellipse, 120 nodes, fingers at the equator, μ = 0.8, κ = 1; {seeds} seeds each");
+    outln!(
+        "§8.4 ellipse, 120 nodes, fingers at the equator, μ = 0.8, κ = 1; set-up (K, K⁺, C, L) {setup_ms:.2} ms; {seeds} seeds each"
+    );
     for r in &rows {
         outln!(
             "  {:<14} success {}/{}; time mean {:.2} ms, median {:.2} ms, max {:.2} ms; iterations {:.1}; tree nodes {:.1}; way-points raw {:.2} -> shortened {:.2}",
