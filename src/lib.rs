@@ -7,6 +7,7 @@
 //! - [`mesh`]: planar triangle meshes, validation, quality, generation;
 //! - [`fem`]: plane-stress material, the 3-node triangle, sparse assembly, gravity loads;
 //! - [`solve`]: rigid null space, sparse Cholesky solves, K⁺ and the spectral reference;
+//! - [`bem`]: the 2D boundary-element method of §3.3 (Kelvin solution, linear elements);
 //! - [`grasp`]: squeeze grasps with point contacts (Chapter 4): two engines, ρ-squeeze
 //!   test, grasp maps, independent segments;
 //! - [`contact`]: area contact with round fingertips, the event-driven squeeze (Chapter 5);
@@ -23,6 +24,7 @@
 //! `cli` is the command line; `app` (feature `gui`) the Bevy workbench. Neither is used by
 //! the core.
 
+pub mod bem;
 pub mod bench;
 pub mod contact;
 pub mod fem;

@@ -30,6 +30,9 @@ pub enum EngineKind {
     /// Sparse factorization plus boundary compliance (the default).
     #[default]
     Compliance,
+    /// Boundary elements (§3.3): the boundary flexibility from one dense factorization of the
+    /// BEM system, interior displacements by Somigliana's identity.
+    Bem,
 }
 
 impl std::str::FromStr for EngineKind {
@@ -38,7 +41,8 @@ impl std::str::FromStr for EngineKind {
         match s {
             "spectral" => Ok(Self::Spectral),
             "compliance" => Ok(Self::Compliance),
-            other => Err(format!("unknown engine {other:?} (spectral or compliance)")),
+            "bem" => Ok(Self::Bem),
+            other => Err(format!("unknown engine {other:?} (spectral, compliance or bem)")),
         }
     }
 }
@@ -108,6 +112,15 @@ enum Core {
         inv: Vec<f64>,
     },
     Compliance(Box<ComplianceCore>),
+    Bem(Box<BemCore>),
+}
+
+struct BemCore {
+    modes: RigidModes2d,
+    bindex: Vec<usize>,
+    /// Boundary flexibility (2m × 2m), as the compliance engine's `c`.
+    c: Mat<f64>,
+    model: crate::bem::BemModel,
 }
 
 struct ComplianceCore {
@@ -164,6 +177,20 @@ impl SqueezeSolver {
                 }
             }
             EngineKind::Compliance => Self::compliance_core(&mesh, k)?,
+            EngineKind::Bem => {
+                let model = crate::bem::BemModel::new(&mesh, material)?;
+                let c = model.flexibility()?;
+                let mut bindex = vec![usize::MAX; mesh.num_vertices()];
+                for (b, &v) in model.mesh_nodes.iter().enumerate() {
+                    bindex[v] = b;
+                }
+                Core::Bem(Box::new(BemCore {
+                    modes: RigidModes2d::new(mesh.vertices()),
+                    bindex,
+                    c,
+                    model,
+                }))
+            }
         };
         Ok(Self { mesh, kind, core })
     }
@@ -283,6 +310,18 @@ impl SqueezeSolver {
                 }
                 g
             }
+            Core::Bem(bc) => {
+                let (bi, bj, bk) = (bc.bindex[still], bc.bindex[moving], bc.bindex[k]);
+                if bk == usize::MAX {
+                    return Vector2::new(f64::NAN, f64::NAN);
+                }
+                let c = &bc.c;
+                Vector2::from_fn(|row, _| {
+                    c[(2 * bk + row, 2 * bi)] * r.x + c[(2 * bk + row, 2 * bi + 1)] * r.y
+                        - c[(2 * bk + row, 2 * bj)] * r.x
+                        - c[(2 * bk + row, 2 * bj + 1)] * r.y
+                })
+            }
             Core::Spectral { ut, .. } => {
                 let p = p.expect("spectral squeezes carry P");
                 let dot = |dof: usize| {
@@ -313,6 +352,10 @@ impl SqueezeSolver {
                     cc.full.as_ref().map(|f| f[(2 * a + ca, 2 * ib + cb)])
                 }
             }
+            Core::Bem(bc) => {
+                let (ia, ib) = (*bc.bindex.get(a)?, *bc.bindex.get(b)?);
+                (ia != usize::MAX && ib != usize::MAX).then(|| bc.c[(2 * ia + ca, 2 * ib + cb)])
+            }
             Core::Spectral { ut, inv } => {
                 let (ua, ub) = (ut.col_as_slice(2 * a + ca), ut.col_as_slice(2 * b + cb));
                 Some(ua.iter().zip(ub).zip(inv).map(|((x, y), l)| x * y * l).sum())
@@ -325,6 +368,7 @@ impl SqueezeSolver {
     pub fn apply_pseudo_inverse(&self, load: &[f64]) -> Result<Vec<f64>, GraspError> {
         match &self.core {
             Core::Compliance(cc) => Ok(cc.pinv.apply(load)?),
+            Core::Bem(bc) => Self::bem_field(bc, self.mesh.vertices(), load),
             Core::Spectral { ut, inv } => {
                 let n = load.len();
                 let q: Vec<f64> = (0..n)
@@ -348,6 +392,13 @@ impl SqueezeSolver {
     /// Rows of the null-space basis at node k (2 × 3).
     fn null_rows(&self, k: usize) -> [[f64; 3]; 2] {
         match &self.core {
+            Core::Bem(bc) => {
+                let b = bc.modes.basis();
+                [
+                    [b[0][2 * k], b[1][2 * k], b[2][2 * k]],
+                    [b[0][2 * k + 1], b[1][2 * k + 1], b[2][2 * k + 1]],
+                ]
+            }
             Core::Compliance(cc) => {
                 let b = cc.modes.basis();
                 [
@@ -395,7 +446,7 @@ impl SqueezeSolver {
                 }
                 Some(p)
             }
-            Core::Compliance(_) => None,
+            Core::Compliance(_) | Core::Bem(_) => None,
         };
         let gi = self.response(still, moving, r, p.as_deref(), still);
         let gj = self.response(still, moving, r, p.as_deref(), moving);
@@ -511,6 +562,15 @@ impl SqueezeSolver {
                     pinv.apply(&load).expect("a squeeze load is self-equilibrated")
                 }
             }
+            Core::Bem(bc) => {
+                let mut load = vec![0.0; 2 * n];
+                let (fs, fm) = (sq.force_still(), sq.force_moving());
+                load[2 * sq.still] = fs.x;
+                load[2 * sq.still + 1] = fs.y;
+                load[2 * sq.moving] = fm.x;
+                load[2 * sq.moving + 1] = fm.y;
+                Self::bem_field(bc, self.mesh.vertices(), &load).expect("squeeze loads sit on boundary nodes")
+            }
             Core::Spectral { ut, .. } => {
                 // Δ = U (f P + y), y in the three null coordinates.
                 let p = sq.p.as_deref().expect("spectral squeezes carry P");
@@ -528,6 +588,44 @@ impl SqueezeSolver {
             }
         }
         u
+    }
+
+    /// The displacement of every node under nodal loads on boundary nodes, by boundary
+    /// elements: the boundary from the flexibility, the interior by Somigliana's identity with
+    /// the loads as hat tractions (rigid part as in the flexibility).
+    fn bem_field(bc: &BemCore, vertices: &[Point2<f64>], load: &[f64]) -> Result<Vec<f64>, GraspError> {
+        let n = bc.bindex.len();
+        let m = bc.model.num_nodes();
+        let mut fb = vec![0.0; 2 * m];
+        for k in 0..n {
+            let (fx, fy) = (load[2 * k], load[2 * k + 1]);
+            if fx != 0.0 || fy != 0.0 {
+                let b = bc.bindex[k];
+                if b == usize::MAX {
+                    return Err(GraspError::NotOnBoundary { node: k });
+                }
+                fb[2 * b] += fx;
+                fb[2 * b + 1] += fy;
+            }
+        }
+        let ub: Vec<Vector2<f64>> = (0..m)
+            .map(|i| {
+                Vector2::from_fn(|row, _| (0..2 * m).map(|j| bc.c[(2 * i + row, j)] * fb[j]).sum::<f64>())
+            })
+            .collect();
+        let sol = bc.model.nodal_force_solution(&fb, ub);
+        let mut u = vec![0.0; 2 * n];
+        for k in 0..n {
+            let b = bc.bindex[k];
+            let d = if b != usize::MAX {
+                sol.u[b]
+            } else {
+                bc.model.interior_displacement(&sol, vertices[k])?
+            };
+            u[2 * k] = d.x;
+            u[2 * k + 1] = d.y;
+        }
+        Ok(u)
     }
 
     /// Snaps a point to the nearest boundary node; errors if it is farther than 5 % of the

@@ -58,6 +58,8 @@ pub enum GraspError {
     /// The finite-element layer failed.
     #[error(transparent)]
     Fem(#[from] FemError),
+    #[error(transparent)]
+    Bem(#[from] crate::bem::BemError),
     /// A solve failed.
     #[error(transparent)]
     Solve(#[from] SolveError),
