@@ -36,6 +36,15 @@ pub enum BenchKind {
         #[arg(long)]
         json: bool,
     },
+    /// Whole graspable map by boundary elements vs the FEM compliance engine at growing size.
+    Bem {
+        /// Vertex counts of refined lobed solids (the first uses the reference mesh if 3111).
+        #[arg(long, value_delimiter = ',', default_values_t = vec![3_111usize, 10_000, 30_000, 100_000])]
+        sizes: Vec<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Planning the §8.4 ring lift over many seeds: time, success rate, way-point counts.
     Plan {
         /// Number of seeds.
@@ -165,6 +174,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         }
         #[cfg(feature = "gui")]
         BenchKind::FingerMove { json } => finger_move(*json),
+        BenchKind::Bem { sizes, json } => bem_bench(sizes, *json),
         BenchKind::Plan {
             seeds,
             iterations,
@@ -349,6 +359,66 @@ fn plan_bench(seeds: usize, iterations: usize, json: bool) -> anyhow::Result<()>
             r.mean_tree_nodes,
             r.mean_raw_points,
             r.mean_short_points
+        );
+    }
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct BemBenchRow {
+    bem: MapTiming,
+    compliance: MapTiming,
+    /// Compliance total over BEM total (> 1: BEM is faster).
+    speedup: f64,
+    /// Placements where the verdicts differ.
+    verdicts_differ: usize,
+}
+
+fn bem_bench(sizes: &[usize], json: bool) -> anyhow::Result<()> {
+    let bar = ProgressBar::new(sizes.len() as u64);
+    let mut rows = Vec::new();
+    for &n in sizes {
+        bar.set_message(format!("~{n} vertices"));
+        let mesh = std::sync::Arc::new(if n == 3_111 {
+            crate::mesh::reference::lobed_solid()
+        } else {
+            crate::mesh::reference::lobed_solid_with_vertices(n)
+        });
+        let (bem, bmap) = time_grasp_map(&mesh, EngineKind::Bem, 0.1, 0.5)?;
+        let (compliance, cmap) = time_grasp_map(&mesh, EngineKind::Compliance, 0.1, 0.5)?;
+        let (bm, cm) = (bmap.matrix(), cmap.matrix());
+        let differ = bm
+            .iter()
+            .flatten()
+            .zip(cm.iter().flatten())
+            .filter(|(a, b)| a != b)
+            .count();
+        rows.push(BemBenchRow {
+            speedup: compliance.total_s / bem.total_s,
+            bem,
+            compliance,
+            verdicts_differ: differ,
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    outln!("whole graspable map of the lobed solid (ρ = 0.1, μ = 0.5): BEM vs FEM compliance engine");
+    for r in &rows {
+        outln!(
+            "  {:>7} vertices, {:>4} boundary: BEM {:.3} s (preprocess {:.3} s) | compliance {:.3} s (preprocess {:.3} s) | compliance/BEM {:.2}x | verdicts differ at {} of {} ordered placements",
+            r.bem.nodes,
+            r.bem.boundary,
+            r.bem.total_s,
+            r.bem.preprocess_s,
+            r.compliance.total_s,
+            r.compliance.preprocess_s,
+            r.speedup,
+            r.verdicts_differ,
+            2 * r.bem.pairs
         );
     }
     Ok(())

@@ -65,7 +65,8 @@ pub struct SqueezeArgs {
     pub mu: f64,
     #[command(flatten)]
     pub material: MaterialArgs,
-    /// Engine: spectral (the thesis's dense method) or compliance (sparse; default).
+    /// Engine: spectral (the thesis's dense method), compliance (sparse; default) or bem
+    /// (boundary elements, §3.3).
     #[arg(long, default_value = "compliance")]
     pub engine: EngineKind,
     /// Print JSON.
@@ -96,7 +97,7 @@ struct SqueezeReport {
     engine: EngineKind,
 }
 
-fn load(mesh: &std::path::Path) -> anyhow::Result<Arc<crate::mesh::TriMesh2d>> {
+pub(crate) fn load(mesh: &std::path::Path) -> anyhow::Result<Arc<crate::mesh::TriMesh2d>> {
     Ok(Arc::new(
         crate::io::load_mesh(mesh, None).with_context(|| format!("cannot load {}", mesh.display()))?,
     ))
@@ -187,7 +188,7 @@ pub struct GraspMapArgs {
     pub loop_index: usize,
     #[command(flatten)]
     pub material: MaterialArgs,
-    /// Engine: spectral or compliance (default).
+    /// Engine: spectral, compliance (default) or bem.
     #[arg(long, default_value = "compliance")]
     pub engine: EngineKind,
     /// Output PNG: the map beside the object with the independent segments.

@@ -23,6 +23,7 @@ pub(crate) fn emit(text: &str) {
 }
 
 mod area_cmd;
+mod bem_cmd;
 mod bench_cmd;
 mod grasp_cmd;
 mod info;
@@ -61,6 +62,8 @@ pub enum Command {
     SqueezeArea(area_cmd::AreaArgs),
     /// Map the graspable finger placements over one boundary loop (Figs. 4.8, 4.9).
     GraspMap(grasp_cmd::GraspMapArgs),
+    /// Solve one squeeze in the finger set-up (3.30) by boundary elements and by FEM; compare.
+    BemCheck(bem_cmd::BemCheckArgs),
     /// Plan finger paths that lift a ring off a table with minimum finger work (Ch. 8).
     Plan(plan_cmd::PlanArgs),
     /// Run a benchmark and print measured figures.
@@ -92,6 +95,7 @@ where
         Some(Command::GraspMap(a)) => grasp_cmd::grasp_map(&a),
         Some(Command::SqueezeArea(a)) => area_cmd::run(&a),
         Some(Command::Plan(a)) => plan_cmd::run(&a),
+        Some(Command::BemCheck(a)) => bem_cmd::run(&a),
         Some(Command::Bench(a)) => bench_cmd::run(&a),
         #[cfg(feature = "gui")]
         Some(Command::Screenshot { mesh, output }) => {
