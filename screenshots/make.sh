@@ -11,3 +11,4 @@ shot assets/scenes/map_panel.json -o screenshots/workbench_map.png
 shot assets/scenes/area_contact.json -o screenshots/workbench_area.png
 shot assets/scenes/planning_ring.json -o screenshots/workbench_plan_ring.png
 shot assets/scenes/planning_solid.json -o screenshots/workbench_plan_solid.png
+shot assets/scenes/bem_engine.json -o screenshots/workbench_bem.png

@@ -276,3 +276,25 @@ fn planning_a_solid_needs_fingers_and_deforms_the_plate() {
             .contains("place both fingers")
     );
 }
+
+#[test]
+fn the_bem_engine_can_be_chosen_and_solves_the_squeeze() {
+    use softgrasp::grasp::EngineKind;
+    let mut app = app();
+    let f_fem = bench(&app).full.as_ref().unwrap().squeeze.f;
+    send(&mut app, WorkbenchCommand::SetEngine(EngineKind::Bem));
+    let b = bench(&app);
+    assert!(b.error.is_none(), "{:?}", b.error);
+    let model = b.solver.as_ref().unwrap().bem_model().expect("a BEM engine");
+    assert_eq!(model.num_nodes(), b.info.boundary_nodes);
+    let t = b.full.as_ref().unwrap();
+    assert!(
+        (t.squeeze.f - f_fem).abs() < 0.3 * f_fem,
+        "{} vs {f_fem}",
+        t.squeeze.f
+    );
+    // The whole plate deforms (interior by Somigliana's identity), finite everywhere.
+    assert_eq!(b.displacement.len(), 2 * b.info.nodes);
+    assert!(b.displacement.iter().all(|x| x.is_finite()));
+    assert!(b.displacement.iter().any(|x| *x != 0.0));
+}

@@ -232,3 +232,31 @@ fn bem_squeeze_engine_agrees_with_the_compliance_engine() {
     );
     assert!(diff < 0.1 * max, "field diff {diff} of {max}");
 }
+
+#[test]
+fn bad_input_is_refused() {
+    let mesh = Shape::Disk { radius: 0.05 }
+        .mesh(&MeshOptions::with_size(0.01))
+        .unwrap();
+    let bad = Material {
+        poisson: 0.5,
+        ..material()
+    };
+    assert!(BemModel::new(&mesh, &bad).is_err());
+    let bem = BemModel::new(&mesh, &material()).unwrap();
+    // Conditions for another boundary, and a finger off the boundary.
+    let mut bc = BoundaryConditions::traction_free(&bem);
+    bc.kind.pop();
+    assert!(bem.solve(&bc).is_err());
+    let inside = (0..mesh.num_vertices())
+        .find(|&k| mesh.boundary_position(k).is_none())
+        .unwrap();
+    assert!(
+        bem.finger_conditions(inside, bem.mesh_nodes[0], Vector2::new(0.0, 1e-3))
+            .is_err()
+    );
+    // One fixed component does not hold the object: singular, reported.
+    let mut bc = BoundaryConditions::traction_free(&bem);
+    bc.kind[0][0] = softgrasp::bem::Prescribed::Displacement(0.0);
+    assert!(matches!(bem.solve(&bc), Err(softgrasp::bem::BemError::Singular)));
+}

@@ -505,3 +505,58 @@ fn plan_lifts_a_solid_mesh_with_the_same_keys() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("two fingertip placements"));
 }
+
+#[test]
+fn bem_check_prints_the_documented_keys() {
+    let out = softgrasp(&[
+        "bem-check",
+        &meshes("square_tri3_751.msh"),
+        "--at",
+        "0,-0.05",
+        "--at",
+        "0,0.05",
+        "--rho",
+        "0.05",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["boundary_nodes"], 80);
+    assert!(v["max_rel_diff"].as_f64().unwrap() < 0.05);
+    let (fb, ff) = (
+        v["force_bem"].as_array().unwrap(),
+        v["force_fem"].as_array().unwrap(),
+    );
+    assert_eq!(fb.len(), 2);
+    let rel = (fb[1].as_f64().unwrap() - ff[1].as_f64().unwrap()).abs() / ff[1].as_f64().unwrap().abs();
+    assert!(rel < 0.1, "{fb:?} vs {ff:?}");
+    // The squeeze command takes the engine too.
+    let out = softgrasp(&[
+        "squeeze",
+        &meshes("square_tri3_751.msh"),
+        "--at",
+        "0.05,0.01",
+        "--at",
+        "-0.05,-0.01",
+        "--rho",
+        "0.1",
+        "--mu",
+        "0.3",
+        "--engine",
+        "bem",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = softgrasp(&[
+        "bem-check",
+        &meshes("square_tri3_751.msh"),
+        "--at",
+        "0,-0.05",
+        "--at",
+        "0,-0.05",
+        "--rho",
+        "0.05",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: "));
+}

@@ -242,6 +242,7 @@ impl Workbench {
         let label = match kind {
             EngineKind::Compliance => "preparing the compliance engine",
             EngineKind::Spectral => "dense spectral decomposition (slow for large meshes)",
+            EngineKind::Bem => "assembling and factorizing the boundary-element system",
         };
         self.solver_task = Some(BackgroundTask::spawn(label, move |_p| {
             SqueezeSolver::new(mesh, &material, kind).map_err(|e| e.to_string())

@@ -217,12 +217,26 @@ fn panels(
             }
             ui.horizontal(|ui| {
                 ui.label("engine");
-                for (k, name) in [(EngineKind::Compliance, "compliance"), (EngineKind::Spectral, "spectral")] {
-                    if ui.selectable_label(scene.engine == k, name).clicked() {
+                for (k, name, tip) in [
+                    (EngineKind::Compliance, "compliance", "sparse FEM Cholesky + boundary compliance"),
+                    (EngineKind::Spectral, "spectral", "the thesis's dense K = UΛUᵀ (slow)"),
+                    (EngineKind::Bem, "bem", "boundary elements (§3.3): boundary flexibility, Somigliana inside"),
+                ] {
+                    if ui.selectable_label(scene.engine == k, name).on_hover_text(tip).clicked() {
                         out.write(WorkbenchCommand::SetEngine(k));
                     }
                 }
             });
+            if scene.engine == EngineKind::Bem
+                && let Some(solver) = &bench.solver
+                && let Some(model) = solver.bem_model()
+            {
+                ui.small(format!(
+                    "BEM: {} boundary nodes, {} linear elements (white dots); tractions at the contacts in red",
+                    model.num_nodes(),
+                    model.num_elements()
+                ));
+            }
 
             ui.separator();
             ui.label(egui::RichText::new("Fingers").strong());

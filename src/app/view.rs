@@ -387,6 +387,27 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
         return;
     };
     let sq = &test.squeeze;
+    // Boundary elements: the collocation nodes and the hat tractions F/(h L) at the contacts.
+    if let Some(model) = bench.solver.as_ref().and_then(|s| s.bem_model()) {
+        for &k in &model.mesh_nodes {
+            gizmos.circle(
+                Isometry3d::from_translation(at(pts[k])),
+                0.004 * size,
+                Color::WHITE,
+            );
+        }
+        let lengths = model.node_lengths();
+        let tmax = [sq.still, sq.moving]
+            .iter()
+            .zip([sq.force_still(), sq.force_moving()])
+            .map(|(&k, f)| f.norm() / (model.thickness * lengths[model.local[k]]))
+            .fold(1e-300, f64::max);
+        for (k, f) in [(sq.still, sq.force_still()), (sq.moving, sq.force_moving())] {
+            let t = f / (model.thickness * lengths[model.local[k]]);
+            let d = Vec3::new(t.x as f32, t.y as f32, 0.0) * (0.1 * size / tmax as f32);
+            gizmos.arrow(at(pts[k]) - d, at(pts[k]), RED);
+        }
+    }
     let (ps, pm) = (at(pts[sq.still]), at(pts[sq.moving]));
     gizmos.line(ps, pm, Color::srgb(0.85, 0.85, 0.85));
     // Cones: the axis is the inward normal of the drawn shape; drawn with the true-scale

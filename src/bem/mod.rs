@@ -361,6 +361,19 @@ impl BemModel {
             .kind
             .iter()
             .all(|k| k.iter().all(|p| matches!(p, Prescribed::Traction)));
+        if !free {
+            // The prescribed displacement components must fix all three rigid motions.
+            let n = self.rigid_basis();
+            let rows: Vec<usize> = (0..2 * m)
+                .filter(|&r| matches!(bc.kind[r / 2][r % 2], Prescribed::Displacement(_)))
+                .collect();
+            let sub = nalgebra::DMatrix::from_fn(rows.len(), 3, |i, j| n[(rows[i], j)]);
+            let sv = sub.singular_values();
+            let max = sv.max();
+            if sv.len() < 3 || sv.iter().filter(|&&x| x > 1e-8 * max).count() < 3 {
+                return Err(BemError::Singular);
+            }
+        }
         let extra = if free { 3 } else { 0 };
         let dim = 2 * m + extra;
         let mut a = Mat::<f64>::zeros(dim, dim);

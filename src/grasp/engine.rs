@@ -267,6 +267,14 @@ impl SqueezeSolver {
         &self.mesh
     }
 
+    /// The boundary-element model of the `bem` engine.
+    pub fn bem_model(&self) -> Option<&crate::bem::BemModel> {
+        match &self.core {
+            Core::Bem(bc) => Some(&bc.model),
+            _ => None,
+        }
+    }
+
     /// The engine in use.
     pub fn kind(&self) -> EngineKind {
         self.kind
