@@ -260,3 +260,44 @@ fn bad_input_is_refused() {
     bc.kind[0][0] = softgrasp::bem::Prescribed::Displacement(0.0);
     assert!(matches!(bem.solve(&bc), Err(softgrasp::bem::BemError::Singular)));
 }
+
+#[test]
+fn area_contact_runs_on_the_bem_engine() {
+    use softgrasp::contact::{AreaSqueeze, AreaSqueezeParams};
+    use softgrasp::grasp::{EngineKind, SqueezeSolver, snap_to_boundary};
+    use std::sync::Arc;
+    let mesh = Arc::new(
+        Shape::Rectangle {
+            width: 0.1,
+            height: 0.1,
+        }
+        .mesh(&MeshOptions::with_size(0.004))
+        .unwrap(),
+    );
+    let still = snap_to_boundary(&mesh, Point2::new(0.0, -0.05)).unwrap();
+    let moving = snap_to_boundary(&mesh, Point2::new(0.0, 0.05)).unwrap();
+    let params = AreaSqueezeParams {
+        still,
+        moving,
+        radius: 0.02,
+        mu: 0.3,
+        depth: 0.01,
+        step: None,
+        tolerance: None,
+    };
+    let mut forces = Vec::new();
+    for kind in [EngineKind::Compliance, EngineKind::Bem] {
+        let solver = SqueezeSolver::new(mesh.clone(), &Material::foam(), kind).unwrap();
+        let sq = AreaSqueeze::new(&solver, params).unwrap();
+        let r = sq.run().unwrap();
+        assert!(r.success, "{kind:?}: {:?}", r.reason);
+        let field = sq.field(&r.final_state).unwrap();
+        assert!(field.iter().all(|x| x.is_finite()));
+        forces.push(r.final_state.finger_force(2).norm());
+    }
+    eprintln!(
+        "area contact finger force: compliance {:.4} N, bem {:.4} N",
+        forces[0], forces[1]
+    );
+    assert!((forces[0] - forces[1]).abs() < 0.1 * forces[0], "{forces:?}");
+}

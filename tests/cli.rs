@@ -560,3 +560,40 @@ fn bem_check_prints_the_documented_keys() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: "));
 }
+
+#[test]
+fn plan_lifts_a_ring_given_as_an_outline() {
+    let dir = std::env::temp_dir().join(format!("softgrasp-ring-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("ellipse.xy");
+    let pts: String = (0..96)
+        .map(|k| {
+            let t = -std::f64::consts::FRAC_PI_2 + std::f64::consts::TAU * k as f64 / 96.0;
+            format!("{} {}\n", 0.082 * t.cos(), 0.059 * t.sin())
+        })
+        .collect();
+    std::fs::write(&path, pts).unwrap();
+    let p = path.to_str().unwrap();
+    let args = [
+        "plan",
+        p,
+        "--support",
+        "-0.006,-0.059",
+        "--support",
+        "0.006,-0.059",
+        "--finger",
+        "0.082,0",
+        "--finger",
+        "-0.082,0",
+        "--json",
+    ];
+    let out = softgrasp(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The same ellipse as the built-in §8.4 case at 96 nodes: lift ≈ 1.18 cm.
+    let lift = v["goal"][1].as_f64().unwrap();
+    assert!((lift - 0.0118).abs() < 0.0005, "lift {lift}");
+    let out = softgrasp(&["plan", p, "--support", "0,-0.059"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--support X,Y twice"));
+}

@@ -32,6 +32,9 @@ pub struct AreaArgs {
     pub mu: f64,
     #[command(flatten)]
     pub material: MaterialArgs,
+    /// Engine for the boundary compliance: compliance (sparse FEM, default), spectral or bem.
+    #[arg(long, default_value = "compliance")]
+    pub engine: EngineKind,
     /// Let the fingers turn as a Barrett hand's do while closing (Appendix C).
     #[arg(long)]
     pub barrett: bool,
@@ -95,7 +98,7 @@ pub fn run(a: &AreaArgs) -> anyhow::Result<()> {
     );
     let still = crate::grasp::snap_to_boundary(&mesh, Point2::new(a.at[0][0], a.at[0][1]))?;
     let moving = crate::grasp::snap_to_boundary(&mesh, Point2::new(a.at[1][0], a.at[1][1]))?;
-    let solver = SqueezeSolver::new(mesh.clone(), &material, EngineKind::Compliance)?;
+    let solver = SqueezeSolver::new(mesh.clone(), &material, a.engine)?;
     let params = AreaSqueezeParams {
         still,
         moving,
