@@ -245,7 +245,10 @@ impl Workbench {
             EngineKind::Bem => "assembling and factorizing the boundary-element system",
         };
         self.solver_task = Some(BackgroundTask::spawn(label, move |_p| {
-            SqueezeSolver::new(mesh, &material, kind).map_err(|e| e.to_string())
+            let solver = SqueezeSolver::new(mesh, &material, kind).map_err(|e| e.to_string())?;
+            // The plate shows whole fields: build the interior part here, off the UI thread.
+            solver.prepare_interior();
+            Ok(solver)
         }));
     }
 

@@ -41,6 +41,10 @@ pub enum BemError {
     NotInterior(f64, f64),
 }
 
+/// Somigliana rows of an interior point: per boundary DOF, the (x, y) coefficients of the
+/// nodal force and of the boundary displacement.
+pub type InteriorRows = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
 /// What is prescribed for one displacement component at a node.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Prescribed {
@@ -502,6 +506,28 @@ impl BemModel {
             return Err(BemError::NotInterior(x.x, x.y));
         }
         Ok(u)
+    }
+
+    /// Somigliana's identity at an interior point x as two 2 × 2m row blocks (a, b): for nodal
+    /// forces F given as hat tractions and boundary displacements u, u(x) = a F − b u.
+    pub fn interior_rows(&self, x: Point2<f64>) -> InteriorRows {
+        let m = self.num_nodes();
+        let share = self.node_lengths();
+        let mut a = vec![[0.0; 2]; 2 * m];
+        let mut b = vec![[0.0; 2]; 2 * m];
+        for (e, &[p, q]) in self.elements.iter().enumerate() {
+            let [ua, ub, ta, tb] = self.integrate(x, e);
+            for (node, u, t) in [(p, ua, ta), (q, ub, tb)] {
+                let w = 1.0 / (self.thickness * share[node]);
+                for c in 0..2 {
+                    for row in 0..2 {
+                        a[2 * node + c][row] += u[(row, c)] * w;
+                        b[2 * node + c][row] += t[(row, c)];
+                    }
+                }
+            }
+        }
+        (a, b)
     }
 
     /// Half the lengths of the elements at each node (the L_k of a nodal force's hat traction).

@@ -32,6 +32,9 @@ pub enum BenchKind {
     /// Workbench update time when a finger moves on the ~3,100-vertex solid (CPU side of a frame).
     #[cfg(feature = "gui")]
     FingerMove {
+        /// Engine: compliance (default), spectral or bem.
+        #[arg(long, default_value = "compliance")]
+        engine: EngineKind,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -173,7 +176,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             Ok(())
         }
         #[cfg(feature = "gui")]
-        BenchKind::FingerMove { json } => finger_move(*json),
+        BenchKind::FingerMove { engine, json } => finger_move(*engine, *json),
         BenchKind::Bem { sizes, json } => bem_bench(sizes, *json),
         BenchKind::Plan {
             seeds,
@@ -273,11 +276,12 @@ struct FingerMoveReport {
 /// Moves the moving finger over every boundary node of the default scene and times what one
 /// frame does on the CPU: the state update and the rebuilt plate geometry (GPU upload excluded).
 #[cfg(feature = "gui")]
-fn finger_move(json: bool) -> anyhow::Result<()> {
+fn finger_move(engine: EngineKind, json: bool) -> anyhow::Result<()> {
     use crate::app::state::WorkbenchCommand;
     use crate::app::view;
     use std::time::Instant;
     let mut bench = crate::app::Workbench::default_scene();
+    bench.apply(&WorkbenchCommand::SetEngine(engine));
     let start = Instant::now();
     while !bench.is_idle() {
         bench.step();

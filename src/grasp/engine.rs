@@ -120,7 +120,22 @@ struct BemCore {
     bindex: Vec<usize>,
     /// Boundary flexibility (2m × 2m), as the compliance engine's `c`.
     c: Mat<f64>,
+    /// Displacements of every node (2n × 2m) for the same unit loads (Somigliana inside):
+    /// computed on first use (maps need the boundary only), when affordable.
+    full: std::sync::OnceLock<Option<Mat<f64>>>,
+    vertices: Vec<Point2<f64>>,
     model: crate::bem::BemModel,
+}
+
+impl BemCore {
+    fn full(&self) -> Option<&Mat<f64>> {
+        self.full
+            .get_or_init(|| {
+                (2 * self.vertices.len() * self.c.ncols() <= FULL_COLUMNS_BUDGET)
+                    .then(|| SqueezeSolver::bem_full(&self.model, &self.bindex, &self.vertices, &self.c))
+            })
+            .as_ref()
+    }
 }
 
 struct ComplianceCore {
@@ -188,6 +203,8 @@ impl SqueezeSolver {
                     modes: RigidModes2d::new(mesh.vertices()),
                     bindex,
                     c,
+                    full: std::sync::OnceLock::new(),
+                    vertices: mesh.vertices().to_vec(),
                     model,
                 }))
             }
@@ -267,6 +284,14 @@ impl SqueezeSolver {
         &self.mesh
     }
 
+    /// Computes now what whole-field displacements need later (the `bem` engine's interior
+    /// influence, otherwise built on first use); a no-op for the other engines.
+    pub fn prepare_interior(&self) {
+        if let Core::Bem(bc) = &self.core {
+            let _ = bc.full();
+        }
+    }
+
     /// The boundary-element model of the `bem` engine.
     pub fn bem_model(&self) -> Option<&crate::bem::BemModel> {
         match &self.core {
@@ -320,14 +345,17 @@ impl SqueezeSolver {
             }
             Core::Bem(bc) => {
                 let (bi, bj, bk) = (bc.bindex[still], bc.bindex[moving], bc.bindex[k]);
-                if bk == usize::MAX {
-                    return Vector2::new(f64::NAN, f64::NAN);
-                }
-                let c = &bc.c;
+                let (mat, row0) = match bk {
+                    usize::MAX => match bc.full() {
+                        Some(full) => (full, 2 * k),
+                        None => return Vector2::new(f64::NAN, f64::NAN),
+                    },
+                    _ => (&bc.c, 2 * bk),
+                };
                 Vector2::from_fn(|row, _| {
-                    c[(2 * bk + row, 2 * bi)] * r.x + c[(2 * bk + row, 2 * bi + 1)] * r.y
-                        - c[(2 * bk + row, 2 * bj)] * r.x
-                        - c[(2 * bk + row, 2 * bj + 1)] * r.y
+                    mat[(row0 + row, 2 * bi)] * r.x + mat[(row0 + row, 2 * bi + 1)] * r.y
+                        - mat[(row0 + row, 2 * bj)] * r.x
+                        - mat[(row0 + row, 2 * bj + 1)] * r.y
                 })
             }
             Core::Spectral { ut, .. } => {
@@ -570,6 +598,23 @@ impl SqueezeSolver {
                     pinv.apply(&load).expect("a squeeze load is self-equilibrated")
                 }
             }
+            Core::Bem(bc) if bc.full().is_some() => {
+                let full = bc.full().expect("checked");
+                let (bi, bj) = (bc.bindex[sq.still], bc.bindex[sq.moving]);
+                let w = [
+                    (2 * bi, sq.r.x),
+                    (2 * bi + 1, sq.r.y),
+                    (2 * bj, -sq.r.x),
+                    (2 * bj + 1, -sq.r.y),
+                ];
+                let mut u = vec![0.0; 2 * n];
+                for (col, wt) in w {
+                    for (ui, c) in u.iter_mut().zip(full.col_as_slice(col)) {
+                        *ui += sq.f * wt * c;
+                    }
+                }
+                u
+            }
             Core::Bem(bc) => {
                 let mut load = vec![0.0; 2 * n];
                 let (fs, fm) = (sq.force_still(), sq.force_moving());
@@ -598,6 +643,52 @@ impl SqueezeSolver {
         u
     }
 
+    /// Every node's displacement for unit nodal forces at the boundary DOFs: the flexibility on
+    /// the boundary, Somigliana's identity inside (u = a F − b C F, rows in parallel).
+    fn bem_full(
+        model: &crate::bem::BemModel,
+        bindex: &[usize],
+        vertices: &[Point2<f64>],
+        c: &Mat<f64>,
+    ) -> Mat<f64> {
+        use rayon::prelude::*;
+        let n = vertices.len();
+        let m2 = c.ncols();
+        let interior: Vec<usize> = (0..n).filter(|&k| bindex[k] == usize::MAX).collect();
+        let rows: Vec<crate::bem::InteriorRows> = interior
+            .par_iter()
+            .map(|&k| model.interior_rows(vertices[k]))
+            .collect();
+        let ni = interior.len();
+        let mut a = Mat::<f64>::zeros(2 * ni, m2);
+        let mut b = Mat::<f64>::zeros(2 * ni, m2);
+        for (i, (ra, rb)) in rows.iter().enumerate() {
+            for j in 0..m2 {
+                for row in 0..2 {
+                    a[(2 * i + row, j)] = ra[j][row];
+                    b[(2 * i + row, j)] = rb[j][row];
+                }
+            }
+        }
+        let inside = &a - &b * c;
+        let mut full = Mat::<f64>::zeros(2 * n, m2);
+        for (i, &k) in interior.iter().enumerate() {
+            for j in 0..m2 {
+                full[(2 * k, j)] = inside[(2 * i, j)];
+                full[(2 * k + 1, j)] = inside[(2 * i + 1, j)];
+            }
+        }
+        for (k, &bk) in bindex.iter().enumerate() {
+            if bk != usize::MAX {
+                for j in 0..m2 {
+                    full[(2 * k, j)] = c[(2 * bk, j)];
+                    full[(2 * k + 1, j)] = c[(2 * bk + 1, j)];
+                }
+            }
+        }
+        full
+    }
+
     /// The displacement of every node under nodal loads on boundary nodes, by boundary
     /// elements: the boundary from the flexibility, the interior by Somigliana's identity with
     /// the loads as hat tractions (rigid part as in the flexibility).
@@ -622,18 +713,16 @@ impl SqueezeSolver {
             })
             .collect();
         let sol = bc.model.nodal_force_solution(&fb, ub);
-        let mut u = vec![0.0; 2 * n];
-        for k in 0..n {
-            let b = bc.bindex[k];
-            let d = if b != usize::MAX {
-                sol.u[b]
-            } else {
-                bc.model.interior_displacement(&sol, vertices[k])?
-            };
-            u[2 * k] = d.x;
-            u[2 * k + 1] = d.y;
-        }
-        Ok(u)
+        // Interior nodes by Somigliana's identity, in parallel (O(m) quadrature each).
+        use rayon::prelude::*;
+        let rows: Vec<Vector2<f64>> = (0..n)
+            .into_par_iter()
+            .map(|k| match bc.bindex[k] {
+                usize::MAX => bc.model.interior_displacement(&sol, vertices[k]),
+                b => Ok(sol.u[b]),
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(rows.iter().flat_map(|d| [d.x, d.y]).collect())
     }
 
     /// Snaps a point to the nearest boundary node; errors if it is farther than 5 % of the

@@ -434,11 +434,11 @@ pub fn plan_png(
         chart
             .draw_series(LineSeries::new(shape(psi), c.stroke_width(2)))
             .map_err(|e| err(e.to_string()))?;
-        // Finger forces as arrows (scaled to a tenth of the frame for the goal's force).
+        // Finger forces as arrows (the largest force of the three states: a fifth of the frame).
         let f = lift.finger_forces(psi);
-        let fmax = lift
-            .finger_forces(&plan.goal.psi)
+        let fmax = [Vector4::zeros(), lowest, plan.goal.psi]
             .iter()
+            .flat_map(|p| lift.finger_forces(p))
             .map(|v| v.norm())
             .fold(1e-300, f64::max);
         for (i, fi) in f.iter().enumerate() {
