@@ -301,3 +301,72 @@ fn area_contact_runs_on_the_bem_engine() {
     );
     assert!((forces[0] - forces[1]).abs() < 0.1 * forces[0], "{forces:?}");
 }
+
+#[test]
+fn mixed_conditions_rollers_reproduce_the_stretched_plate() {
+    // Rollers: u_x = 0 (t_y = 0) on the left side, u_y = 0 (t_x = 0) on the bottom, traction σ
+    // on the right, free top: u = (σ (x + a/2) / E, −ν σ (y + b/2) / E) exactly, no rigid part.
+    use softgrasp::bem::Prescribed;
+    let (a, b, sigma) = (0.2, 0.1, 1e3);
+    let m = material();
+    let mesh = Shape::Rectangle { width: a, height: b }
+        .mesh(&MeshOptions::with_size(0.01))
+        .unwrap();
+    let bem = BemModel::new(&mesh, &m).unwrap();
+    let mut bc = BoundaryConditions::traction_free(&bem);
+    for (k, p) in bem.points.clone().iter().enumerate() {
+        if (p.x + a / 2.0).abs() < 1e-12 {
+            bc.kind[k][0] = Prescribed::Displacement(0.0);
+        }
+        if (p.y + b / 2.0).abs() < 1e-12 {
+            bc.kind[k][1] = Prescribed::Displacement(0.0);
+        }
+    }
+    for e in 0..bem.num_elements() {
+        let [p, q] = bem.elements[e];
+        let (pp, pq) = (bem.points[p], bem.points[q]);
+        let on = |x: f64, y: f64| (x - y).abs() < 1e-12;
+        if on(pp.x, a / 2.0) && on(pq.x, a / 2.0) {
+            bc.load_element(e, Vector2::new(sigma, 0.0));
+        }
+        // Corners: where a roller meets another side, that side's traction component is given.
+        for (end, n) in [(0, pp), (1, pq)] {
+            let along_bottom = on(pp.y, -b / 2.0) && on(pq.y, -b / 2.0);
+            let along_left = on(pp.x, -a / 2.0) && on(pq.x, -a / 2.0);
+            if on(n.x, -a / 2.0) && !along_left {
+                bc.give_end_traction(e, end, 0, 0.0); // t_x = 0 on the bottom and top
+            }
+            if on(n.y, -b / 2.0) && !along_bottom {
+                bc.give_end_traction(e, end, 1, 0.0); // t_y = 0 on the left and right
+            }
+        }
+    }
+    let sol = bem.solve(&bc).unwrap();
+    let scale = sigma * a / m.young;
+    for (k, p) in bem.points.iter().enumerate() {
+        let exact = Vector2::new(
+            sigma * (p.x + a / 2.0) / m.young,
+            -m.poisson * sigma * (p.y + b / 2.0) / m.young,
+        );
+        assert!(
+            (sol.u[k] - exact).norm() < 1e-9 * scale,
+            "node {k}: {:?} vs {exact:?}",
+            sol.u[k]
+        );
+    }
+    // The left rollers carry the load: ∫ t_x = −σ b on that side (reaction), t_y = 0 there.
+    let left: Vec<usize> = (0..bem.num_nodes())
+        .filter(|&k| (bem.points[k].x + a / 2.0).abs() < 1e-12)
+        .collect();
+    let reaction: f64 = (0..bem.num_elements())
+        .filter(|&e| bem.elements[e].iter().all(|k| left.contains(k)))
+        .map(|e| {
+            let [p, q] = bem.elements[e];
+            0.5 * (sol.t[e][0].x + sol.t[e][1].x) * (bem.points[q] - bem.points[p]).norm()
+        })
+        .sum();
+    assert!(
+        (reaction + sigma * b).abs() < 1e-6 * sigma * b,
+        "reaction {reaction}"
+    );
+}

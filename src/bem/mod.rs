@@ -56,11 +56,20 @@ pub enum Prescribed {
 
 /// Boundary conditions: per node and component a displacement or a traction (the four types of
 /// §3.3.5 in any mix), and the given tractions per element end.
+///
+/// Where a node's displacement component is prescribed its traction is unknown, one value
+/// shared by both element ends — unless an end is marked in `known_end` (a corner where that
+/// traction component is given on one side, e.g. a roller meeting a loaded or free side): that
+/// end keeps its given traction and only the other end carries the unknown.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoundaryConditions {
     pub kind: Vec<[Prescribed; 2]>,
-    /// Tractions (Pa) at the two ends of each element, used where `kind` says Traction.
+    /// Tractions (Pa) at the two ends of each element, used where `kind` says Traction or
+    /// `known_end` says given.
     pub traction: Vec<[Vector2<f64>; 2]>,
+    /// Per element, end and component: the traction is given although the node's displacement
+    /// component is prescribed.
+    pub known_end: Vec<[[bool; 2]; 2]>,
 }
 
 impl BoundaryConditions {
@@ -69,7 +78,16 @@ impl BoundaryConditions {
         Self {
             kind: vec![[Prescribed::Traction; 2]; model.num_nodes()],
             traction: vec![[Vector2::zeros(); 2]; model.num_elements()],
+            known_end: vec![[[false; 2]; 2]; model.num_elements()],
         }
+    }
+
+    /// Gives traction component `c` at end `end` of element `e` even where the node's
+    /// displacement is prescribed (see the type's notes).
+    pub fn give_end_traction(&mut self, e: usize, end: usize, c: usize, value: f64) -> &mut Self {
+        self.known_end[e][end][c] = true;
+        self.traction[e][end][c] = value;
+        self
     }
 
     /// Prescribes the displacement of local node `k`.
@@ -354,13 +372,37 @@ impl BemModel {
     /// rigid part of u is then removed (Nᵀu = 0), and the tractions should be in equilibrium.
     pub fn solve(&self, bc: &BoundaryConditions) -> Result<BemSolution, BemError> {
         let m = self.num_nodes();
-        if bc.kind.len() != m || bc.traction.len() != self.num_elements() {
+        if bc.kind.len() != m
+            || bc.traction.len() != self.num_elements()
+            || bc.known_end.len() != self.num_elements()
+        {
             return Err(BemError::BadConditions {
                 expected: m,
                 got: bc.kind.len(),
             });
         }
-        let gc = self.g_continuous();
+        // Columns of the unknown nodal tractions: the element ends at each node that do not
+        // have a given traction.
+        let mut gc = Mat::<f64>::zeros(2 * m, 2 * m);
+        let mut carried = vec![[false; 2]; m];
+        for (e, nodes) in self.elements.iter().enumerate() {
+            for (end, &k) in nodes.iter().enumerate() {
+                for c in 0..2 {
+                    if matches!(bc.kind[k][c], Prescribed::Displacement(_)) && !bc.known_end[e][end][c] {
+                        carried[k][c] = true;
+                        for row in 0..2 * m {
+                            gc[(row, 2 * k + c)] += self.g[(row, 4 * e + 2 * end + c)];
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(k) = (0..m)
+            .find(|&k| (0..2).any(|c| matches!(bc.kind[k][c], Prescribed::Displacement(_)) && !carried[k][c]))
+        {
+            // Both ends given and the displacement prescribed: nothing left to solve for there.
+            return Err(BemError::BadConditions { expected: m, got: k });
+        }
         let free = bc
             .kind
             .iter()
@@ -386,7 +428,7 @@ impl BemModel {
         for (e, nodes) in self.elements.iter().enumerate() {
             for (end, &k) in nodes.iter().enumerate() {
                 for c in 0..2 {
-                    if matches!(bc.kind[k][c], Prescribed::Traction) {
+                    if matches!(bc.kind[k][c], Prescribed::Traction) || bc.known_end[e][end][c] {
                         let t = bc.traction[e][end][c];
                         if t != 0.0 {
                             for row in 0..2 * m {
@@ -451,6 +493,7 @@ impl BemModel {
                     let k = nodes[end];
                     Vector2::from_fn(|c, _| match bc.kind[k][c] {
                         Prescribed::Traction => bc.traction[e][end][c],
+                        Prescribed::Displacement(_) if bc.known_end[e][end][c] => bc.traction[e][end][c],
                         Prescribed::Displacement(_) => tn[k][c],
                     })
                 })
