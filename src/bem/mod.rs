@@ -466,9 +466,14 @@ impl BemModel {
                 }
             }
         }
+        let b = rhs.clone();
         let lu = a.partial_piv_lu();
         lu.solve_in_place(rhs.as_mut());
-        if (0..dim).any(|r| !rhs[(r, 0)].is_finite()) {
+        // A (nearly) singular system shows as a solution that does not solve it.
+        let residual = &a * &rhs - &b;
+        let rn = (0..dim).map(|r| residual[(r, 0)].abs()).fold(0.0, f64::max);
+        let bn = (0..dim).map(|r| b[(r, 0)].abs()).fold(0.0, f64::max);
+        if (0..dim).any(|r| !rhs[(r, 0)].is_finite()) || rn > 1e-8 * bn.max(1e-300) {
             return Err(BemError::Singular);
         }
         let mut u = vec![Vector2::zeros(); m];
@@ -511,6 +516,7 @@ impl BemModel {
         d: Vector2<f64>,
     ) -> Result<BoundaryConditions, BemError> {
         let mut bc = BoundaryConditions::traction_free(self);
+        let mut segments = Vec::new();
         for (node, u) in [(still, Vector2::zeros()), (moving, d)] {
             let k = *self
                 .local
@@ -519,6 +525,23 @@ impl BemModel {
                 .ok_or(BemError::NotOnBoundary(node))?;
             let [a, b] = self.elements[k];
             bc.fix(a, u).fix(b, u);
+            segments.push(k);
+        }
+        // Only the finger segments carry traction: the neighbouring elements stay traction-free
+        // right up to the segment ends (a traction jump there, as under a finger).
+        for &k in &segments {
+            let [a, b] = self.elements[k];
+            for (e, nodes) in self.elements.iter().enumerate() {
+                if segments.contains(&e) {
+                    continue;
+                }
+                for (end, &n) in nodes.iter().enumerate() {
+                    if n == a || n == b {
+                        bc.give_end_traction(e, end, 0, 0.0)
+                            .give_end_traction(e, end, 1, 0.0);
+                    }
+                }
+            }
         }
         Ok(bc)
     }
@@ -624,7 +647,7 @@ impl BemModel {
         }
         let lu = a.partial_piv_lu();
         lu.solve_in_place(rhs.as_mut());
-        if (0..2 * m).any(|r| !rhs[(r, 0)].is_finite()) {
+        if (0..2 * m).any(|r| (0..2 * m).any(|c| !rhs[(r, c)].is_finite())) {
             return Err(BemError::Singular);
         }
         Ok(rhs.subrows(0, 2 * m).to_owned())

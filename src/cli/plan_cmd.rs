@@ -43,7 +43,7 @@ pub struct PlanArgs {
     /// Nodes of the §8.4 ellipse (a multiple of 8).
     #[arg(long, default_value_t = 120)]
     pub nodes: usize,
-    /// Finger placement on the §8.4 ellipse: polar angle below the horizontal (degrees).
+    /// Finger placement on the §8.4 ellipse: parametric angle below the horizontal (degrees).
     #[arg(long, default_value_t = 0.0)]
     pub finger_angle: f64,
     /// For an outline: the two support points X,Y (snapped to nodes; the ring is turned so that

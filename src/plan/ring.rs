@@ -135,7 +135,8 @@ impl RingLift {
     /// The §8.4 ellipse (axes 0.164 × 0.118, thickness 1.8 mm, width 12 mm, density 10³,
     /// E = 5×10⁷) with `n` nodes (a multiple of 8) placed symmetrically about the vertical axis,
     /// node 0 at the bottom; supports at the two nodes beside the bottom, fingers at the
-    /// polar angle `finger_angle_deg` below the horizontal on the right (p3) and left (p4).
+    /// node of parametric angle `finger_angle_deg` (of the ellipse (a cos t, b sin t); the polar
+    /// angle is atan(b/a · tan t)) below the horizontal on the right (p3) and left (p4).
     pub fn section_8_4(n: usize, finger_angle_deg: f64, params: RingLiftParams) -> Result<Self, PlanError> {
         let ring = section_8_4_ring(n)?;
         let step = 360.0 / n as f64;
@@ -191,7 +192,7 @@ impl RingLift {
     /// |angle| / atan(κμ) for each finger: (8.33) holds while both are ≤ 1.
     pub fn cone_ratios(&self, psi: &Vector4<f64>) -> [f64; 2] {
         let half = self.half_angle();
-        self.force_angles(psi).map(|a| a.abs() / half)
+        self.force_angles(psi).map(|a| ratio(a, half))
     }
 
     /// The same ratios evaluated from the full deformed ring (the displacement of every node,
@@ -208,7 +209,7 @@ impl RingLift {
             if f[i].norm_squared() == 0.0 {
                 0.0
             } else {
-                n.perp(&f[i]).atan2(n.dot(&f[i])).abs() / half
+                ratio(n.perp(&f[i]).atan2(n.dot(&f[i])), half)
             }
         })
     }
@@ -354,6 +355,17 @@ impl RingLift {
     }
 }
 
+/// |angle| over the half-angle; without friction (half = 0) 0 on the normal and ∞ off it.
+fn ratio(angle: f64, half: f64) -> f64 {
+    if half > 0.0 {
+        angle.abs() / half
+    } else if angle == 0.0 {
+        0.0
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// The §8.4 ellipse ring with `n` nodes, node 0 at the bottom, symmetric about the y axis.
 pub fn section_8_4_ring(n: usize) -> Result<Ring, PlanError> {
     if n < 16 || !n.is_multiple_of(8) {
@@ -377,8 +389,10 @@ fn check_params(p: &RingLiftParams) -> Result<(), PlanError> {
     if !(p.kappa > 0.0 && p.kappa <= 1.0) {
         return bad("kappa (must be in (0, 1])", p.kappa);
     }
-    if !(p.tolerance >= 0.0 && p.tolerance < 1e-3) {
-        return bad("tolerance (must be in [0, 1e-3))", p.tolerance);
+    // A positive slack: the goal sits on the lift line and often on a cone edge, where
+    // round-off alone would otherwise make it infeasible.
+    if !(p.tolerance > 0.0 && p.tolerance < 1e-3) {
+        return bad("tolerance (must be in (0, 1e-3))", p.tolerance);
     }
     Ok(())
 }

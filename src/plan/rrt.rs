@@ -183,18 +183,11 @@ pub fn rrt_connect<S: ConfigurationSpace + ?Sized>(
             let mut from_a = trees[a].branch(new);
             from_a.reverse();
             let to_b = trees[b].branch(other);
-            // The joining configuration ends one branch and starts the other: keep it once.
+            // The joining configuration ends one branch and starts the other: keep it once
+            // (an exact copy; a node merely near it stays, so every segment was checked).
             let mut path = from_a;
             for q in to_b {
-                let last = path.last().expect("a branch holds its node");
-                if last
-                    .iter()
-                    .zip(&q)
-                    .map(|(x, y)| (x - y) * (x - y))
-                    .sum::<f64>()
-                    .sqrt()
-                    > tiny
-                {
+                if path.last() != Some(&q) {
                     path.push(q);
                 }
             }

@@ -192,13 +192,21 @@ impl SolidLift {
         // E(t) on the line is quadratic: three values fix it.
         let (em, e0, ep) = (self.energy(&(p0 - w)), self.energy(&p0), self.energy(&(p0 + w)));
         let (e1, e2) = (0.5 * (ep - em), 0.5 * (ep + em) - e0);
+        // The energy must grow along the line (K is positive definite on deformations).
+        if e2.is_nan() || e2 <= 0.0 {
+            return Err(PlanError::NoLiftState {
+                mu: self.mu,
+                kappa: self.kappa,
+            });
+        }
+        let free = -e1 / (2.0 * e2);
         let polys = self.constraint_polys(&p0, &(p0 + w), false, -self.tolerance);
-        let bound = polys.iter().map(Poly::root_bound).fold(1.0, f64::max);
+        // Every root and the unconstrained minimum lie inside ±bound.
+        let bound = polys.iter().map(Poly::root_bound).fold(1.0, f64::max) + free.abs();
         let feasible = polys.iter().fold(vec![(-bound, bound)], |acc, p| {
             intersect_intervals(&acc, &p.nonnegative_intervals(-bound, bound))
         });
         let energy = |t: f64| e0 + e1 * t + e2 * t * t;
-        let free = if e2 > 0.0 { -e1 / (2.0 * e2) } else { 0.0 };
         let t = feasible
             .iter()
             .map(|&(lo, hi)| free.clamp(lo, hi))
@@ -265,6 +273,12 @@ impl SolidProblem {
         }
         if !(params.depth.is_finite() && params.depth > 0.0) {
             return bad("depth (must be positive)", params.depth);
+        }
+        if !(params.tolerance > 0.0 && params.tolerance < 1e-3) {
+            return bad("tolerance (must be in (0, 1e-3))", params.tolerance);
+        }
+        if !(params.radius.is_finite() && params.radius > 0.0) {
+            return bad("radius (must be positive)", params.radius);
         }
         if material.density.is_nan() || material.density <= 0.0 {
             return bad("density (a lift needs weight)", material.density);
