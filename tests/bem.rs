@@ -11,6 +11,16 @@ fn material() -> Material {
     Material::new(1e6, 0.3, 0.01, 0.0).unwrap()
 }
 
+/// The 0.1 m foam square meshed at element size `size`.
+fn foam_square(size: f64) -> softgrasp::mesh::TriMesh2d {
+    Shape::Rectangle {
+        width: 0.1,
+        height: 0.1,
+    }
+    .mesh(&MeshOptions::with_size(size))
+    .unwrap()
+}
+
 fn order(errors: &[f64]) -> Vec<f64> {
     errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
 }
@@ -155,12 +165,7 @@ fn bem_and_fem_agree_on_the_finger_setup_and_converge_together() {
     let m = Material::foam();
     let mut diffs = Vec::new();
     for size in [0.01, 0.005, 0.0025] {
-        let mesh = Shape::Rectangle {
-            width: 0.1,
-            height: 0.1,
-        }
-        .mesh(&MeshOptions::with_size(size))
-        .unwrap();
+        let mesh = foam_square(size);
         let pick = |p: Point2<f64>| softgrasp::grasp::snap_to_boundary(&mesh, p).unwrap();
         let (still, moving) = (pick(Point2::new(0.0, -0.05)), pick(Point2::new(0.0, 0.05)));
         let c = compare_with_fem(&mesh, &m, still, moving, 0.05).unwrap();
@@ -183,14 +188,7 @@ fn bem_and_fem_agree_on_the_finger_setup_and_converge_together() {
 fn bem_squeeze_engine_agrees_with_the_compliance_engine() {
     use softgrasp::grasp::{EngineKind, SqueezeSolver};
     use std::sync::Arc;
-    let mesh = Arc::new(
-        Shape::Rectangle {
-            width: 0.1,
-            height: 0.1,
-        }
-        .mesh(&MeshOptions::with_size(0.004))
-        .unwrap(),
-    );
+    let mesh = Arc::new(foam_square(0.004));
     let m = Material::foam();
     let fem = SqueezeSolver::new(mesh.clone(), &m, EngineKind::Compliance).unwrap();
     let bem = SqueezeSolver::new(mesh.clone(), &m, EngineKind::Bem).unwrap();
@@ -266,14 +264,7 @@ fn area_contact_runs_on_the_bem_engine() {
     use softgrasp::contact::{AreaSqueeze, AreaSqueezeParams};
     use softgrasp::grasp::{EngineKind, SqueezeSolver, snap_to_boundary};
     use std::sync::Arc;
-    let mesh = Arc::new(
-        Shape::Rectangle {
-            width: 0.1,
-            height: 0.1,
-        }
-        .mesh(&MeshOptions::with_size(0.004))
-        .unwrap(),
-    );
+    let mesh = Arc::new(foam_square(0.004));
     let still = snap_to_boundary(&mesh, Point2::new(0.0, -0.05)).unwrap();
     let moving = snap_to_boundary(&mesh, Point2::new(0.0, 0.05)).unwrap();
     let params = AreaSqueezeParams {

@@ -74,22 +74,6 @@ pub struct PlanOverlay {
     pub force_scale: f64,
 }
 
-fn point_along<const D: usize>(path: &[nalgebra::SVector<f64, D>], t: f64) -> nalgebra::SVector<f64, D> {
-    let Some(&first) = path.first() else {
-        return nalgebra::SVector::zeros();
-    };
-    let total: f64 = path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-    let mut s = t.clamp(0.0, 1.0) * total;
-    for w in path.windows(2) {
-        let l = (w[1] - w[0]).norm();
-        if s <= l && l > 0.0 {
-            return w[0] + (w[1] - w[0]) * (s / l);
-        }
-        s -= l;
-    }
-    *path.last().unwrap_or(&first)
-}
-
 /// The largest force of an overlay (N), at least a tiny positive value.
 fn largest(o: &PlanOverlay) -> f64 {
     o.forces
@@ -253,7 +237,7 @@ impl Planning {
     /// The finger displacement at the current execution point.
     pub fn psi(&self) -> Option<Vector4<f64>> {
         match self.outcome.as_ref()? {
-            PlanOutcome::Ring { plan, .. } => Some(point_along(&plan.path, self.settings.t)),
+            PlanOutcome::Ring { plan, .. } => Some(crate::plan::point_along(&plan.path, self.settings.t).0),
             PlanOutcome::Solid { plan } => Some(plan.lift.psi(&self.phi()?)),
         }
     }
@@ -261,7 +245,7 @@ impl Planning {
     /// The solid's state (s, l) at the current execution point.
     pub fn phi(&self) -> Option<Vector2<f64>> {
         match self.outcome.as_ref()? {
-            PlanOutcome::Solid { plan } => Some(point_along(&plan.path, self.settings.t)),
+            PlanOutcome::Solid { plan } => Some(crate::plan::point_along(&plan.path, self.settings.t).0),
             PlanOutcome::Ring { .. } => None,
         }
     }

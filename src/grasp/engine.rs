@@ -322,41 +322,15 @@ impl SqueezeSolver {
         k: usize,
     ) -> Vector2<f64> {
         match &self.core {
-            Core::Compliance(cc) => {
-                let ComplianceCore { bindex, c, full, .. } = &**cc;
-                let (bi, bj) = (bindex[still], bindex[moving]);
-                let bk = bindex[k];
-                let entry = |row: usize, col: usize| -> f64 {
-                    if bk != usize::MAX {
-                        c[(2 * bk + row, col)]
-                    } else if let Some(full) = full {
-                        full[(2 * k + row, col)]
-                    } else {
-                        f64::NAN
-                    }
-                };
-                let mut g = Vector2::zeros();
-                for row in 0..2 {
-                    g[row] = entry(row, 2 * bi) * r.x + entry(row, 2 * bi + 1) * r.y
-                        - entry(row, 2 * bj) * r.x
-                        - entry(row, 2 * bj + 1) * r.y;
-                }
-                g
-            }
+            Core::Compliance(cc) => pair_response(&cc.bindex, &cc.c, cc.full.as_ref(), still, moving, r, k),
             Core::Bem(bc) => {
-                let (bi, bj, bk) = (bc.bindex[still], bc.bindex[moving], bc.bindex[k]);
-                let (mat, row0) = match bk {
-                    usize::MAX => match bc.full() {
-                        Some(full) => (full, 2 * k),
-                        None => return Vector2::new(f64::NAN, f64::NAN),
-                    },
-                    _ => (&bc.c, 2 * bk),
+                // The interior influence is built on first use only when an interior node asks.
+                let full = if bc.bindex[k] == usize::MAX {
+                    bc.full()
+                } else {
+                    None
                 };
-                Vector2::from_fn(|row, _| {
-                    mat[(row0 + row, 2 * bi)] * r.x + mat[(row0 + row, 2 * bi + 1)] * r.y
-                        - mat[(row0 + row, 2 * bj)] * r.x
-                        - mat[(row0 + row, 2 * bj + 1)] * r.y
-                })
+                pair_response(&bc.bindex, &bc.c, full, still, moving, r, k)
             }
             Core::Spectral { ut, .. } => {
                 let p = p.expect("spectral squeezes carry P");
@@ -428,20 +402,8 @@ impl SqueezeSolver {
     /// Rows of the null-space basis at node k (2 × 3).
     fn null_rows(&self, k: usize) -> [[f64; 3]; 2] {
         match &self.core {
-            Core::Bem(bc) => {
-                let b = bc.modes.basis();
-                [
-                    [b[0][2 * k], b[1][2 * k], b[2][2 * k]],
-                    [b[0][2 * k + 1], b[1][2 * k + 1], b[2][2 * k + 1]],
-                ]
-            }
-            Core::Compliance(cc) => {
-                let b = cc.modes.basis();
-                [
-                    [b[0][2 * k], b[1][2 * k], b[2][2 * k]],
-                    [b[0][2 * k + 1], b[1][2 * k + 1], b[2][2 * k + 1]],
-                ]
-            }
+            Core::Bem(bc) => basis_rows(&bc.modes, k),
+            Core::Compliance(cc) => basis_rows(&cc.modes, k),
             Core::Spectral { ut, .. } => [
                 [ut[(0, 2 * k)], ut[(1, 2 * k)], ut[(2, 2 * k)]],
                 [ut[(0, 2 * k + 1)], ut[(1, 2 * k + 1)], ut[(2, 2 * k + 1)]],
@@ -572,58 +534,18 @@ impl SqueezeSolver {
                 let ComplianceCore {
                     bindex, full, pinv, ..
                 } = &**cc;
-                let (bi, bj) = (bindex[sq.still], bindex[sq.moving]);
-                if let Some(full) = full {
-                    let w = [
-                        (2 * bi, sq.r.x),
-                        (2 * bi + 1, sq.r.y),
-                        (2 * bj, -sq.r.x),
-                        (2 * bj + 1, -sq.r.y),
-                    ];
-                    let mut u = vec![0.0; 2 * n];
-                    for (col, wt) in w {
-                        for (ui, c) in u.iter_mut().zip(full.col_as_slice(col)) {
-                            *ui += sq.f * wt * c;
-                        }
-                    }
-                    u
-                } else {
-                    let mut load = vec![0.0; 2 * n];
-                    let fs = sq.force_still();
-                    let fm = sq.force_moving();
-                    load[2 * sq.still] = fs.x;
-                    load[2 * sq.still + 1] = fs.y;
-                    load[2 * sq.moving] = fm.x;
-                    load[2 * sq.moving + 1] = fm.y;
-                    pinv.apply(&load).expect("a squeeze load is self-equilibrated")
+                match full {
+                    Some(full) => columns_field(full, bindex, sq),
+                    None => pinv
+                        .apply(&squeeze_load(sq, n))
+                        .expect("a squeeze load is self-equilibrated"),
                 }
             }
-            Core::Bem(bc) if bc.full().is_some() => {
-                let full = bc.full().expect("checked");
-                let (bi, bj) = (bc.bindex[sq.still], bc.bindex[sq.moving]);
-                let w = [
-                    (2 * bi, sq.r.x),
-                    (2 * bi + 1, sq.r.y),
-                    (2 * bj, -sq.r.x),
-                    (2 * bj + 1, -sq.r.y),
-                ];
-                let mut u = vec![0.0; 2 * n];
-                for (col, wt) in w {
-                    for (ui, c) in u.iter_mut().zip(full.col_as_slice(col)) {
-                        *ui += sq.f * wt * c;
-                    }
-                }
-                u
-            }
-            Core::Bem(bc) => {
-                let mut load = vec![0.0; 2 * n];
-                let (fs, fm) = (sq.force_still(), sq.force_moving());
-                load[2 * sq.still] = fs.x;
-                load[2 * sq.still + 1] = fs.y;
-                load[2 * sq.moving] = fm.x;
-                load[2 * sq.moving + 1] = fm.y;
-                Self::bem_field(bc, self.mesh.vertices(), &load).expect("squeeze loads sit on boundary nodes")
-            }
+            Core::Bem(bc) => match bc.full() {
+                Some(full) => columns_field(full, &bc.bindex, sq),
+                None => Self::bem_field(bc, self.mesh.vertices(), &squeeze_load(sq, n))
+                    .expect("squeeze loads sit on boundary nodes"),
+            },
             Core::Spectral { ut, .. } => {
                 // Δ = U (f P + y), y in the three null coordinates.
                 let p = sq.p.as_deref().expect("spectral squeezes carry P");
@@ -748,4 +670,66 @@ pub fn snap_to_boundary(mesh: &TriMesh2d, p: Point2<f64>) -> Result<usize, Grasp
         });
     }
     Ok(nearest)
+}
+
+/// Rows (x, y) of a rigid-motion basis at node k (2 × 3).
+fn basis_rows(modes: &RigidModes2d, k: usize) -> [[f64; 3]; 2] {
+    let b = modes.basis();
+    [
+        [b[0][2 * k], b[1][2 * k], b[2][2 * k]],
+        [b[0][2 * k + 1], b[1][2 * k + 1], b[2][2 * k + 1]],
+    ]
+}
+
+/// Response at node k to the unit squeeze load (+r at `still`, −r at `moving`) from stored
+/// columns: the boundary block `c` for boundary nodes, the all-node columns `full` otherwise
+/// (NaN when they are not kept).
+fn pair_response(
+    bindex: &[usize],
+    c: &Mat<f64>,
+    full: Option<&Mat<f64>>,
+    still: usize,
+    moving: usize,
+    r: Vector2<f64>,
+    k: usize,
+) -> Vector2<f64> {
+    let (bi, bj) = (bindex[still], bindex[moving]);
+    let (mat, row0) = match (bindex[k], full) {
+        (usize::MAX, Some(full)) => (full, 2 * k),
+        (usize::MAX, None) => return Vector2::new(f64::NAN, f64::NAN),
+        (bk, _) => (c, 2 * bk),
+    };
+    Vector2::from_fn(|row, _| {
+        mat[(row0 + row, 2 * bi)] * r.x + mat[(row0 + row, 2 * bi + 1)] * r.y
+            - mat[(row0 + row, 2 * bj)] * r.x
+            - mat[(row0 + row, 2 * bj + 1)] * r.y
+    })
+}
+
+/// The squeeze's deformation (rigid part aside) from all-node columns of unit loads.
+fn columns_field(full: &Mat<f64>, bindex: &[usize], sq: &Squeeze) -> Vec<f64> {
+    let (bi, bj) = (bindex[sq.still], bindex[sq.moving]);
+    let mut u = vec![0.0; full.nrows()];
+    for (col, wt) in [
+        (2 * bi, sq.r.x),
+        (2 * bi + 1, sq.r.y),
+        (2 * bj, -sq.r.x),
+        (2 * bj + 1, -sq.r.y),
+    ] {
+        for (ui, c) in u.iter_mut().zip(full.col_as_slice(col)) {
+            *ui += sq.f * wt * c;
+        }
+    }
+    u
+}
+
+/// The nodal load of a squeeze (2n entries): the two finger forces.
+fn squeeze_load(sq: &Squeeze, n: usize) -> Vec<f64> {
+    let mut load = vec![0.0; 2 * n];
+    let (fs, fm) = (sq.force_still(), sq.force_moving());
+    load[2 * sq.still] = fs.x;
+    load[2 * sq.still + 1] = fs.y;
+    load[2 * sq.moving] = fm.x;
+    load[2 * sq.moving + 1] = fm.y;
+    load
 }

@@ -318,18 +318,30 @@ pub fn arc_length_samples<const D: usize>(
     ts.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
     ts.into_iter()
         .map(|t| {
-            let mut s = t * total;
-            for (k, l) in lengths.iter().enumerate() {
-                if s <= *l || k == lengths.len() - 1 {
-                    let u = if *l > 0.0 { (s / l).min(1.0) } else { 0.0 };
-                    let d = path[k + 1] - path[k];
-                    return (t, path[k] + d * u, d);
-                }
-                s -= l;
-            }
-            (t, first, SVector::zeros())
+            let (q, d) = point_along(path, t);
+            (t, q, d)
         })
         .collect()
+}
+
+/// The point at arc-length fraction `t` ∈ [0, 1] of a polyline and the direction of its segment
+/// (zero for an empty or degenerate path).
+pub fn point_along<const D: usize>(path: &[SVector<f64, D>], t: f64) -> (SVector<f64, D>, SVector<f64, D>) {
+    let Some(&first) = path.first() else {
+        return (SVector::zeros(), SVector::zeros());
+    };
+    let total: f64 = path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let mut s = t.clamp(0.0, 1.0) * total;
+    let last = path.len().saturating_sub(2);
+    for (k, w) in path.windows(2).enumerate() {
+        let l = (w[1] - w[0]).norm();
+        if s <= l || k == last {
+            let u = if l > 0.0 { (s / l).min(1.0) } else { 0.0 };
+            return (w[0] + (w[1] - w[0]) * u, w[1] - w[0]);
+        }
+        s -= l;
+    }
+    (first, SVector::zeros())
 }
 
 /// `count` samples evenly spaced in arc length along `path` (way-points included). Where a

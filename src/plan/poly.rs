@@ -81,11 +81,6 @@ impl Poly {
         Self::new(&self.coeffs.iter().map(|c| c * s).collect::<Vec<_>>())
     }
 
-    /// Sum of the absolute values of the coefficients: a bound of |p| on [−1, 1].
-    pub fn abs_sum(&self) -> f64 {
-        self.coeffs.iter().map(|c| c.abs()).sum()
-    }
-
     /// A bound B such that every real root lies in [−B, B] (Cauchy's bound).
     pub fn root_bound(&self) -> f64 {
         let n = self.degree();

@@ -45,6 +45,30 @@ type Chart<'a, 'b> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
+/// A square frame around points: centre and half-width `scale` × the larger extent (at least
+/// a nanometre, so a single point still gets a frame).
+fn square_frame(pts: impl IntoIterator<Item = (f64, f64)>, scale: f64) -> (f64, f64, f64) {
+    let (x0, x1, y0, y1) = pts.into_iter().fold(
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
+        |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
+    );
+    let half = scale * (x1 - x0).max(y1 - y0).max(1e-9);
+    (0.5 * (x0 + x1), 0.5 * (y0 + y1), half)
+}
+
+/// A planner's raw path (red) and shortened path (blue) with their way-points.
+fn draw_paths(chart: &mut Chart<'_, '_>, raw: &[(f64, f64)], short: &[(f64, f64)]) -> Result<(), String> {
+    for (pts, c, w) in [(raw, RED_C, 2), (short, BLUE_C, 3)] {
+        chart
+            .draw_series(LineSeries::new(pts.to_vec(), c.stroke_width(w)))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(pts.iter().map(|&q| Circle::new(q, 4, c.filled())))
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 /// A chart with a caption and labelled axes (`grid` draws the mesh lines).
 fn axes<'a, 'b>(
     area: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
@@ -406,13 +430,7 @@ pub fn plan_png(
         .iter()
         .flat_map(shape)
         .collect();
-    let (x0, x1, y0, y1) = all.iter().fold(
-        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
-        |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
-    );
-    let pad = 0.08 * (x1 - x0).max(y1 - y0);
-    let half = 0.5 * ((x1 - x0).max(y1 - y0) + 2.0 * pad);
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let (cx, cy, half) = square_frame(all.iter().copied(), 0.58);
     let mut chart = axes(
         &cells[0],
         "ring: at rest (grey), at a way-point (orange), lifted (blue)",
@@ -461,12 +479,7 @@ pub fn plan_png(
             .map(|(p, _)| finger_at(p, i))
             .chain(plan.raw_path.iter().map(|p| finger_at(p, i)))
             .collect();
-        let (x0, x1, y0, y1) = pts.iter().fold(
-            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
-            |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
-        );
-        let half = 0.55 * (x1 - x0).max(y1 - y0).max(1e-9);
-        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let (cx, cy, half) = square_frame(pts.iter().copied(), 0.55);
         let mut chart = axes(
             &cells[1 + i],
             &format!(
@@ -494,15 +507,9 @@ pub fn plan_png(
                 }))
                 .map_err(|e| err(e.to_string()))?;
         }
-        for (line, c, w) in [(&plan.raw_path, RED_C, 2), (&plan.path, BLUE_C, 3)] {
-            let pts: Vec<(f64, f64)> = line.iter().map(|p| finger_at(p, i)).collect();
-            chart
-                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(w)))
-                .map_err(|e| err(e.to_string()))?;
-            chart
-                .draw_series(pts.iter().map(|&q| Circle::new(q, 4, c.filled())))
-                .map_err(|e| err(e.to_string()))?;
-        }
+        let raw: Vec<(f64, f64)> = plan.raw_path.iter().map(|p| finger_at(p, i)).collect();
+        let short: Vec<(f64, f64)> = plan.path.iter().map(|p| finger_at(p, i)).collect();
+        draw_paths(&mut chart, &raw, &short).map_err(err)?;
     }
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
@@ -543,12 +550,7 @@ pub fn solid_plan_png(
             })
             .collect()
     };
-    let (x0, x1, y0, y1) = v.iter().fold(
-        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
-        |(a, b, c, d), p| (a.min(p.x), b.max(p.x), c.min(p.y), d.max(p.y)),
-    );
-    let half = 0.65 * (x1 - x0).max(y1 - y0);
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let (cx, cy, half) = square_frame(v.iter().map(|p| (p.x, p.y)), 0.65);
     let mut chart = axes(
         &left,
         "gripped on the table (grey) and lifted (blue); contact forces in red",
@@ -592,12 +594,7 @@ pub fn solid_plan_png(
         .flat_map(|t| t.nodes.iter().map(|q| (q[0], q[1])))
         .chain([(0.0, 0.0), (plan.goal.x, plan.goal.y)])
         .collect();
-    let (x0, x1, y0, y1) = pts.iter().fold(
-        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
-        |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
-    );
-    let half = 0.6 * (x1 - x0).max(y1 - y0).max(1e-9);
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let (cx, cy, half) = square_frame(pts.iter().copied(), 0.6);
     let mut chart = axes(
         &right,
         &format!(
@@ -650,15 +647,9 @@ pub fn solid_plan_png(
             }))
             .map_err(|e| err(e.to_string()))?;
     }
-    for (line, c, w) in [(&plan.raw_path, RED_C, 2), (&plan.path, BLUE_C, 3)] {
-        let pts: Vec<(f64, f64)> = line.iter().map(|p| (p.x, p.y)).collect();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(w)))
-            .map_err(|e| err(e.to_string()))?;
-        chart
-            .draw_series(pts.iter().map(|&q| Circle::new(q, 4, c.filled())))
-            .map_err(|e| err(e.to_string()))?;
-    }
+    let raw: Vec<(f64, f64)> = plan.raw_path.iter().map(|p| (p.x, p.y)).collect();
+    let short: Vec<(f64, f64)> = plan.path.iter().map(|p| (p.x, p.y)).collect();
+    draw_paths(&mut chart, &raw, &short).map_err(err)?;
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
