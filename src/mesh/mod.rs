@@ -11,8 +11,8 @@ pub mod reference;
 mod tri_mesh;
 
 pub use error::MeshError;
-pub use info::{LoopInfo, MeshInfo};
 pub use generate::{MeshOptions, Outline, Shape, mesh_outline, sample_closed_curve};
+pub use info::{LoopInfo, MeshInfo};
 pub use picker::BoundaryPicker;
 pub use quality::{MeshQuality, TriangleQuality, triangle_quality};
 pub use tri_mesh::{BoundaryLoop, BoundaryPosition, TriMesh2d};
