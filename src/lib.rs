@@ -17,7 +17,7 @@
 //! - [`task`]: progress and cancellation of long computations;
 //! - [`kinematics`]: Barrett-hand finger kinematics with mounted tips (Appendix C);
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
-//! - [`report`]: PNG plots (grasp maps);
+//! - [`report`]: PNG plots (grasp maps), the snapshot image metric and animated GIFs;
 //! - [`scene`]: versioned workbench scenes (JSON);
 //! - [`bench`]: measured figures for the `softgrasp bench` command.
 //!
@@ -39,7 +39,6 @@ pub mod ring;
 pub mod scene;
 pub mod solve;
 pub mod task;
-
 
 #[cfg(feature = "gui")]
 pub mod app;

@@ -1,4 +1,7 @@
-//! Plots as PNG images, made headless with plotters (bitmap backend, embedded DejaVu Sans).
+//! Plots as PNG images, made headless with plotters (bitmap backend, embedded DejaVu Sans);
+//! raster images for snapshot tests and animated GIFs ([`raster`]).
+
+pub mod raster;
 
 use std::path::Path;
 use std::sync::OnceLock;
