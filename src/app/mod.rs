@@ -1,24 +1,48 @@
 //! The Bevy + egui workbench. It only calls the headless core; its own state is plain data
 //! ([`state`]) changed by messages, so it is tested without a window.
 
+pub mod files;
+pub mod input;
+pub mod picking;
 pub mod planning;
+pub mod record;
 pub mod screenshot;
 pub mod state;
 pub mod tasks;
 pub mod ui;
 pub mod view;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use bevy::prelude::*;
 use bevy::window::WindowResolution;
 
 pub use state::{Workbench, WorkbenchCommand};
 
+use crate::report::raster::{self, ImageDiff};
+
+/// The window size of the workbench, its screenshots and animations (logical pixels).
+pub const WINDOW_SIZE: (u32, u32) = (1400, 860);
+
 /// The whole workbench on top of `DefaultPlugins` (added by the caller).
 pub fn plugin(app: &mut App) {
+    use bevy_egui::EguiPostUpdateSet;
     app.add_plugins(bevy_egui::EguiPlugin::default())
-        .add_plugins((state::plugin, view::plugin, ui::plugin));
+        .add_plugins((state::plugin, view::plugin, ui::plugin, record::plugin))
+        // bevy_egui applies egui's texture updates (new glyphs in the font atlas) to the image
+        // assets in `PostProcessOutput`, unordered with the flush of asset events: when the flush
+        // ran first, the GPU copy of the atlas was updated one frame late and text drawn with
+        // new glyphs showed gaps for a frame. Flush after the update.
+        .configure_sets(
+            PostUpdate,
+            EguiPostUpdateSet::PostProcessOutput.before(bevy::asset::AssetEventSystems),
+        )
+        // The panels set the 3D camera's viewport; compute its projection from that viewport in
+        // the same frame, so the frame drawn and the picking use the same camera.
+        .configure_sets(
+            PostUpdate,
+            EguiPostUpdateSet::EndPass.before(bevy::camera::CameraUpdateSystems),
+        );
 }
 
 /// The workbench on a scene (`.json`) or a mesh/outline file, or on the built-in default scene.
@@ -39,7 +63,7 @@ fn base_app(path: Option<PathBuf>, title: &str) -> anyhow::Result<App> {
     app.add_plugins(DefaultPlugins.set(WindowPlugin {
         primary_window: Some(Window {
             title: title.into(),
-            resolution: WindowResolution::new(1400, 860),
+            resolution: WindowResolution::new(WINDOW_SIZE.0, WINDOW_SIZE.1),
             ..default()
         }),
         ..default()
@@ -103,6 +127,21 @@ pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
     }
 }
 
+/// A snapshot comparison: the reference image, the tolerance on the metric and the per-pixel
+/// threshold (see [`crate::report::raster::compare`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SnapshotCheck {
+    pub reference: PathBuf,
+    /// Largest accepted fraction of changed pixels.
+    pub tolerance: f64,
+    /// A pixel is changed when a channel differs by more than this (0–255).
+    pub threshold: u8,
+}
+
+/// Default tolerance of `softgrasp screenshot --compare`: the fraction of changed pixels
+/// accepted (see the README's snapshot section for the measurements behind it).
+pub const DEFAULT_SNAPSHOT_TOLERANCE: f64 = 2e-4;
+
 /// Renders the workbench on a scene or mesh (or the default scene) into a PNG once its
 /// background work is done and after a warm-up; refuses to write a blank image.
 pub fn run_screenshot(path: Option<PathBuf>, output: PathBuf) -> anyhow::Result<PathBuf> {
@@ -116,5 +155,85 @@ pub fn run_screenshot(path: Option<PathBuf>, output: PathBuf) -> anyhow::Result<
         Some(Ok(p)) => Ok(p),
         Some(Err(e)) => anyhow::bail!("screenshot failed: {e}"),
         None => anyhow::bail!("the window closed before a screenshot was taken"),
+    }
+}
+
+/// Compares a rendered PNG with a reference PNG by the snapshot metric.
+pub fn compare_snapshot(image: &Path, check: &SnapshotCheck) -> anyhow::Result<ImageDiff> {
+    let a = screenshot::load_png(image).map_err(anyhow::Error::msg)?;
+    let b = screenshot::load_png(&check.reference).map_err(anyhow::Error::msg)?;
+    Ok(raster::compare(&a, &b, check.threshold)?)
+}
+
+/// Renders the scene's animation headless (see [`record`]) into a GIF or a directory of PNG
+/// frames: the scene's own track ([`record::Track::for_scene`]) followed by `settings.tracks`.
+pub fn run_animation(path: Option<PathBuf>, mut settings: record::RecordSettings) -> anyhow::Result<PathBuf> {
+    settings.validate().map_err(anyhow::Error::msg)?;
+    let mut app = base_app(path, "softgrasp animate")?;
+    let mut tracks = record::Track::for_scene(app.world().resource::<Workbench>());
+    tracks.append(&mut settings.tracks);
+    settings.tracks = tracks;
+    app.insert_resource(StartRecording(Some(settings)))
+        .add_systems(Update, start_recording);
+    app.world_mut().resource_mut::<record::Recorder>().exit_when_done = true;
+    let outcome = SharedStatus::default();
+    app.insert_resource(outcome.clone())
+        .add_systems(Last, copy_status.after(record::RecorderSystems));
+    app.run();
+    match outcome.get() {
+        Some(Ok(p)) => Ok(p),
+        Some(Err(e)) => anyhow::bail!("animation failed: {e}"),
+        None => anyhow::bail!("the window closed before the animation was written"),
+    }
+}
+
+/// A recording to start once the scene is ready.
+#[derive(Resource)]
+struct StartRecording(Option<record::RecordSettings>);
+
+/// The recorder's outcome, shared with [`run_animation`] (the winit runner takes the app
+/// apart when it exits).
+#[derive(Resource, Clone, Default)]
+struct SharedStatus(std::sync::Arc<std::sync::Mutex<Option<Result<PathBuf, String>>>>);
+
+impl SharedStatus {
+    fn get(&self) -> Option<Result<PathBuf, String>> {
+        self.0.lock().ok().and_then(|g| g.clone())
+    }
+}
+
+fn copy_status(rec: Res<record::Recorder>, shared: Res<SharedStatus>) {
+    if rec.is_changed()
+        && let Some(s) = &rec.status
+        && let Ok(mut g) = shared.0.lock()
+    {
+        *g = Some(s.clone());
+    }
+}
+
+/// Starts the pending recording after a warm-up with the background work done.
+fn start_recording(
+    mut pending: ResMut<StartRecording>,
+    mut recorder: ResMut<record::Recorder>,
+    bench: Res<Workbench>,
+    orbit: Option<Res<view::OrbitCamera>>,
+    mut warm: Local<u32>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    let Some(orbit) = orbit else {
+        return;
+    };
+    if pending.0.is_none() || !bench.is_idle() {
+        return;
+    }
+    *warm += 1;
+    if *warm < screenshot::WARMUP_FRAMES {
+        return;
+    }
+    if let Some(settings) = pending.0.take()
+        && let Err(e) = recorder.start(settings, &bench, &orbit)
+    {
+        recorder.status = Some(Err(e));
+        exit.write(AppExit::error());
     }
 }

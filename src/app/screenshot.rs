@@ -1,10 +1,32 @@
 //! Headless screenshots: after a warm-up, capture the primary window, reject blank images,
 //! save the first good one and exit.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
+
+use crate::report::raster::RgbImage;
+
+/// Frames rendered, with the background work done, before the first capture.
+pub const WARMUP_FRAMES: u32 = 30;
+
+/// Reads a PNG (a reference image, say) as RGB.
+pub fn load_png(path: &Path) -> Result<RgbImage, String> {
+    use bevy::asset::RenderAssetUsages;
+    use bevy::image::{CompressedImageFormats, ImageSampler, ImageType};
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let image = Image::from_buffer(
+        &bytes,
+        ImageType::Extension("png"),
+        CompressedImageFormats::NONE,
+        true,
+        ImageSampler::Default,
+        RenderAssetUsages::MAIN_WORLD,
+    )
+    .map_err(|e| format!("{}: not a PNG image: {e}", path.display()))?;
+    super::record::captured_rgb(&image)
+}
 
 /// A pending screenshot request.
 #[derive(Resource, Debug, Clone)]
@@ -23,7 +45,7 @@ impl ScreenshotRequest {
     pub fn new(path: PathBuf) -> Self {
         Self {
             path,
-            warmup_frames: 30,
+            warmup_frames: WARMUP_FRAMES,
             max_attempts: 20,
             frame: 0,
             attempts: 0,

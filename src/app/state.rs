@@ -323,11 +323,20 @@ impl Workbench {
         }
     }
 
-    /// Places the next finger at the boundary node nearest to `p` (alternating still, moving).
+    /// Places the next finger at the boundary node nearest to `p` of the undeformed object
+    /// (alternating still, moving).
     pub fn place_at(&mut self, p: Point2<f64>) {
-        let Some((node, _)) = self.picker.nearest_node(p) else {
+        if let Some((node, _)) = self.picker.nearest_node(p) {
+            self.place_node(node);
+        }
+    }
+
+    /// Places the next finger (alternating still, moving) on boundary node `node`.
+    pub fn place_node(&mut self, node: usize) {
+        if self.mesh.boundary_position(node).is_none() {
+            self.error = Some(format!("node {node} is not on the boundary"));
             return;
-        };
+        }
         self.set_finger(self.next_finger, node);
         self.next_finger = 1 - self.next_finger;
     }
@@ -372,6 +381,7 @@ impl Workbench {
                 Err(e) => self.error = Some(format!("cannot save the scene: {e}")),
             },
             WorkbenchCommand::PlaceAt(p) => self.place_at(*p),
+            WorkbenchCommand::PlaceNode(node) => self.place_node(*node),
             WorkbenchCommand::SetFinger { which, node } => self.set_finger(*which, *node),
             WorkbenchCommand::SwapFingers => {
                 if let Some(f) = self.scene.fingers.as_mut() {
@@ -749,8 +759,10 @@ pub enum WorkbenchCommand {
     Open(PathBuf),
     /// Save the scene as JSON.
     SaveScene(PathBuf),
-    /// Place the next finger at the boundary node nearest to a point of the plane.
+    /// Place the next finger at the boundary node nearest to a point of the (undeformed) plane.
     PlaceAt(Point2<f64>),
+    /// Place the next finger on a boundary node (a click on the drawn boundary).
+    PlaceNode(usize),
     /// Put finger 0 (still) or 1 (moving) on a boundary node (dragging).
     SetFinger {
         which: usize,

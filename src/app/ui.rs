@@ -6,12 +6,43 @@ use bevy::prelude::*;
 use bevy::window::FileDragAndDrop;
 use bevy_egui::{EguiContexts, egui};
 
+use super::files::{DialogBackend, FileDialogs, FilePurpose};
+use super::record::{RecordOutput, RecordSettings, Recorder, Track};
 use super::state::{Workbench, WorkbenchCommand};
-use super::view::{Legend, OrbitCamera, ramp};
+use super::view::{HomeView, Legend, OrbitCamera, WorkbenchCamera, ramp};
 use crate::grasp::EngineKind;
 use crate::scene::{ColorMode, ContactModel};
 
-const FILE_TYPES: [&str; 8] = ["json", "msh", "obj", "svg", "xy", "txt", "outline", "csv"];
+/// Where some controls were drawn last frame, in logical window pixels (for scripted input
+/// and the pointer tests), and the 3D view's rectangle.
+#[derive(Resource, Debug, Clone, Default, PartialEq)]
+pub struct UiLayout {
+    pub open: Option<Rect>,
+    pub save_scene: Option<Rect>,
+    pub reset_view: Option<Rect>,
+    pub record: Option<Rect>,
+    /// The 3D view between the panels.
+    pub view: Option<Rect>,
+}
+
+/// Settings of the Record button.
+#[derive(Resource, Debug, Clone, Copy, PartialEq)]
+pub struct RecordPanel {
+    pub frames: u32,
+    pub fps: f64,
+    /// Also turn the camera once around the object.
+    pub orbit: bool,
+}
+
+impl Default for RecordPanel {
+    fn default() -> Self {
+        Self {
+            frames: 40,
+            fps: 20.0,
+            orbit: false,
+        }
+    }
+}
 
 /// The map image uploaded to egui, keyed by the map it shows.
 #[derive(Default)]
@@ -24,18 +55,71 @@ fn color32(c: [f32; 4]) -> egui::Color32 {
     egui::Color32::from_rgb((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8)
 }
 
+/// The resources the panels change besides sending commands.
+#[derive(bevy::ecs::system::SystemParam)]
+struct PanelState<'w> {
+    orbit: ResMut<'w, OrbitCamera>,
+    home: Res<'w, HomeView>,
+    dialogs: ResMut<'w, FileDialogs>,
+    recorder: ResMut<'w, Recorder>,
+    record: ResMut<'w, RecordPanel>,
+    layout: ResMut<'w, UiLayout>,
+}
+
+/// An egui rectangle (points) in logical window pixels.
+fn logical(r: egui::Rect, points_to_logical: f32) -> Rect {
+    Rect::new(
+        r.min.x * points_to_logical,
+        r.min.y * points_to_logical,
+        r.max.x * points_to_logical,
+        r.max.y * points_to_logical,
+    )
+}
+
 #[allow(clippy::too_many_arguments)]
 fn panels(
     mut contexts: EguiContexts,
     bench: Res<Workbench>,
     legend: Res<Legend>,
-    mut orbit: ResMut<OrbitCamera>,
+    mut st: PanelState,
     mut out: MessageWriter<WorkbenchCommand>,
-    mut camera: Single<&mut Camera, With<Camera3d>>,
+    mut camera: Single<&mut Camera, With<WorkbenchCamera>>,
     window: Single<&Window, With<bevy::window::PrimaryWindow>>,
     mut tex: Local<MapTexture>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?.clone();
+    // egui points → logical window pixels (egui's own zoom on top of the window's scale).
+    let to_logical = ctx.pixels_per_point() / window.scale_factor();
+    let mut layout = UiLayout::default();
+    // A file chosen in a dialog (the built-in browser is drawn here, over everything).
+    let start_dir = std::env::current_dir().ok();
+    if let Some((purpose, path)) = st.dialogs.update(&ctx) {
+        match purpose {
+            FilePurpose::Open => {
+                out.write(WorkbenchCommand::Open(path));
+            }
+            FilePurpose::SaveScene => {
+                out.write(WorkbenchCommand::SaveScene(path));
+            }
+            FilePurpose::Record => {
+                let mut tracks = Track::for_scene(&bench);
+                if st.record.orbit {
+                    tracks.push(Track::Orbit { turns: 1.0 });
+                }
+                let settings = RecordOutput::from_path(&path).map(|output| RecordSettings {
+                    tracks,
+                    frames: st.record.frames,
+                    fps: st.record.fps,
+                    downscale: 1,
+                    output,
+                });
+                let orbit = *st.orbit;
+                if let Err(e) = settings.and_then(|s| st.recorder.start(s, &bench, &orbit)) {
+                    st.recorder.status = Some(Err(e));
+                }
+            }
+        }
+    }
     let mut root = egui::Ui::new(
         ctx.clone(),
         "root".into(),
@@ -148,20 +232,38 @@ fn panels(
         egui::ScrollArea::vertical().show(ui, |ui| {
             ui.heading("softgrasp");
             ui.horizontal(|ui| {
-                if ui.button("Open…").clicked()
-                    && let Some(path) = rfd::FileDialog::new().add_filter("scenes, meshes, outlines", &FILE_TYPES).pick_file()
-                {
-                    out.write(WorkbenchCommand::Open(path));
+                let open = ui.add_enabled(!st.dialogs.is_open(), egui::Button::new("Open…"));
+                layout.open = Some(logical(open.rect, to_logical));
+                if open.clicked() {
+                    st.dialogs.request(FilePurpose::Open, start_dir.as_deref());
                 }
-                if ui.button("Save scene…").clicked()
-                    && let Some(path) = rfd::FileDialog::new().add_filter("scene", &["json"]).set_file_name("scene.json").save_file()
-                {
-                    out.write(WorkbenchCommand::SaveScene(path));
+                let save = ui.add_enabled(!st.dialogs.is_open(), egui::Button::new("Save scene…"));
+                layout.save_scene = Some(logical(save.rect, to_logical));
+                if save.clicked() {
+                    st.dialogs.request(FilePurpose::SaveScene, start_dir.as_deref());
                 }
-                if ui.button("Reset view").clicked() {
-                    *orbit = OrbitCamera::framing(&bench.mesh);
+                let reset = ui.button("Reset view");
+                layout.reset_view = Some(logical(reset.rect, to_logical));
+                if reset.clicked() {
+                    *st.orbit = st.home.0;
                 }
             });
+            match st.dialogs.backend.clone() {
+                DialogBackend::Builtin(why) => {
+                    ui.small(why);
+                }
+                DialogBackend::System(name) => {
+                    ui.horizontal(|ui| {
+                        ui.small(format!("file dialogs: {name}"));
+                        if ui.small_button("built-in browser…").clicked() {
+                            st.dialogs.open_builtin(FilePurpose::Open, start_dir.as_deref());
+                        }
+                    });
+                }
+            }
+            if let Some(note) = &st.dialogs.note {
+                ui.small(note.as_str());
+            }
             if !bench.recent.is_empty() {
                 ui.collapsing("Recent files", |ui| {
                     for p in &bench.recent {
@@ -358,6 +460,9 @@ fn panels(
                 out.write(WorkbenchCommand::SetShowMap(show_map));
             }
 
+            ui.separator();
+            record_panel(ui, &bench, &mut st, &mut layout, to_logical, start_dir.as_deref());
+
             if bench.planning.is_none() {
                 ui.separator();
                 planning_panel(ui, &bench, &mut out);
@@ -383,19 +488,90 @@ fn panels(
         });
     });
 
-    // The 3D view fills the window between the panels.
-    let sf = window.scale_factor();
-    let l = (left.response.rect.width() * sf) as u32;
-    let r = (right_width * sf) as u32;
+    // The 3D view fills the window between the panels (egui points → physical pixels).
+    let ppp = ctx.pixels_per_point();
+    let l = (left.response.rect.width() * ppp).round() as u32;
+    let r = (right_width * ppp).round() as u32;
     let (w, h) = (window.physical_width(), window.physical_height());
     if l + r < w && h > 0 {
-        camera.viewport = Some(bevy::camera::Viewport {
+        let viewport = bevy::camera::Viewport {
             physical_position: UVec2::new(l, 0),
             physical_size: UVec2::new(w - l - r, h),
             ..default()
+        };
+        let same = camera.viewport.as_ref().is_some_and(|v| {
+            (v.physical_position, v.physical_size) == (viewport.physical_position, viewport.physical_size)
         });
+        if !same {
+            camera.viewport = Some(viewport);
+        }
+        let sf = window.scale_factor();
+        layout.view = Some(Rect::new(l as f32 / sf, 0.0, (w - r) as f32 / sf, h as f32 / sf));
+    }
+    if *st.layout != layout {
+        *st.layout = layout;
     }
     Ok(())
+}
+
+/// The Record button: renders the scene's animation (squeeze, area-contact states or the
+/// planned path; optionally one turn of the camera) from the current view into a GIF.
+fn record_panel(
+    ui: &mut egui::Ui,
+    bench: &Workbench,
+    st: &mut PanelState,
+    layout: &mut UiLayout,
+    to_logical: f32,
+    start_dir: Option<&std::path::Path>,
+) {
+    ui.label(egui::RichText::new("Record").strong());
+    if st.recorder.is_active() {
+        // The panel is in the frames: no frame counter here, or every frame would differ.
+        if !st.recorder.exit_when_done {
+            ui.horizontal(|ui| {
+                ui.label("recording…");
+                if ui.button("Cancel").clicked() {
+                    st.recorder.cancel();
+                }
+            });
+        }
+        return;
+    }
+    ui.horizontal(|ui| {
+        let rec = ui.add_enabled(!st.dialogs.is_open(), egui::Button::new("⏺ Record…"));
+        layout.record = Some(logical(rec.rect, to_logical));
+        if rec
+            .on_hover_text(if bench.planning.is_some() {
+                "the planned path, from this view, into an animated GIF"
+            } else {
+                "the squeeze from depth 0 to ρ, from this view, into an animated GIF"
+            })
+            .clicked()
+        {
+            st.dialogs.request(FilePurpose::Record, start_dir);
+        }
+        ui.add(
+            egui::DragValue::new(&mut st.record.frames)
+                .range(2..=600)
+                .suffix(" frames"),
+        );
+        ui.add(
+            egui::DragValue::new(&mut st.record.fps)
+                .range(1.0..=60.0)
+                .speed(0.5)
+                .suffix(" fps"),
+        );
+        ui.checkbox(&mut st.record.orbit, "orbit");
+    });
+    match &st.recorder.status {
+        Some(Ok(p)) => {
+            ui.small(format!("wrote {}", p.display()));
+        }
+        Some(Err(e)) => {
+            ui.colored_label(egui::Color32::from_rgb(230, 80, 70), e.as_str());
+        }
+        None => {}
+    }
 }
 
 /// The area-contact squeeze: outcome, event timeline (click to jump) and the force profile
@@ -647,6 +823,9 @@ fn drop_files(mut drops: MessageReader<FileDragAndDrop>, mut out: MessageWriter<
 
 /// The egui panels (needs bevy_egui's plugin).
 pub fn plugin(app: &mut App) {
-    app.add_systems(bevy_egui::EguiPrimaryContextPass, panels)
+    app.init_resource::<FileDialogs>()
+        .init_resource::<UiLayout>()
+        .init_resource::<RecordPanel>()
+        .add_systems(bevy_egui::EguiPrimaryContextPass, panels)
         .add_systems(Update, drop_files);
 }

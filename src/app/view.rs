@@ -3,14 +3,11 @@
 //! and dragging fingers on the boundary.
 
 use bevy::asset::RenderAssetUsages;
-use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
-use bevy::window::PrimaryWindow;
-use bevy_egui::EguiContexts;
 use nalgebra::Point2;
 
-use super::state::{Workbench, WorkbenchCommand};
+use super::state::Workbench;
 use crate::mesh::TriMesh2d;
 
 /// Marks the plate entity.
@@ -49,24 +46,45 @@ impl OrbitCamera {
         }
     }
 
-    fn transform(&self) -> Transform {
-        // z is the plate normal; pitch tilts the view away from straight down the normal.
-        let dir = Vec3::new(
-            self.yaw.sin() * self.pitch.sin(),
-            -self.yaw.cos() * self.pitch.sin(),
-            self.pitch.cos(),
-        );
-        Transform::from_translation(self.target + dir * self.distance).looking_at(self.target, Vec3::Z)
+    /// The camera's transform: yaw about the plate normal z, then pitch away from looking
+    /// straight down it. Built from the rotation directly (not `looking_at` with z up), so it is
+    /// also defined at pitch 0, where the view's up stays +y turned by the yaw.
+    pub fn transform(&self) -> Transform {
+        let rotation = Quat::from_rotation_z(self.yaw) * Quat::from_rotation_x(self.pitch);
+        Transform {
+            translation: self.target + rotation * Vec3::Z * self.distance,
+            rotation,
+            ..default()
+        }
     }
 }
+
+/// The 3D view's camera (the one that draws the object and is used for picking).
+#[derive(Component, Debug, Clone, Copy)]
+pub struct WorkbenchCamera;
+
+/// The opening view of the current object: *Reset view* returns to exactly this.
+#[derive(Resource, Debug, Clone, Copy, PartialEq)]
+pub struct HomeView(pub OrbitCamera);
 
 /// Visual thickness of the plate as a fraction of the object's size.
 const PLATE_THICKNESS: f32 = 0.04;
 const PLAIN: [f32; 4] = [0.93, 0.62, 0.28, 1.0];
 
-fn size_of(mesh: &TriMesh2d) -> f32 {
+/// The object's size: the diagonal of its bounding box. Drawn sizes are fractions of it.
+pub fn size_of(mesh: &TriMesh2d) -> f32 {
     let (lo, hi) = mesh.bounding_box();
     (hi - lo).norm() as f32
+}
+
+/// Height of the overlays (fingers, cones, forces) above the plane: just above the top face.
+pub fn overlay_z(mesh: &TriMesh2d) -> f32 {
+    (0.5 * PLATE_THICKNESS + 0.004) * size_of(mesh)
+}
+
+/// Radius of a finger marker (a circle around the finger's node).
+pub fn finger_marker_radius(mesh: &TriMesh2d) -> f32 {
+    0.015 * size_of(mesh)
 }
 
 /// A perceptually ordered colour ramp (dark blue → teal → yellow) for t in [0, 1].
@@ -90,24 +108,42 @@ pub fn ramp(t: f64) -> [f32; 4] {
     ]
 }
 
-/// Builds the plate at vertex positions `pts`: top and bottom faces and the side walls.
-pub fn plate_mesh(mesh: &TriMesh2d, pts: &[Point2<f64>], colors: &[[f32; 4]]) -> Mesh {
-    let half = 0.5 * PLATE_THICKNESS * size_of(mesh);
+/// The plate as drawn: vertex positions, normals, the model node each vertex shows, and a
+/// triangle list. The view's mesh and the picking surface are both built from this.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlateGeometry {
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    pub nodes: Vec<usize>,
+    pub indices: Vec<u32>,
+}
+
+/// Half the drawn plate thickness for `mesh`: the top face is at z = +this.
+pub fn plate_half_thickness(mesh: &TriMesh2d) -> f32 {
+    0.5 * PLATE_THICKNESS * size_of(mesh)
+}
+
+/// The plate at vertex positions `pts`: top and bottom faces and the side walls.
+pub fn plate_geometry(mesh: &TriMesh2d, pts: &[Point2<f64>]) -> PlateGeometry {
+    let half = plate_half_thickness(mesh);
     let n = pts.len() as u32;
-    let mut pos: Vec<[f32; 3]> = Vec::with_capacity(2 * pts.len());
-    let mut nrm: Vec<[f32; 3]> = Vec::with_capacity(2 * pts.len());
-    let mut col: Vec<[f32; 4]> = Vec::with_capacity(2 * pts.len());
+    let mut g = PlateGeometry {
+        positions: Vec::with_capacity(2 * pts.len()),
+        normals: Vec::with_capacity(2 * pts.len()),
+        nodes: Vec::with_capacity(2 * pts.len()),
+        indices: Vec::with_capacity(6 * mesh.num_triangles()),
+    };
     for z in [half, -half] {
-        for (p, c) in pts.iter().zip(colors) {
-            pos.push([p.x as f32, p.y as f32, z]);
-            nrm.push([0.0, 0.0, z.signum()]);
-            col.push(*c);
+        for (i, p) in pts.iter().enumerate() {
+            g.positions.push([p.x as f32, p.y as f32, z]);
+            g.normals.push([0.0, 0.0, z.signum()]);
+            g.nodes.push(i);
         }
     }
-    let mut idx: Vec<u32> = Vec::with_capacity(6 * mesh.num_triangles());
     for t in mesh.triangles() {
-        idx.extend([t[0] as u32, t[1] as u32, t[2] as u32]);
-        idx.extend([n + t[0] as u32, n + t[2] as u32, n + t[1] as u32]);
+        g.indices.extend([t[0] as u32, t[1] as u32, t[2] as u32]);
+        g.indices
+            .extend([n + t[0] as u32, n + t[2] as u32, n + t[1] as u32]);
     }
     for l in mesh.loops() {
         for i in 0..l.len() {
@@ -116,20 +152,28 @@ pub fn plate_mesh(mesh: &TriMesh2d, pts: &[Point2<f64>], colors: &[[f32; 4]]) ->
             let d = b - a;
             let len = (d.norm() as f32).max(f32::MIN_POSITIVE);
             let out = [d.y as f32 / len, -d.x as f32 / len, 0.0];
-            let base = pos.len() as u32;
+            let base = g.positions.len() as u32;
             for (p, z, c) in [(a, half, ia), (b, half, ib), (b, -half, ib), (a, -half, ia)] {
-                pos.push([p.x as f32, p.y as f32, z]);
-                nrm.push(out);
-                col.push(colors[c]);
+                g.positions.push([p.x as f32, p.y as f32, z]);
+                g.normals.push(out);
+                g.nodes.push(c);
             }
-            idx.extend([base, base + 3, base + 2, base, base + 2, base + 1]);
+            g.indices
+                .extend([base, base + 3, base + 2, base, base + 2, base + 1]);
         }
     }
+    g
+}
+
+/// Builds the plate mesh at vertex positions `pts`, coloured per node.
+pub fn plate_mesh(mesh: &TriMesh2d, pts: &[Point2<f64>], colors: &[[f32; 4]]) -> Mesh {
+    let g = plate_geometry(mesh, pts);
+    let col: Vec<[f32; 4]> = g.nodes.iter().map(|&i| colors[i]).collect();
     Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
-        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
-        .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, nrm)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, g.positions)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, g.normals)
         .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, col)
-        .with_inserted_indices(Indices::U32(idx))
+        .with_inserted_indices(Indices::U32(g.indices))
 }
 
 /// The mesh edges at positions `pts` as a line list just above the top face.
@@ -209,9 +253,10 @@ fn setup(
     mut materials: ResMut<Assets<StandardMaterial>>,
     mut egui_settings: ResMut<bevy_egui::EguiGlobalSettings>,
 ) {
-    let orbit = OrbitCamera::framing(&bench.mesh);
+    let orbit = opening_view(&bench);
     commands.insert_resource(orbit);
-    commands.spawn((Camera3d::default(), orbit.transform()));
+    commands.insert_resource(HomeView(orbit));
+    commands.spawn((Camera3d::default(), WorkbenchCamera, orbit.transform()));
     // egui gets its own camera over the whole window, so the 3D camera's viewport can leave
     // room for the panels.
     egui_settings.auto_create_primary_context = false;
@@ -263,6 +308,20 @@ fn setup(
     ));
 }
 
+/// The view a scene opens with: the object framed from slightly above its plane (the §8.4
+/// ring's box when planning the ring lift).
+pub fn opening_view(bench: &Workbench) -> OrbitCamera {
+    let ring = bench
+        .planning
+        .as_ref()
+        .is_some_and(|p| p.settings.target == crate::scene::PlanTarget::Ring);
+    if ring {
+        OrbitCamera::framing_box(Point2::new(-0.11, -0.085), Point2::new(0.11, 0.085))
+    } else {
+        OrbitCamera::framing(&bench.mesh)
+    }
+}
+
 /// The plate's mesh handle and visibility.
 type PlateQuery<'w, 's> =
     Query<'w, 's, (&'static Mesh3d, &'static mut Visibility), (With<PlateMesh>, Without<EdgeLines>)>;
@@ -276,6 +335,7 @@ fn sync_geometry(
     mut plate: PlateQuery,
     mut edges: Query<(&Mesh3d, &mut Visibility), With<EdgeLines>>,
     mut orbit: ResMut<OrbitCamera>,
+    mut home: ResMut<HomeView>,
     mut legend: ResMut<Legend>,
 ) {
     // Planning a ring: the plate (the scene's solid) is hidden and the ring framed instead.
@@ -286,12 +346,8 @@ fn sync_geometry(
     let key = (bench.revision, bench.shape_revision, ring);
     if key != *last {
         if key.0 != last.0 || key.2 != last.2 {
-            *orbit = if ring {
-                let lo = Point2::new(-0.11, -0.085);
-                OrbitCamera::framing_box(lo, Point2::new(0.11, 0.085))
-            } else {
-                OrbitCamera::framing(&bench.mesh)
-            };
+            *orbit = opening_view(&bench);
+            home.0 = *orbit;
         }
         *last = key;
         let pts = drawn_points(&bench);
@@ -333,15 +389,15 @@ const MOVING: Color = Color::srgb(1.0, 0.55, 0.1);
 /// not), contact forces, the independent segments and the hovered map placement.
 fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
     let size = size_of(&bench.mesh);
-    let z = (0.5 * PLATE_THICKNESS + 0.004) * size;
+    let z = overlay_z(&bench.mesh);
     let pts = drawn_points(&bench);
     let at = |p: Point2<f64>| Vec3::new(p.x as f32, p.y as f32, z);
     if let Some(planning) = &bench.planning {
         draw_planning(&planning.overlay(&pts), &mut gizmos, z);
         return;
     }
-    // Independent segments.
-    if let (Some(map), Some(s)) = (&bench.map, &bench.segments) {
+    // Independent segments, while the map is shown.
+    if let (true, Some(map), Some(s)) = (bench.scene.view.show_map, &bench.map, &bench.segments) {
         for (start, len, color) in [
             (s.a.0, s.a_len, Color::srgb(0.1, 0.6, 0.25)),
             (s.b.0, s.b_len, Color::srgb(0.85, 0.45, 0.0)),
@@ -357,7 +413,7 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
             }
         }
     }
-    if let (Some(map), Some((i, j))) = (&bench.map, bench.hover) {
+    if let (true, Some(map), Some((i, j))) = (bench.scene.view.show_map, &bench.map, bench.hover) {
         for (k, c) in [(i, STILL), (j, MOVING)] {
             gizmos.circle(
                 Isometry3d::from_translation(at(pts[map.nodes[k]])),
@@ -380,7 +436,11 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
     };
     for (k, c) in [(f[0], STILL), (f[1], MOVING)] {
         if k < pts.len() {
-            gizmos.circle(Isometry3d::from_translation(at(pts[k])), 0.015 * size, c);
+            gizmos.circle(
+                Isometry3d::from_translation(at(pts[k])),
+                finger_marker_radius(&bench.mesh),
+                c,
+            );
         }
     }
     let Some(test) = &bench.current else {
@@ -526,7 +586,11 @@ fn draw_area(bench: &Workbench, gizmos: &mut Gizmos, at: &dyn Fn(Point2<f64>) ->
             let pts = drawn_points(bench);
             for (k, c) in [(f[0], STILL), (f[1], MOVING)] {
                 if k < pts.len() {
-                    gizmos.circle(Isometry3d::from_translation(at(pts[k])), 0.015 * size, c);
+                    gizmos.circle(
+                        Isometry3d::from_translation(at(pts[k])),
+                        finger_marker_radius(&bench.mesh),
+                        c,
+                    );
                 }
             }
         }
@@ -558,107 +622,7 @@ fn draw_area(bench: &Workbench, gizmos: &mut Gizmos, at: &dyn Fn(Point2<f64>) ->
     }
 }
 
-/// Pointer state for clicks, drags and orbiting.
-#[derive(Resource, Default, Debug)]
-struct PointerState {
-    press: Option<Vec2>,
-    dragging: Option<usize>,
-    orbiting: bool,
-}
-
-fn plane_point(camera: &Camera, gt: &GlobalTransform, cursor: Vec2, z: f32) -> Option<Point2<f64>> {
-    let offset = camera.logical_viewport_rect().map_or(Vec2::ZERO, |r| r.min);
-    let ray = camera.viewport_to_world(gt, cursor - offset).ok()?;
-    let d = ray.intersect_plane(Vec3::new(0.0, 0.0, z), InfinitePlane3d::new(Vec3::Z))?;
-    let p = ray.get_point(d);
-    Some(Point2::new(p.x as f64, p.y as f64))
-}
-
-/// Left click on the boundary places a finger; left-drag on a finger moves it along the
-/// boundary; left-drag elsewhere orbits, right-drag pans, the wheel zooms.
-#[allow(clippy::too_many_arguments)]
-fn pointer_input(
-    mut contexts: EguiContexts,
-    buttons: Res<ButtonInput<MouseButton>>,
-    motion: Res<AccumulatedMouseMotion>,
-    scroll: Res<AccumulatedMouseScroll>,
-    window: Single<&Window, With<PrimaryWindow>>,
-    camera: Single<(&Camera, &GlobalTransform), With<Camera3d>>,
-    bench: Res<Workbench>,
-    mut orbit: ResMut<OrbitCamera>,
-    mut state: Local<PointerState>,
-    mut out: MessageWriter<WorkbenchCommand>,
-) -> Result {
-    let over_ui = contexts.ctx_mut()?.egui_wants_pointer_input();
-    let cursor = window.cursor_position();
-    let (cam, gt) = *camera;
-    let size = size_of(&bench.mesh) as f64;
-    let z = 0.5 * PLATE_THICKNESS * size as f32;
-    let world = cursor.and_then(|c| plane_point(cam, gt, c, z));
-    if buttons.just_pressed(MouseButton::Left) && !over_ui {
-        state.press = cursor;
-        state.orbiting = false;
-        state.dragging = None;
-        if let (Some(p), Some(f)) = (world, bench.scene.fingers) {
-            let pts = drawn_points(&bench);
-            for (which, &node) in f.iter().enumerate() {
-                if node < pts.len() && (pts[node] - p).norm() < 0.03 * size {
-                    state.dragging = Some(which);
-                }
-            }
-        }
-    }
-    if buttons.pressed(MouseButton::Left) && state.press.is_some() {
-        if let Some(which) = state.dragging {
-            if let Some((node, _)) = world.and_then(|p| bench.picker.nearest_node(p))
-                && bench.scene.fingers.is_some_and(|f| f[which] != node)
-            {
-                out.write(WorkbenchCommand::SetFinger { which, node });
-            }
-        } else {
-            let moved = match (state.press, cursor) {
-                (Some(a), Some(b)) => (a - b).length() > 4.0,
-                _ => false,
-            };
-            if moved {
-                state.orbiting = true;
-            }
-            if state.orbiting {
-                let d = motion.delta;
-                orbit.yaw -= 0.008 * d.x;
-                orbit.pitch = (orbit.pitch - 0.008 * d.y).clamp(0.0, 1.5);
-            }
-        }
-    }
-    if buttons.just_released(MouseButton::Left) {
-        if state.press.is_some()
-            && state.dragging.is_none()
-            && !state.orbiting
-            && let Some(p) = world
-            && bench.picker.nearest_node(p).is_some_and(|(_, d)| d < 0.05 * size)
-        {
-            out.write(WorkbenchCommand::PlaceAt(p));
-        }
-        *state = PointerState::default();
-    }
-    if over_ui {
-        return Ok(());
-    }
-    let d = motion.delta;
-    if buttons.pressed(MouseButton::Right) || buttons.pressed(MouseButton::Middle) {
-        let k = 0.0015 * orbit.distance;
-        let (s, c) = orbit.yaw.sin_cos();
-        let right = Vec3::new(c, s, 0.0);
-        let up = Vec3::new(-s, c, 0.0);
-        orbit.target += (-d.x * right + d.y * up) * k;
-    }
-    if scroll.delta.y != 0.0 {
-        orbit.distance *= (1.0 - 0.1 * scroll.delta.y.clamp(-3.0, 3.0)).max(0.2);
-    }
-    Ok(())
-}
-
-fn apply_orbit(orbit: Res<OrbitCamera>, mut cams: Query<&mut Transform, With<Camera3d>>) {
+fn apply_orbit(orbit: Res<OrbitCamera>, mut cams: Query<&mut Transform, With<WorkbenchCamera>>) {
     if orbit.is_changed() {
         for mut t in &mut cams {
             *t = orbit.transform();
@@ -670,9 +634,16 @@ fn apply_orbit(orbit: Res<OrbitCamera>, mut cams: Query<&mut Transform, With<Cam
 pub fn plugin(app: &mut App) {
     app.insert_resource(ClearColor(Color::srgb(0.12, 0.13, 0.15)))
         .init_resource::<Legend>()
+        .init_resource::<super::input::PointerState>()
         .add_systems(Startup, setup)
         .add_systems(
             Update,
-            (sync_geometry, pointer_input, apply_orbit, draw_overlays).chain(),
+            (
+                sync_geometry,
+                super::input::pointer_input,
+                apply_orbit,
+                draw_overlays,
+            )
+                .chain(),
         );
 }

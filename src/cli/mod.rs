@@ -67,14 +67,55 @@ pub enum Command {
     /// Run a benchmark and print measured figures.
     Bench(bench_cmd::BenchArgs),
     /// Render the workbench headless (e.g. under Xvfb) into a PNG; refuses blank images.
+    /// With --compare, a snapshot test against a reference PNG.
     #[cfg(feature = "gui")]
-    Screenshot {
-        /// A scene (.json), mesh or outline file (default: the built-in scene).
-        mesh: Option<PathBuf>,
-        /// Output PNG file.
-        #[arg(short, long)]
-        output: PathBuf,
-    },
+    Screenshot(ScreenshotArgs),
+    /// Render the scene's animation headless (squeeze 0 → ρ, area-contact states, or the
+    /// planned path) into an animated GIF or a directory of PNG frames.
+    #[cfg(feature = "gui")]
+    Animate(AnimateArgs),
+}
+
+#[cfg(feature = "gui")]
+#[derive(Debug, clap::Args)]
+pub struct ScreenshotArgs {
+    /// A scene (.json), mesh or outline file (default: the built-in scene).
+    pub mesh: Option<PathBuf>,
+    /// Output PNG file.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Reference PNG: print the fraction of pixels that differ from it and fail beyond the
+    /// tolerance.
+    #[arg(long, value_name = "REF.png")]
+    pub compare: Option<PathBuf>,
+    /// Largest accepted fraction of changed pixels (with --compare).
+    #[arg(long, default_value_t = softgrasp::app::DEFAULT_SNAPSHOT_TOLERANCE)]
+    pub tolerance: f64,
+    /// A pixel counts as changed when one of its channels differs by more than this (0–255).
+    #[arg(long, default_value_t = softgrasp::report::raster::DEFAULT_PIXEL_THRESHOLD)]
+    pub threshold: u8,
+}
+
+#[cfg(feature = "gui")]
+#[derive(Debug, clap::Args)]
+pub struct AnimateArgs {
+    /// A scene (.json), mesh or outline file (default: the built-in scene).
+    pub mesh: Option<PathBuf>,
+    /// Output: FILE.gif, or a directory for frame_0000.png, frame_0001.png, …
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Number of frames (frame i shows t = i / (N − 1)).
+    #[arg(long, default_value_t = 40)]
+    pub frames: u32,
+    /// Frames per second of the GIF.
+    #[arg(long, default_value_t = 20.0)]
+    pub fps: f64,
+    /// Shrink every frame by this integer factor (2 halves the window's size).
+    #[arg(long, default_value_t = 1)]
+    pub downscale: u32,
+    /// Also turn the camera this many times around the object.
+    #[arg(long, value_name = "TURNS")]
+    pub orbit: Option<f32>,
 }
 
 /// Parses `args` and runs the command.
@@ -96,12 +137,80 @@ where
         Some(Command::BemCheck(a)) => bem_cmd::run(&a),
         Some(Command::Bench(a)) => bench_cmd::run(&a),
         #[cfg(feature = "gui")]
-        Some(Command::Screenshot { mesh, output }) => {
-            let p = softgrasp::app::run_screenshot(mesh, output)?;
-            outln!("wrote {}", p.display());
-            Ok(())
-        }
+        Some(Command::Screenshot(a)) => screenshot(a),
+        #[cfg(feature = "gui")]
+        Some(Command::Animate(a)) => animate(a),
     }
+}
+
+#[cfg(feature = "gui")]
+fn screenshot(a: ScreenshotArgs) -> anyhow::Result<()> {
+    use softgrasp::app::SnapshotCheck;
+    if !(a.tolerance.is_finite() && a.tolerance >= 0.0) {
+        anyhow::bail!("invalid --tolerance {} (a fraction of pixels, ≥ 0)", a.tolerance);
+    }
+    if let Some(r) = &a.compare
+        && !r.is_file()
+    {
+        anyhow::bail!("reference image {} not found", r.display());
+    }
+    let p = softgrasp::app::run_screenshot(a.mesh, a.output)?;
+    outln!("wrote {}", p.display());
+    let Some(reference) = a.compare else {
+        return Ok(());
+    };
+    let check = SnapshotCheck {
+        reference,
+        tolerance: a.tolerance,
+        threshold: a.threshold,
+    };
+    let d = softgrasp::app::compare_snapshot(&p, &check)?;
+    let bbox = d.bbox.map_or("none".to_string(), |[x0, y0, x1, y1]| {
+        format!("x {x0}..{x1}, y {y0}..{y1}")
+    });
+    outln!(
+        "changed pixels {} of {} = {:.6} (tolerance {}, threshold {}, max channel difference {}, box {bbox}) against {}",
+        d.changed,
+        d.total,
+        d.fraction,
+        check.tolerance,
+        check.threshold,
+        d.max_delta,
+        check.reference.display()
+    );
+    if d.fraction > check.tolerance {
+        anyhow::bail!(
+            "snapshot differs from {}: {:.6} of the pixels changed, tolerance {}",
+            check.reference.display(),
+            d.fraction,
+            check.tolerance
+        );
+    }
+    Ok(())
+}
+
+#[cfg(feature = "gui")]
+fn animate(a: AnimateArgs) -> anyhow::Result<()> {
+    use softgrasp::app::record::{RecordOutput, RecordSettings, Track};
+    let output = RecordOutput::from_path(&a.output).map_err(anyhow::Error::msg)?;
+    let mut tracks = Vec::new();
+    if let Some(turns) = a.orbit {
+        if !turns.is_finite() {
+            anyhow::bail!("invalid --orbit {turns}");
+        }
+        tracks.push(Track::Orbit { turns });
+    }
+    // run_animation puts the scene's own track (squeeze or planned path) first.
+    let settings = RecordSettings {
+        tracks,
+        frames: a.frames,
+        fps: a.fps,
+        downscale: a.downscale,
+        output,
+    };
+    let p = softgrasp::app::run_animation(a.mesh, settings)?;
+    outln!("wrote {} ({} frames at {} fps)", p.display(), a.frames, a.fps);
+    Ok(())
 }
 
 #[cfg(feature = "gui")]

@@ -1,0 +1,244 @@
+//! Pointer input in the 3D view: a left click on the boundary places the next finger, a
+//! left-drag that starts on a finger moves it along the boundary, any other left-drag orbits,
+//! a right- or middle-drag pans, the wheel zooms.
+//!
+//! Everything is read from the window's events (cursor moves, buttons, wheel, in their order)
+//! and mapped through the camera that draws the frame ([`PickRay::through_cursor`]); the ray is cast against the
+//! plate as drawn (deformed and exaggerated, [`super::view::plate_geometry`]). The pointer
+//! belongs to the 3D view only inside that camera's viewport and when no egui window or popup
+//! is under it and no egui widget holds it.
+
+use bevy::input::ButtonState;
+use bevy::input::mouse::MouseScrollUnit;
+use bevy::prelude::*;
+use bevy::window::{PrimaryWindow, WindowEvent};
+use bevy_egui::{EguiContexts, egui};
+use nalgebra::Point3;
+
+use super::picking::{self, PickPoints, PickRay, PickSurface, PickTolerance};
+use super::state::{Workbench, WorkbenchCommand};
+use super::view::{self, OrbitCamera, WorkbenchCamera};
+
+/// Movement (logical pixels) after which a press becomes a drag.
+pub const DRAG_THRESHOLD: f32 = 4.0;
+/// Orbit speed, radians per logical pixel.
+pub const ORBIT_SPEED: f32 = 0.008;
+/// A press this close to a finger marker (logical pixels, beyond the marker's radius) grabs it.
+pub const GRAB_PIXELS: f64 = 8.0;
+/// A click this close to the boundary (logical pixels, when it misses the plate) places a finger.
+pub const PICK_PIXELS: f64 = 12.0;
+
+/// What the pointer is doing in the 3D view.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Gesture {
+    #[default]
+    Idle,
+    /// The left button went down in the view and has not moved yet; `finger` is the finger
+    /// (0 still, 1 moving) whose marker is under the press.
+    Pressed {
+        at: Vec2,
+        finger: Option<usize>,
+    },
+    /// Moving finger 0 or 1 along the boundary.
+    DragFinger(usize),
+    Orbit,
+    Pan,
+}
+
+/// The pointer's gesture and its last position (logical window pixels).
+#[derive(Resource, Debug, Default)]
+pub struct PointerState {
+    pub gesture: Gesture,
+    last: Option<Vec2>,
+}
+
+/// The drawn plate as a picking surface, and the boundary nodes where they are drawn, rebuilt
+/// when the mesh or its drawn shape changes.
+#[derive(Default)]
+pub struct PickCache {
+    key: Option<(u64, u64)>,
+    surface: Option<PickSurface>,
+    boundary: PickPoints,
+}
+
+impl PickCache {
+    fn refresh(&mut self, bench: &Workbench) {
+        let key = (bench.revision, bench.shape_revision);
+        if self.key == Some(key) {
+            return;
+        }
+        let pts = view::drawn_points(bench);
+        let g = view::plate_geometry(&bench.mesh, &pts);
+        self.surface = PickSurface::new(&g.positions, &g.indices);
+        let z = f64::from(view::plate_half_thickness(&bench.mesh));
+        self.boundary = PickPoints::new(
+            bench
+                .mesh
+                .loops()
+                .iter()
+                .flat_map(|l| l.nodes.iter().copied())
+                .map(|k| (Point3::new(pts[k].x, pts[k].y, z), k))
+                .collect(),
+        );
+        self.key = Some(key);
+    }
+
+    /// The boundary node the ray designates, if any.
+    pub fn boundary_node(&mut self, bench: &Workbench, ray: &PickRay) -> Option<usize> {
+        self.refresh(bench);
+        let tol = PickTolerance {
+            world: 0.05 * f64::from(view::size_of(&bench.mesh)),
+            pixels: PICK_PIXELS,
+        };
+        picking::pick(self.surface.as_ref(), &self.boundary, ray, tol).map(|p| p.id)
+    }
+}
+
+/// The finger (0 still, 1 moving) whose marker is under the ray.
+pub fn finger_under(bench: &Workbench, ray: &PickRay) -> Option<usize> {
+    let f = bench.scene.fingers?;
+    let pts = view::drawn_points(bench);
+    let z = f64::from(view::overlay_z(&bench.mesh));
+    let r = f64::from(view::finger_marker_radius(&bench.mesh));
+    let markers = PickPoints::new(
+        f.iter()
+            .enumerate()
+            .filter(|(_, k)| **k < pts.len())
+            .map(|(which, &k)| (Point3::new(pts[k].x, pts[k].y, z), which))
+            .collect(),
+    );
+    let (which, p, px) = markers.nearest_to_ray(ray)?;
+    let (t, _) = ray.nearest_to(&p);
+    (px <= r / ray.pixel_size(t) + GRAB_PIXELS).then_some(which)
+}
+
+/// True when the pointer at `cursor` (logical window pixels) belongs to the 3D view.
+/// `to_points` converts logical pixels to egui points.
+pub fn over_view(ctx: &egui::Context, camera: &Camera, cursor: Vec2, to_points: f32) -> bool {
+    let in_viewport = camera.logical_viewport_rect().is_some_and(|r| r.contains(cursor));
+    // Panels live on egui's background layer, beside the viewport; windows and popups (the
+    // file browser, combo boxes) float over it on other layers.
+    let p = egui::pos2(cursor.x * to_points, cursor.y * to_points);
+    let floating = ctx
+        .layer_id_at(p)
+        .is_some_and(|l| l.order != egui::Order::Background);
+    in_viewport && !floating && !ctx.egui_is_using_pointer()
+}
+
+/// Clicks, finger drags, orbit, pan and zoom (see the module documentation). The window's
+/// events are taken in the order they happened — a press is handled where the pointer was when
+/// the button went down, even when a slow frame brings the press, the moves and the release
+/// together — and not from the per-frame button and cursor state.
+#[allow(clippy::too_many_arguments)]
+pub fn pointer_input(
+    mut contexts: EguiContexts,
+    mut events: MessageReader<WindowEvent>,
+    window: Single<(Entity, &Window), With<PrimaryWindow>>,
+    camera: Single<(&Camera, &GlobalTransform), With<WorkbenchCamera>>,
+    bench: Res<Workbench>,
+    recorder: Res<super::record::Recorder>,
+    mut orbit: ResMut<OrbitCamera>,
+    mut state: ResMut<PointerState>,
+    mut cache: Local<PickCache>,
+    mut out: MessageWriter<WorkbenchCommand>,
+) -> Result {
+    let ctx = contexts.ctx_mut()?;
+    let (window_id, win) = *window;
+    let (cam, gt) = *camera;
+    let to_points = win.scale_factor() / ctx.pixels_per_point();
+    if recorder.is_active() {
+        events.clear();
+        state.gesture = Gesture::Idle;
+        return Ok(());
+    }
+    if state.last.is_none() {
+        state.last = win.cursor_position();
+    }
+    // Fingers are placed and moved on the object, not in the planning mode.
+    let editable = bench.planning.is_none();
+    let ray_at = |c: Vec2| PickRay::through_cursor(cam, gt, c);
+    for event in events.read() {
+        match event {
+            WindowEvent::CursorMoved(m) if m.window == window_id => {
+                let c = m.position;
+                let delta = state.last.map_or(Vec2::ZERO, |l| c - l);
+                state.last = Some(c);
+                let mut step = delta;
+                if let Gesture::Pressed { at, finger } = state.gesture
+                    && (c - at).length() > DRAG_THRESHOLD
+                {
+                    state.gesture = finger.map_or(Gesture::Orbit, Gesture::DragFinger);
+                    step = c - at;
+                }
+                match state.gesture {
+                    Gesture::DragFinger(which) => {
+                        if let Some(node) = ray_at(c).and_then(|r| cache.boundary_node(&bench, &r))
+                            && bench.scene.fingers.is_some_and(|f| f[which] != node)
+                        {
+                            out.write(WorkbenchCommand::SetFinger { which, node });
+                        }
+                    }
+                    Gesture::Orbit => {
+                        orbit.yaw -= ORBIT_SPEED * step.x;
+                        orbit.pitch = (orbit.pitch - ORBIT_SPEED * step.y).clamp(0.0, 1.5);
+                    }
+                    Gesture::Pan => {
+                        if let Some(r) = ray_at(c) {
+                            // Drag the scene with the pointer: one pixel at the target's depth.
+                            let px = r.pixel_size(f64::from(orbit.distance)) as f32;
+                            orbit.target += (-step.x * *gt.right() + step.y * *gt.up()) * px;
+                        }
+                    }
+                    Gesture::Idle | Gesture::Pressed { .. } => {}
+                }
+            }
+            WindowEvent::CursorLeft(m) if m.window == window_id => state.last = None,
+            WindowEvent::MouseButtonInput(b) if b.window == window_id => {
+                let at = state.last.filter(|&c| over_view(ctx, cam, c, to_points));
+                match (b.button, b.state) {
+                    (MouseButton::Left, ButtonState::Pressed) => {
+                        state.gesture = at.map_or(Gesture::Idle, |at| Gesture::Pressed {
+                            at,
+                            finger: ray_at(at)
+                                .filter(|_| editable)
+                                .and_then(|r| finger_under(&bench, &r)),
+                        });
+                    }
+                    (MouseButton::Left, ButtonState::Released) => {
+                        if let Gesture::Pressed { at, finger: None } = state.gesture
+                            && editable
+                            && let Some(node) = ray_at(at).and_then(|r| cache.boundary_node(&bench, &r))
+                        {
+                            out.write(WorkbenchCommand::PlaceNode(node));
+                        }
+                        if state.gesture != Gesture::Pan {
+                            state.gesture = Gesture::Idle;
+                        }
+                    }
+                    (MouseButton::Right | MouseButton::Middle, ButtonState::Pressed) => {
+                        if at.is_some() && state.gesture == Gesture::Idle {
+                            state.gesture = Gesture::Pan;
+                        }
+                    }
+                    (MouseButton::Right | MouseButton::Middle, ButtonState::Released) => {
+                        if state.gesture == Gesture::Pan {
+                            state.gesture = Gesture::Idle;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            WindowEvent::MouseWheel(w) if w.window == window_id => {
+                if state.last.is_some_and(|c| over_view(ctx, cam, c, to_points)) {
+                    let steps = match w.unit {
+                        MouseScrollUnit::Line => w.y,
+                        MouseScrollUnit::Pixel => w.y / 40.0,
+                    };
+                    orbit.distance *= (1.0 - 0.1 * steps.clamp(-3.0, 3.0)).max(0.2);
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,424 @@
+//! The workbench's pointer input, end to end without a GPU: the real app (DefaultPlugins with
+//! rendering switched off and no winit, the workbench plugin with its camera, viewport and egui
+//! pass) driven by the window messages winit would send — cursor moves and mouse buttons —
+//! never by `WorkbenchCommand`s. Screen positions of boundary nodes come from the camera's
+//! matrices and viewport the way the GPU maps them (clip space → viewport), independent of the
+//! app's picking code.
+#![cfg(feature = "gui")]
+
+use std::time::{Duration, Instant};
+
+use bevy::input::ButtonState;
+use bevy::input::mouse::MouseButtonInput;
+use bevy::prelude::*;
+use bevy::render::RenderPlugin;
+use bevy::render::settings::WgpuSettings;
+use bevy::time::TimeUpdateStrategy;
+use bevy::window::{CursorMoved, ExitCondition, PrimaryWindow, WindowEvent, WindowResolution};
+use softgrasp::app::ui::UiLayout;
+use softgrasp::app::view::{self, HomeView, OrbitCamera, WorkbenchCamera};
+use softgrasp::app::{Workbench, WorkbenchCommand};
+
+/// The workbench on the default scene in a `w × h` (logical) window at `scale` physical
+/// pixels per logical pixel.
+fn app(w: u32, h: u32, scale: f32) -> App {
+    let mut app = App::new();
+    app.insert_resource(Workbench::default_scene());
+    app.add_plugins(
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: Some(Window {
+                    resolution: WindowResolution::new((w as f32 * scale) as u32, (h as f32 * scale) as u32)
+                        .with_scale_factor_override(scale),
+                    ..default()
+                }),
+                exit_condition: ExitCondition::DontExit,
+                ..default()
+            })
+            .set(RenderPlugin {
+                render_creation: WgpuSettings {
+                    backends: None,
+                    ..default()
+                }
+                .into(),
+                ..default()
+            })
+            .disable::<bevy::winit::WinitPlugin>()
+            .disable::<bevy::log::LogPlugin>(),
+    )
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(16)))
+    .add_plugins(softgrasp::app::plugin);
+    app.finish();
+    app.cleanup();
+    frames(&mut app, 5);
+    settle(&mut app);
+    app
+}
+
+fn frames(app: &mut App, n: usize) {
+    for _ in 0..n {
+        app.update();
+    }
+}
+
+/// Updates until the background work is done and the last commands are applied.
+fn settle(app: &mut App) {
+    let start = Instant::now();
+    loop {
+        frames(app, 3);
+        if app.world().resource::<Workbench>().is_idle() {
+            frames(app, 2);
+            return;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "background work did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn window(app: &mut App) -> Entity {
+    app.world_mut()
+        .query_filtered::<Entity, With<PrimaryWindow>>()
+        .single(app.world())
+        .unwrap()
+}
+
+/// What winit does on a cursor move: set the window's cursor and send `CursorMoved` (also as
+/// a `WindowEvent`, which egui reads), and the device's raw `MouseMotion`. `pos` in logical
+/// pixels.
+fn move_to(app: &mut App, pos: Vec2) {
+    send_move(app, pos);
+    app.update();
+}
+
+/// The messages of a cursor move, without running a frame.
+fn send_move(app: &mut App, pos: Vec2) {
+    let w = window(app);
+    let world = app.world_mut();
+    let mut win = world.get_mut::<Window>(w).unwrap();
+    let sf = win.resolution.scale_factor();
+    let physical = (pos * sf).as_dvec2();
+    let delta = win
+        .physical_cursor_position()
+        .map(|last| (physical.as_vec2() - last) / sf);
+    win.set_physical_cursor_position(Some(physical));
+    let msg = CursorMoved {
+        window: w,
+        position: (physical / f64::from(sf)).as_vec2(),
+        delta,
+    };
+    if let Some(d) = delta {
+        let motion = bevy::input::mouse::MouseMotion { delta: d };
+        world.write_message(motion);
+        world.write_message(WindowEvent::MouseMotion(motion));
+    }
+    world.write_message(msg.clone());
+    world.write_message(WindowEvent::CursorMoved(msg));
+}
+
+/// The messages of a button going down or up, without running a frame.
+fn send_button(app: &mut App, button: MouseButton, state: ButtonState) {
+    let w = window(app);
+    let msg = MouseButtonInput {
+        button,
+        state,
+        window: w,
+    };
+    app.world_mut().write_message(msg);
+    app.world_mut().write_message(WindowEvent::MouseButtonInput(msg));
+}
+
+fn mouse(app: &mut App, button: MouseButton, state: ButtonState) {
+    send_button(app, button, state);
+    app.update();
+}
+
+fn click(app: &mut App, pos: Vec2) {
+    move_to(app, pos);
+    mouse(app, MouseButton::Left, ButtonState::Pressed);
+    mouse(app, MouseButton::Left, ButtonState::Released);
+    settle(app);
+}
+
+/// A quick click: press and release arrive within one frame (as with `xdotool click`).
+fn quick_click(app: &mut App, pos: Vec2) {
+    move_to(app, pos);
+    send_button(app, MouseButton::Left, ButtonState::Pressed);
+    send_button(app, MouseButton::Left, ButtonState::Released);
+    app.update();
+    settle(app);
+}
+
+/// A drag with `button` from `a` to `b` in `steps` cursor moves.
+fn drag(app: &mut App, button: MouseButton, a: Vec2, b: Vec2, steps: usize) {
+    move_to(app, a);
+    mouse(app, button, ButtonState::Pressed);
+    for i in 1..=steps {
+        move_to(app, a.lerp(b, i as f32 / steps as f32));
+    }
+    mouse(app, button, ButtonState::Released);
+    settle(app);
+}
+
+/// Where the GPU draws world point `p`: clip = P · V⁻¹ · p, NDC to the camera's viewport
+/// (physical pixels, y down), then logical pixels.
+fn screen_of(app: &mut App, p: Vec3) -> Vec2 {
+    let world = app.world_mut();
+    let (cam, gt) = world
+        .query_filtered::<(&Camera, &GlobalTransform), With<WorkbenchCamera>>()
+        .single(world)
+        .unwrap();
+    let clip = cam.clip_from_view() * gt.to_matrix().inverse() * p.extend(1.0);
+    let ndc = clip.truncate() / clip.w;
+    let vp = cam.viewport.clone().expect("the panels set the 3D viewport");
+    let (pos, size) = (vp.physical_position.as_vec2(), vp.physical_size.as_vec2());
+    let physical = pos + Vec2::new((ndc.x + 1.0) / 2.0 * size.x, (1.0 - ndc.y) / 2.0 * size.y);
+    let sf = cam.target_scaling_factor().unwrap();
+    physical / sf
+}
+
+fn bench(app: &App) -> &Workbench {
+    app.world().resource::<Workbench>()
+}
+
+fn fingers(app: &App) -> [usize; 2] {
+    bench(app).scene.fingers.expect("fingers are placed")
+}
+
+/// The drawn position of boundary node `k` on the plate's top face.
+fn node_on_screen(app: &mut App, k: usize) -> Vec2 {
+    let b = bench(app);
+    let p = view::drawn_points(b)[k];
+    let z = view::plate_half_thickness(&b.mesh);
+    screen_of(app, Vec3::new(p.x as f32, p.y as f32, z))
+}
+
+/// The drawn finger marker of node `k`.
+fn marker_on_screen(app: &mut App, k: usize) -> Vec2 {
+    let b = bench(app);
+    let p = view::drawn_points(b)[k];
+    let z = view::overlay_z(&b.mesh);
+    screen_of(app, Vec3::new(p.x as f32, p.y as f32, z))
+}
+
+fn outer_loop(app: &App) -> Vec<usize> {
+    bench(app).mesh.loops()[0].nodes.clone()
+}
+
+fn view_rect(app: &App) -> Rect {
+    app.world()
+        .resource::<UiLayout>()
+        .view
+        .expect("the 3D view has a rectangle")
+}
+
+fn orbit(app: &App) -> OrbitCamera {
+    *app.world().resource::<OrbitCamera>()
+}
+
+/// Clicks the projected positions of several boundary nodes and checks that each click places
+/// the next finger (still, moving, still, …) on that very node; every other click is quick.
+fn clicks_land_on_nodes(app: &mut App, picks: &[usize]) {
+    let l = outer_loop(app);
+    for (i, &pick) in picks.iter().enumerate() {
+        let k = l[pick % l.len()];
+        let before = fingers(app);
+        let which = bench(app).next_finger;
+        let at = node_on_screen(app, k);
+        assert!(
+            view_rect(app).contains(at),
+            "node {k} is drawn at {at}, outside the view"
+        );
+        if i % 2 == 0 {
+            click(app, at);
+        } else {
+            quick_click(app, at);
+        }
+        let after = fingers(app);
+        assert_eq!(
+            after[which], k,
+            "click {i} at {at} on node {k} (fingers {before:?} -> {after:?})"
+        );
+        assert_eq!(after[1 - which], before[1 - which], "the other finger stayed");
+    }
+}
+
+#[test]
+fn clicks_at_projected_boundary_nodes_place_fingers_there_in_several_views() {
+    let mut app = app(1400, 860, 1.0);
+    assert_eq!(bench(&app).scene.fingers, Some([0, 76]));
+    // The opening view.
+    clicks_land_on_nodes(&mut app, &[10, 40, 70, 100, 130, 150]);
+
+    // Orbited by a left-drag in empty space (near the bottom-left corner of the view).
+    let r = view_rect(&app);
+    let corner = r.min + Vec2::new(40.0, r.height() - 40.0);
+    drag(
+        &mut app,
+        MouseButton::Left,
+        corner,
+        corner + Vec2::new(120.0, -60.0),
+        6,
+    );
+    let o = orbit(&app);
+    let home = app.world().resource::<HomeView>().0;
+    assert!(
+        (o.yaw - home.yaw).abs() > 0.5 && (o.pitch - home.pitch).abs() > 0.2,
+        "{o:?}"
+    );
+    clicks_land_on_nodes(&mut app, &[5, 60, 120]);
+
+    // Panned (right-drag) and zoomed in (wheel) too.
+    let c = r.min + Vec2::new(60.0, 60.0);
+    drag(&mut app, MouseButton::Right, c, c + Vec2::new(80.0, 30.0), 4);
+    assert_ne!(orbit(&app).target, o.target);
+    move_to(&mut app, r.center());
+    let wheel = bevy::input::mouse::MouseWheel {
+        unit: bevy::input::mouse::MouseScrollUnit::Line,
+        x: 0.0,
+        y: 1.0,
+        window: window(&mut app),
+        phase: bevy::input::touch::TouchPhase::Moved,
+    };
+    app.world_mut().write_message(wheel);
+    app.world_mut().write_message(WindowEvent::MouseWheel(wheel));
+    settle(&mut app);
+    assert!(orbit(&app).distance < o.distance, "the wheel zooms in");
+    clicks_land_on_nodes(&mut app, &[30, 90]);
+
+    // Reset view (the real button) brings back the opening view exactly; clicks still land.
+    let reset = app
+        .world()
+        .resource::<UiLayout>()
+        .reset_view
+        .expect("Reset view is drawn");
+    click(&mut app, reset.center());
+    assert_eq!(orbit(&app), home);
+    clicks_land_on_nodes(&mut app, &[20, 80, 140]);
+}
+
+/// The drawn position of boundary node `k` moved `inward` (a fraction of the object's size)
+/// along the inward normal, on the top face.
+fn inside_node_on_screen(app: &mut App, k: usize, inward: f32) -> Vec2 {
+    let b = bench(app);
+    let pts = view::drawn_points(b);
+    let pos = b.mesh.boundary_position(k).unwrap();
+    let (prev, next) = b.mesh.loops()[pos.loop_index].neighbours(pos.position);
+    let t = (pts[next] - pts[prev]).normalize();
+    let n = Vec2::new(-t.y as f32, t.x as f32); // the outer loop is counter-clockwise
+    let p = Vec2::new(pts[k].x as f32, pts[k].y as f32) + n * inward * view::size_of(&b.mesh);
+    let z = view::plate_half_thickness(&b.mesh);
+    screen_of(app, p.extend(z))
+}
+
+#[test]
+fn clicks_on_the_plate_near_the_boundary_pick_the_nearest_boundary_node() {
+    let mut app = app(1400, 860, 1.0);
+    let l = outer_loop(&app);
+    for pick in [12, 50, 88, 126] {
+        let k = l[pick];
+        let which = bench(&app).next_finger;
+        let at = inside_node_on_screen(&mut app, k, 0.03);
+        quick_click(&mut app, at);
+        assert_eq!(fingers(&app)[which], k, "click at {at} inside node {k}");
+    }
+}
+
+#[test]
+fn clicks_land_with_the_map_panel_open_on_a_high_dpi_window_of_another_size() {
+    let mut app = app(1500, 900, 2.0);
+    app.world_mut().write_message(WorkbenchCommand::SetShowMap(true));
+    settle(&mut app);
+    assert!(bench(&app).map.is_some());
+    let r = view_rect(&app);
+    assert!(
+        r.max.x < 1500.0 - 400.0,
+        "the map panel takes the right side: {r:?}"
+    );
+    clicks_land_on_nodes(&mut app, &[15, 55, 95, 135]);
+    // A click in empty space (a corner of the view) moves no finger.
+    let before = fingers(&app);
+    click(&mut app, r.min + Vec2::new(20.0, 20.0));
+    assert_eq!(fingers(&app), before);
+}
+
+#[test]
+fn dragging_a_finger_moves_it_along_the_boundary_and_other_drags_orbit() {
+    let mut app = app(1400, 860, 1.0);
+    let l = outer_loop(&app);
+    let [still, moving] = fingers(&app);
+    let pos = l.iter().position(|&k| k == moving).unwrap();
+    let target = l[(pos + 6) % l.len()];
+    let o = orbit(&app);
+    // Press on the moving finger's marker, drag through the boundary nodes to `target`.
+    let at = marker_on_screen(&mut app, moving);
+    move_to(&mut app, at);
+    mouse(&mut app, MouseButton::Left, ButtonState::Pressed);
+    for step in 1..=6 {
+        let k = l[(pos + step) % l.len()];
+        // The deformed shape changes as the finger moves: aim at where the node is drawn now.
+        let at = node_on_screen(&mut app, k);
+        move_to(&mut app, at);
+        settle(&mut app);
+        assert_eq!(fingers(&app)[1], k, "dragged onto node {k}");
+    }
+    mouse(&mut app, MouseButton::Left, ButtonState::Released);
+    settle(&mut app);
+    assert_eq!(fingers(&app), [still, target]);
+    assert_eq!(orbit(&app), o, "dragging a finger does not orbit");
+
+    // A drag that starts away from the fingers (on the object's interior) orbits.
+    let middle = orbit(&app).target;
+    let centre = screen_of(&mut app, middle);
+    drag(
+        &mut app,
+        MouseButton::Left,
+        centre,
+        centre + Vec2::new(-90.0, -40.0),
+        5,
+    );
+    assert_eq!(fingers(&app), [still, target], "orbiting moves no finger");
+    let o2 = orbit(&app);
+    assert!((o2.yaw - (o.yaw + 0.008 * 90.0)).abs() < 1e-4, "{o2:?}");
+    assert!((o2.pitch - (o.pitch + 0.008 * 40.0)).abs() < 1e-4, "{o2:?}");
+}
+
+#[test]
+fn a_finger_drag_whose_events_arrive_in_one_slow_frame_still_moves_the_finger() {
+    let mut app = app(1400, 860, 1.0);
+    let l = outer_loop(&app);
+    let [still, moving] = fingers(&app);
+    let pos = l.iter().position(|&k| k == moving).unwrap();
+    let target = l[(pos + l.len() - 3) % l.len()];
+    let o = orbit(&app);
+    // Press on the moving finger, move to node `target`, release — all before the next frame.
+    let (from, to) = (
+        marker_on_screen(&mut app, moving),
+        node_on_screen(&mut app, target),
+    );
+    move_to(&mut app, from);
+    send_button(&mut app, MouseButton::Left, ButtonState::Pressed);
+    for i in 1..=4 {
+        send_move(&mut app, from.lerp(to, i as f32 / 4.0));
+    }
+    send_button(&mut app, MouseButton::Left, ButtonState::Released);
+    app.update();
+    settle(&mut app);
+    assert_eq!(fingers(&app), [still, target]);
+    assert_eq!(orbit(&app), o, "no orbit");
+}
+
+#[test]
+fn the_panel_takes_clicks_over_it_and_the_view_ignores_them() {
+    let mut app = app(1400, 860, 1.0);
+    let before = fingers(&app);
+    let o = orbit(&app);
+    let r = view_rect(&app);
+    // A drag that starts over the left panel (below its controls) neither orbits nor places.
+    let a = Vec2::new(r.min.x * 0.5, r.max.y - 30.0);
+    drag(&mut app, MouseButton::Left, a, a + Vec2::new(400.0, -200.0), 5);
+    assert_eq!(orbit(&app), o);
+    assert_eq!(fingers(&app), before);
+}
