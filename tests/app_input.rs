@@ -422,3 +422,73 @@ fn the_panel_takes_clicks_over_it_and_the_view_ignores_them() {
     assert_eq!(orbit(&app), o);
     assert_eq!(fingers(&app), before);
 }
+
+/// Frames in which egui changed a texture (the font atlas) and frames in which the image
+/// assets announced a change of an egui texture.
+#[derive(Resource, Default, Debug)]
+struct TextureLog {
+    frame: u32,
+    delta_frames: Vec<u32>,
+    event_frames: Vec<u32>,
+}
+
+fn log_texture_deltas(outputs: Query<&bevy_egui::EguiRenderOutput>, mut log: ResMut<TextureLog>) {
+    if outputs.iter().any(|o| !o.textures_delta.set.is_empty()) {
+        let f = log.frame;
+        log.delta_frames.push(f);
+    }
+}
+
+fn log_texture_events(
+    mut events: MessageReader<AssetEvent<Image>>,
+    managed: Res<bevy_egui::EguiManagedTextures>,
+    mut log: ResMut<TextureLog>,
+) {
+    let ids: Vec<AssetId<Image>> = managed.0.values().map(|t| t.handle.id()).collect();
+    let f = log.frame;
+    if events.read().any(|e| match e {
+        AssetEvent::Added { id } | AssetEvent::Modified { id } => ids.contains(id),
+        _ => false,
+    }) && log.event_frames.last() != Some(&f)
+    {
+        log.event_frames.push(f);
+    }
+    log.frame += 1;
+}
+
+#[test]
+fn new_glyphs_reach_the_gpu_copy_of_the_font_atlas_in_the_frame_that_draws_them() {
+    use bevy_egui::EguiPostUpdateSet;
+    let mut app = app(1400, 860, 1.0);
+    app.init_resource::<TextureLog>()
+        .add_systems(
+            PostUpdate,
+            log_texture_deltas
+                .after(EguiPostUpdateSet::ProcessOutput)
+                .before(EguiPostUpdateSet::PostProcessOutput),
+        )
+        .add_systems(Last, log_texture_events);
+    // New text, new glyphs: a failing placement's verdict, other numbers, an error message.
+    let l = outer_loop(&app);
+    for (i, c) in [
+        WorkbenchCommand::SetFinger {
+            which: 0,
+            node: l[41],
+        },
+        WorkbenchCommand::SetMu(1.37),
+        WorkbenchCommand::SetRho(-1.0),
+        WorkbenchCommand::SetDepth(0.123),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        app.world_mut().write_message(c);
+        settle(&mut app);
+        let log = app.world().resource::<TextureLog>();
+        assert!(!log.delta_frames.is_empty(), "step {i}: egui drew no glyph");
+    }
+    let log = app.world().resource::<TextureLog>();
+    assert!(log.delta_frames.len() >= 2, "{log:?}");
+    // The asset change is announced (and so extracted to the render world) in the same frame.
+    assert_eq!(log.event_frames, log.delta_frames, "{log:?}");
+}
