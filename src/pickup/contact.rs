@@ -236,12 +236,8 @@ struct LuCache(std::sync::Mutex<Option<CachedLu>>);
 type CachedLu = (Vec<(usize, Body)>, Lu);
 
 impl LuCache {
-    fn take(&self, key: &[(usize, Body)]) -> Option<faer::linalg::solvers::PartialPivLu<f64>> {
-        let mut g = self.0.lock().ok()?;
-        match g.take() {
-            Some((k, lu)) if k == key => Some(lu),
-            _ => None,
-        }
+    fn take(&self) -> Option<CachedLu> {
+        self.0.lock().ok()?.take()
     }
 
     fn put(&self, key: Vec<(usize, Body)>, lu: faer::linalg::solvers::PartialPivLu<f64>) {
@@ -250,6 +246,135 @@ impl LuCache {
         }
     }
 }
+
+/// A dense LU of an earlier Newton matrix used as a preconditioner for the current one:
+/// `map[i]` is the old position of the current unknown i (pairs matched by (node, body), the
+/// six rigid unknowns last), `usize::MAX` for unknowns the old matrix did not have.
+struct StaleLu {
+    key: Vec<(usize, Body)>,
+    lu: Lu,
+    map: Vec<usize>,
+    old_dim: usize,
+}
+
+impl std::fmt::Debug for StaleLu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("StaleLu")
+    }
+}
+
+impl StaleLu {
+    /// The preconditioner from `lu` (of the pair set `old`) for the pair set `now`; `None`
+    /// when fewer than half of the current pairs are in the old set.
+    fn new(old: Vec<(usize, Body)>, lu: Lu, now: &[(usize, Body)]) -> Option<Self> {
+        let index: std::collections::HashMap<(usize, Body), usize> =
+            old.iter().enumerate().map(|(i, k)| (*k, i)).collect();
+        let (no, nn) = (old.len(), now.len());
+        let mut map = Vec::with_capacity(3 * nn + 6);
+        let mut found = 0;
+        for k in now {
+            match index.get(k) {
+                Some(&i) => {
+                    found += 1;
+                    map.extend([3 * i, 3 * i + 1, 3 * i + 2]);
+                }
+                None => map.extend([usize::MAX; 3]),
+            }
+        }
+        map.extend((0..6).map(|m| 3 * no + m));
+        (2 * found >= nn).then_some(Self {
+            key: old,
+            lu,
+            map,
+            old_dim: 3 * no + 6,
+        })
+    }
+
+    /// Solves J x = rhs by BiCGSTAB with this preconditioner; `None` if it does not converge
+    /// within a few iterations (then a fresh factorization is cheaper).
+    fn solve(&self, j: faer::MatRef<'_, f64>, rhs: faer::MatRef<'_, f64>) -> Option<Mat<f64>> {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::matrix_free::{IdentityPrecond, bicgstab::BicgParams};
+        let dim = j.nrows();
+        let par = faer::Par::Seq;
+        let right = self;
+        let params = BicgParams {
+            // (With `Zero`, faer 0.24's BiCGSTAB leaves its first residual unset.)
+            initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero,
+            rel_tolerance: 1e-13,
+            max_iters: 25,
+            ..Default::default()
+        };
+        let req = faer::matrix_free::bicgstab::bicgstab_scratch(IdentityPrecond { dim }, right, j, 1, par);
+        let mut mem = MemBuffer::try_new(req).ok()?;
+        let mut x = Mat::<f64>::zeros(dim, 1);
+        let out = faer::matrix_free::bicgstab::bicgstab(
+            x.as_mut(),
+            IdentityPrecond { dim },
+            right,
+            j,
+            rhs,
+            params,
+            |_| {},
+            par,
+            MemStack::new(&mut mem),
+        );
+        match out {
+            Ok(_) if (0..dim).all(|i| x[(i, 0)].is_finite()) => Some(x),
+            _ => None,
+        }
+    }
+
+    fn precondition(&self, mut v: faer::MatMut<'_, f64>) {
+        for col in 0..v.ncols() {
+            let mut old = Mat::<f64>::zeros(self.old_dim, 1);
+            for (i, &o) in self.map.iter().enumerate() {
+                if o != usize::MAX {
+                    old[(o, 0)] = v[(i, col)];
+                }
+            }
+            self.lu.solve_in_place(old.as_mut());
+            for (i, &o) in self.map.iter().enumerate() {
+                if o != usize::MAX {
+                    v[(i, col)] = old[(o, 0)];
+                }
+            }
+        }
+    }
+}
+
+impl faer::matrix_free::LinOp<f64> for StaleLu {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: faer::Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.map.len()
+    }
+    fn ncols(&self) -> usize {
+        self.map.len()
+    }
+    fn apply(
+        &self,
+        mut out: faer::MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        _par: faer::Par,
+        _stack: &mut faer::dyn_stack::MemStack,
+    ) {
+        out.copy_from(rhs);
+        self.precondition(out);
+    }
+    fn conj_apply(
+        &self,
+        out: faer::MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        par: faer::Par,
+        stack: &mut faer::dyn_stack::MemStack,
+    ) {
+        self.apply(out, rhs, par, stack);
+    }
+}
+
+impl faer::matrix_free::Precond<f64> for StaleLu {}
 
 impl Clone for LuCache {
     fn clone(&self) -> Self {
@@ -263,8 +388,13 @@ impl std::fmt::Debug for LuCache {
     }
 }
 
+/// Work counters (solves, factorizations, Newton iterations) for benchmarks.
+pub static SOLVES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+pub static FACTORIZATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+pub static ITERATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 /// Relative tolerance of the Newton solve (on forces, relative to the weight).
-const NEWTON_TOL: f64 = 1e-11;
+const NEWTON_TOL: f64 = 1e-10;
 
 impl ContactModel {
     /// Assembles and factorises K of `mesh` once, and computes the compliance of the
@@ -509,6 +639,7 @@ impl ContactModel {
     ) -> Result<ContactState, ContactError> {
         let np = pairs.len();
         let dim = 3 * np + 6;
+        SOLVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let scale = (gamma.abs() * self.weight)
             .max(pairs.iter().map(|p| p.3.norm()).fold(0.0, f64::max))
             .max(1e-12);
@@ -577,6 +708,41 @@ impl ContactModel {
                 }
             }
         }
+        // The Alart–Curnier residual of one pair on `branch`, with its derivatives in f (A) and
+        // in u at frozen normal (B).
+        fn ac_residual(
+            l: &Local,
+            branch: Status,
+            r: f64,
+        ) -> (Vector3<f64>, nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>) {
+            let (n, f_n, f_t, q, g_n, mu) = (l.n, l.f_n, l.f_t, l.q, l.g_n, l.mu);
+            let pt = nalgebra::Matrix3::identity() - n * n.transpose();
+            let qn = q.norm();
+            let (proj, a_t, b_t) = match branch {
+                Status::Free => (Vector3::zeros(), pt, nalgebra::Matrix3::zeros()),
+                Status::Stick => (q, nalgebra::Matrix3::zeros(), pt * r),
+                Status::Slip if qn > 0.0 => {
+                    let rad = mu * l.tau;
+                    let qh = q / qn;
+                    let k = rad / qn;
+                    let m = (nalgebra::Matrix3::identity() - qh * qh.transpose()) * k;
+                    let a = pt - (m * pt + qh * n.transpose() * mu);
+                    let bb = m * pt * r + qh * n.transpose() * (r * mu);
+                    (qh * rad, a, bb)
+                }
+                Status::Slip => (Vector3::zeros(), pt, nalgebra::Matrix3::zeros()),
+            };
+            let (r_n, a_n, b_n) = if branch == Status::Free {
+                (f_n, n, Vector3::zeros())
+            } else {
+                (r * g_n, Vector3::zeros(), n * r)
+            };
+            (
+                n * r_n + (f_t - proj),
+                n * a_n.transpose() + a_t,
+                n * b_n.transpose() + b_t,
+            )
+        }
         let local = |p: usize, f: &Vector3<f64>, u: &Vector3<f64>| -> Local {
             let (ci, body, prev_rel, _) = pairs[p];
             let x = self.reference[self.candidates[ci]] + u;
@@ -605,38 +771,33 @@ impl ContactModel {
             let mut a_blocks = Vec::with_capacity(np);
             let mut b_blocks = Vec::with_capacity(np);
             let us = pair_u(f, b);
+            let want_jac = jac.is_some();
             for p in 0..np {
                 let l = local(p, &f[p], &us[p]);
                 let branch = forced.map(|s| s[p]).unwrap_or_else(|| l.natural());
-                let (n, f_n, f_t, q, g_n, mu) = (l.n, l.f_n, l.f_t, l.q, l.g_n, l.mu);
-                let pt = nalgebra::Matrix3::identity() - n * n.transpose();
-                let qn = q.norm();
-                let (proj, a_t, b_t) = match branch {
-                    Status::Free => (Vector3::zeros(), pt, nalgebra::Matrix3::zeros()),
-                    Status::Stick => (q, nalgebra::Matrix3::zeros(), pt * r),
-                    Status::Slip if qn > 0.0 => {
-                        let rad = mu * l.tau;
-                        let qh = q / qn;
-                        let k = rad / qn;
-                        let m = (nalgebra::Matrix3::identity() - qh * qh.transpose()) * k;
-                        let a = pt - (m * pt + qh * n.transpose() * mu);
-                        let bb = m * pt * r + qh * n.transpose() * (r * mu);
-                        (qh * rad, a, bb)
+                let (rp, a_blk, mut b_blk) = ac_residual(&l, branch, r);
+                if want_jac && pairs[p].1 != Body::Table {
+                    // On a sphere the normal turns with the node: differentiate the local
+                    // residual in u numerically (same branch) for Newton's quadratic rate.
+                    let h = 1e-7 * bodies.radius;
+                    for e in 0..3 {
+                        let mut up = us[p];
+                        let mut um = us[p];
+                        up[e] += h;
+                        um[e] -= h;
+                        let rp_plus = ac_residual(&local(p, &f[p], &up), branch, r).0;
+                        let rp_minus = ac_residual(&local(p, &f[p], &um), branch, r).0;
+                        let col = (rp_plus - rp_minus) / (2.0 * h);
+                        for i in 0..3 {
+                            b_blk[(i, e)] = col[i];
+                        }
                     }
-                    Status::Slip => (Vector3::zeros(), pt, nalgebra::Matrix3::zeros()),
-                };
-                let (r_n, a_n, b_n) = if branch == Status::Free {
-                    (f_n, n, Vector3::zeros())
-                } else {
-                    (r * g_n, Vector3::zeros(), n * r)
-                };
-                let rp = n * r_n + (f_t - proj);
-                for a in 0..3 {
-                    res[3 * p + a] = rp[a];
                 }
-                // d/df: A = n a_nᵀ + a_t (n frozen); d/du: B = n b_nᵀ + b_t.
-                a_blocks.push(n * a_n.transpose() + a_t);
-                b_blocks.push(n * b_n.transpose() + b_t);
+                for i in 0..3 {
+                    res[3 * p + i] = rp[i];
+                }
+                a_blocks.push(a_blk);
+                b_blocks.push(b_blk);
             }
             // Equilibrium rows: Σ N_cᵀ f + γ NᵀG = 0 (scaled by √n to force units).
             for m in 0..6 {
@@ -686,17 +847,22 @@ impl ContactModel {
             res
         };
         let norm_inf = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        // Newton with Jacobian reuse (a chord step with the last factorization of the same
-        // pair set, kept while it halves the residual; a fresh factorization otherwise).
+        // Semismooth Newton with the exact generalised Jacobian each iteration, its systems
+        // solved by BiCGSTAB (faer) preconditioned with the last LU factorization (of this or an
+        // earlier solve, pairs matched by (node, body); new pairs get the identity): a status
+        // change or a new pair perturbs the Jacobian by a few rows, so a handful of Krylov
+        // iterations replace a dense refactorization. A fresh LU is computed when the Krylov
+        // solve does not converge quickly.
         let key: Vec<(usize, Body)> = pairs.iter().map(|p| (self.candidates[p.0], p.1)).collect();
-        let mut lu = self.lu_cache.take(&key);
-        let mut fresh = false;
-        let mut jac = Mat::<f64>::zeros(0, 0);
+        let mut precond: Option<StaleLu> = self
+            .lu_cache
+            .take()
+            .and_then(|(old, lu)| StaleLu::new(old, lu, &key));
+        let mut jac = Mat::<f64>::zeros(dim, dim);
         // At a kink of the semismooth functions Newton may only creep; then the branches are
         // frozen (a smooth system, solved by plain Newton) and checked afterwards.
         let mut forced: Option<Vec<Status>> = None;
         let mut switches = 0;
-        let mut creeping = false;
         let natural_statuses = |f: &[Vector3<f64>], b: &[f64; 6]| -> Vec<Status> {
             let us = pair_u(f, b);
             (0..np).map(|p| local(p, &f[p], &us[p]).natural()).collect()
@@ -718,9 +884,16 @@ impl ContactModel {
                         }
                         switches += 1;
                         if switches > 8 {
+                            // Branches cycling at a kink: accept the natural branches when
+                            // their residual is as small (the pair sits on the boundary).
+                            let natural = eval(&f, &b, None, None);
+                            if norm_inf(&natural) <= 1e2 * NEWTON_TOL * scale {
+                                forced = None;
+                                break;
+                            }
                             return Err(ContactError::NoConvergence {
                                 iterations,
-                                residual: norm_inf(&res),
+                                residual: norm_inf(&natural),
                             });
                         }
                         let mut st = st.clone();
@@ -729,7 +902,6 @@ impl ContactModel {
                             st[p] = nat[p];
                         }
                         forced = Some(st);
-                        lu = None;
                         res = eval(&f, &b, None, forced.as_deref());
                         continue;
                     }
@@ -747,24 +919,23 @@ impl ContactModel {
                 });
             }
             iterations += 1;
-            let factor = match lu.take() {
-                Some(l) => l,
-                None => {
-                    if jac.nrows() != dim {
-                        jac = Mat::<f64>::zeros(dim, dim);
-                    }
-                    eval(&f, &b, Some(&mut jac), forced.as_deref());
-                    fresh = true;
-                    jac.partial_piv_lu()
-                }
-            };
-            let mut step = Mat::<f64>::from_fn(dim, 1, |i, _| -res[i]);
-            factor.solve_in_place(step.as_mut());
+            ITERATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            eval(&f, &b, Some(&mut jac), forced.as_deref());
+            let rhs = Mat::<f64>::from_fn(dim, 1, |i, _| -res[i]);
+            let mut step = precond
+                .as_ref()
+                .and_then(|pc| pc.solve(jac.as_ref(), rhs.as_ref()));
+            if step.is_none() {
+                FACTORIZATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let lu = jac.partial_piv_lu();
+                let mut x = rhs.clone();
+                lu.solve_in_place(x.as_mut());
+                precond = StaleLu::new(key.clone(), lu, &key);
+                step = Some(x);
+            }
+            let step = step.expect("solved above");
             if (0..dim).any(|i| !step[(i, 0)].is_finite()) {
-                if fresh {
-                    return Err(ContactError::NotHeld { pairs: np });
-                }
-                continue;
+                return Err(ContactError::NotHeld { pairs: np });
             }
             let trial = |alpha: f64| {
                 let ft: Vec<Vector3<f64>> = f
@@ -783,20 +954,9 @@ impl ContactModel {
                 (ft, bt, rt)
             };
             let r0 = res.iter().map(|x| x * x).sum::<f64>();
-            if !fresh && forced.is_none() {
-                // A chord step is kept only if it halves the residual.
-                let (ft, bt, rt) = trial(1.0);
-                if rt.iter().map(|x| x * x).sum::<f64>() <= 0.25 * r0 {
-                    f = ft;
-                    b = bt;
-                    res = rt;
-                    lu = Some(factor);
-                }
-                continue;
-            }
-            // Backtracking on the residual norm with a fresh Jacobian.
+            // Backtracking on the residual norm.
             let mut alpha = 1.0;
-            loop {
+            let creeping = loop {
                 let (ft, bt, rt) = trial(alpha);
                 let r1 = rt.iter().map(|x| x * x).sum::<f64>();
                 if r1 <= (1.0 - 1e-4 * alpha) * r0 || alpha < 1e-6 {
@@ -804,28 +964,20 @@ impl ContactModel {
                         // A singular system makes no progress: the object is not held.
                         return Err(ContactError::NotHeld { pairs: np });
                     }
-                    let crept = r1 > 0.25 * r0;
-                    if crept && forced.is_none() && iterations > 4 {
-                        creeping = true;
-                    }
                     f = ft;
                     b = bt;
                     res = rt;
-                    break;
+                    break r1 > 0.25 * r0 && forced.is_none() && iterations > 4;
                 }
                 alpha *= 0.5;
-            }
-            fresh = false;
-            if std::mem::take(&mut creeping) {
+            };
+            if creeping {
                 forced = Some(natural_statuses(&f, &b));
                 res = eval(&f, &b, None, forced.as_deref());
-                lu = None;
-                continue;
             }
-            lu = if forced.is_some() { None } else { Some(factor) };
         }
-        if let (Some(l), None) = (lu, &forced) {
-            self.lu_cache.put(key, l);
+        if let Some(pc) = precond {
+            self.lu_cache.put(pc.key, pc.lu);
         }
         // The converged statuses.
         let mut out = Vec::with_capacity(np);

@@ -28,7 +28,7 @@ pub use closure::{ClosureError, ForceClosure, PointContact, force_closure};
 pub use contact::{Bodies, Body, ContactError, ContactModel, ContactState, Pair, Status, Violation};
 
 /// Events are located within this fraction of the step (by bisection).
-pub const EVENT_TOLERANCE: f64 = 1.0 / 4.0;
+pub const EVENT_TOLERANCE: f64 = 1.0;
 
 /// Why a pick-up could not be run (bad input). A pick-up that fails returns its whole report.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -108,6 +108,9 @@ pub struct PickupParams {
     pub weight_step: Option<f64>,
     /// The liftability test fails when more than this fraction of the finger contacts slide.
     pub slide_fraction: f64,
+    /// Squeeze until w(ρ) ≥ this factor × m g before lifting (1: the thesis's rule; more
+    /// leaves a margin for the grip lost while the object stretches on the way up).
+    pub lift_factor: f64,
     /// The surface triangle the object rests on (default: the lowest under its centre of mass).
     pub resting_triangle: Option<usize>,
     /// Check every state against its conditions (equilibrium, penetration, cones, stick, slip).
@@ -131,6 +134,7 @@ impl PickupParams {
             lift: 0.005,
             weight_step: None,
             slide_fraction: 0.5,
+            lift_factor: 1.0,
             resting_triangle: None,
             verify: false,
             record_fields: false,
@@ -177,6 +181,13 @@ impl PickupParams {
         }
         if let Some(h) = self.weight_step {
             positive("weight_step", h)?;
+        }
+        if !(self.lift_factor.is_finite() && self.lift_factor >= 1.0) {
+            return Err(PickupError::Invalid {
+                name: "lift_factor",
+                value: self.lift_factor,
+                why: "must be at least 1",
+            });
         }
         if !(self.slide_fraction.is_finite() && self.slide_fraction > 0.0 && self.slide_fraction <= 1.0) {
             return Err(PickupError::Invalid {
@@ -595,6 +606,7 @@ fn liftable_weight(
     w_prev: f64,
     h: f64,
     slide_fraction: f64,
+    w_cap: f64,
 ) -> f64 {
     let pairs: Vec<Pair> = state
         .active()
@@ -617,7 +629,7 @@ fn liftable_weight(
         .collect();
     let mg = model.weight();
     let mut k = 1usize;
-    let cap = (((1.05 * mg - w_prev) / h).ceil().max(1.0) as usize) + 1;
+    let cap = (((w_cap - w_prev) / h).ceil().max(1.0) as usize) + 1;
     while k <= cap {
         let w = w_prev + k as f64 * h;
         if !lift_test(model, &pairs, &f0, &f1, w / mg, &normals, slide_fraction) {
@@ -843,14 +855,15 @@ pub fn pickup(
             on.peek().is_some() && on.all(|p| p.status == Status::Slip)
         })
     };
+    let needed = params.lift_factor * weight;
     loop {
-        if w >= weight {
+        if w >= needed {
             break;
         }
         if rho >= params.max_depth - 1e-12 * params.max_depth {
             report.reason = format!(
-                "squeeze limit reached: at depth {:.4e} m the liftable weight is {:.4e} N, less than the weight {:.4e} N",
-                rho, w, weight
+                "squeeze limit reached: at depth {:.4e} m the liftable weight is {:.4e} N, less than the {:.4e} N needed",
+                rho, w, needed
             );
             break;
         }
@@ -870,7 +883,15 @@ pub fn pickup(
         state = s;
         u = su;
         rho = t;
-        w = liftable_weight(&driver.model, &state, &u, w, h_w, params.slide_fraction);
+        w = liftable_weight(
+            &driver.model,
+            &state,
+            &u,
+            w,
+            h_w,
+            params.slide_fraction,
+            1.05 * needed,
+        );
         report.liftable_weight.push(Liftable { depth: rho, w });
         states.push(RecordedState {
             phase: Phase::Squeeze,
