@@ -11,6 +11,7 @@
 //! | plain polyline outline (`x y` per line, blank line between loops) | meshed | – |
 //! | legacy VTK (unstructured grid, for ParaView) | – | 2D, with point fields |
 //! | VTK XML UnstructuredGrid `.vtu` (ParaView) | – | tetrahedra, with point and cell fields |
+//! | measured points (CSV `x,y` or `x,y,z` per line) and numeric tables | [`read_points`], [`parse_table`] | – |
 //!
 //! [`load_any`] decides the dimension from the data: tetrahedra, or a triangle surface that
 //! is not planar, make a [`TetMesh3d`]; planar triangles and outlines a [`TriMesh2d`].
@@ -18,6 +19,7 @@
 mod medit;
 mod msh;
 mod obj;
+mod points;
 mod polyline;
 mod surface;
 mod svg;
@@ -30,6 +32,7 @@ use std::path::{Path, PathBuf};
 pub use medit::parse_medit;
 pub use msh::{parse_msh, parse_tet_msh, write_msh, write_tet_msh};
 pub use obj::{parse_obj, parse_obj_surface};
+pub use points::{PointSet, Table, parse_points, parse_table, read_points};
 pub use polyline::parse_polyline;
 pub use surface::{Surface, read_ply_surface, read_stl_surface};
 pub use svg::{SvgOptions, parse_svg};
