@@ -9,6 +9,8 @@
 //!   generic assembler, gravity loads and strain-energy densities;
 //! - [`solve`]: rigid null space (3 or 6 modes), sparse Cholesky solves, K⁺ and the spectral
 //!   reference;
+//! - [`calibrate`]: calibration against measurements: point-set matching (Appendix A), E and ν
+//!   from pressed cuboids (Appendix B), and fitting ν (and E) to a measured deformation;
 //! - [`bem`]: the 2D boundary-element method of §3.3 (Kelvin solution, linear elements);
 //! - [`gravity`]: the sag of an object under its weight on fixed supports (2D and 3D);
 //! - [`restore`]: the gravity-free shape of an object observed under gravity (Chapter 7);
@@ -30,6 +32,7 @@
 
 pub mod bem;
 pub mod bench;
+pub mod calibrate;
 pub mod contact;
 pub mod fem;
 pub mod grasp;
