@@ -21,9 +21,13 @@
 //! residual vectors and the RMS; [`SqueezeFit::rms_curve`] gives RMS(ν) and
 //! [`SqueezeFit::fit`] the fitted ν.
 
+pub mod align;
+pub mod fit;
 pub mod matching;
 pub mod material_test;
 
+pub use align::{AlignOptions, BoundaryCurves, Comparison, Correspondence, compare_with_boundary};
+pub use fit::{CurvePoint, FitOptions, PoissonFit, SqueezeFit, SqueezeState, student_t_quantile};
 pub use matching::{AppendixACoefficients, PointMatch, Scaling, Similarity, match_planar, match_spatial};
 pub use material_test::{
     CuboidSample, ISOTROPY_TOLERANCE, Isotropy, MaterialEstimate, Plates, PressOutcome, PressTest,
