@@ -947,3 +947,329 @@ fn restore_json_has_the_documented_keys_even_when_it_diverges() {
     assert!(!out.status.success());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("softgrasp-cli-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn one_line_error(out: &std::process::Output) -> String {
+    assert!(!out.status.success() && out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    err
+}
+
+#[test]
+fn match_json_has_the_documented_keys_in_2d_and_3d() {
+    let dir = temp_dir("match");
+    // Q with a header and comments; P = 2 R(0.5) q + (1, −2).
+    let q = [[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [-0.5, 1.5], [0.3, -0.7]];
+    let (s, th, t) = (2.0f64, 0.5f64, [1.0, -2.0]);
+    let p: Vec<[f64; 2]> = q
+        .iter()
+        .map(|[x, y]| {
+            [
+                s * (th.cos() * x - th.sin() * y) + t[0],
+                s * (th.sin() * x + th.cos() * y) + t[1],
+            ]
+        })
+        .collect();
+    let write = |name: &str, rows: &[Vec<f64>]| {
+        let path = dir.join(name);
+        let mut text = String::from("# measured\nx,y,z\n");
+        for r in rows {
+            text += &r
+                .iter()
+                .map(|v| format!("{v:.17e}"))
+                .collect::<Vec<_>>()
+                .join(",");
+            text += "\n";
+        }
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let pp = write("p.csv", &p.iter().map(|r| r.to_vec()).collect::<Vec<_>>());
+    let qq = write("q.csv", &q.iter().map(|r| r.to_vec()).collect::<Vec<_>>());
+    let out = softgrasp(&["match", &pp, &qq, "--json"]);
+    let v = json_of(&out);
+    for key in ["scale", "rotation", "translation", "rms", "residuals"] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert!((v["scale"].as_f64().unwrap() - 2.0).abs() < 1e-12);
+    assert!((v["rotation"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    assert!((v["translation"][0].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert!((v["translation"][1].as_f64().unwrap() + 2.0).abs() < 1e-12);
+    assert!(v["rms"].as_f64().unwrap() < 1e-12);
+    assert_eq!(v["residuals"].as_array().unwrap().len(), 5);
+    let out = softgrasp(&["match", &pp, &qq, "--no-scale", "--json"]);
+    let v = json_of(&out);
+    assert_eq!(v["scale"].as_f64().unwrap(), 1.0);
+    assert!(v["rms"].as_f64().unwrap() > 0.1);
+    let out = softgrasp(&["match", &pp, &qq]);
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("scale s"));
+
+    // 3D: a quarter turn about z, scale 3.
+    let q3 = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 1.0, 1.0],
+    ];
+    let p3: Vec<Vec<f64>> = q3
+        .iter()
+        .map(|[x, y, z]| vec![-3.0 * y + 0.5, 3.0 * x, 3.0 * z - 1.0])
+        .collect();
+    let pp3 = write("p3.csv", &p3);
+    let qq3 = write("q3.csv", &q3.iter().map(|r| r.to_vec()).collect::<Vec<_>>());
+    let v = json_of(&softgrasp(&["match", &pp3, &qq3, "--json"]));
+    let r = v["rotation"].as_array().unwrap();
+    assert_eq!(r.len(), 3);
+    let want = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+    for i in 0..3 {
+        for j in 0..3 {
+            assert!(
+                (r[i][j].as_f64().unwrap() - want[i][j]).abs() < 1e-12,
+                "R[{i}][{j}]"
+            );
+        }
+    }
+    assert!((v["scale"].as_f64().unwrap() - 3.0).abs() < 1e-12);
+    assert_eq!(v["translation"].as_array().unwrap().len(), 3);
+
+    // Bad input: one error line each.
+    let err = one_line_error(&softgrasp(&[
+        "match",
+        &pp,
+        &write("q4.csv", &[vec![0.0, 0.0], vec![1.0, 1.0]]),
+    ]));
+    assert!(err.contains("5 and 2 points"), "{err}");
+    let err = one_line_error(&softgrasp(&["match", &pp, &qq3]));
+    assert!(err.contains("2D points") && err.contains("3D points"), "{err}");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "x,y\n1,2\n3,four\n").unwrap();
+    let err = one_line_error(&softgrasp(&["match", bad.to_str().unwrap(), &qq]));
+    assert!(err.contains("line 3") && err.contains("four"), "{err}");
+    let nan = dir.join("nan.csv");
+    std::fs::write(&nan, "1,2\nNaN,3\n4,5\n6,7\n8,9\n").unwrap();
+    let err = one_line_error(&softgrasp(&["match", nan.to_str().unwrap(), &qq]));
+    assert!(err.contains("line 2") && err.contains("not finite"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn calibrate_json_has_the_documented_keys() {
+    // Two cuboids of E = 5×10⁴ Pa, Δa/a = 0.3 Δh/h.
+    let sample = |h: f64, a: f64, b: f64, strain: f64| {
+        let force = 5.0e4 * a * b * strain;
+        [force, h, a, b, strain * h, 0.3 * strain * a, 0.3 * strain * b]
+    };
+    let s1 = sample(0.08, 0.06, 0.04, 0.01);
+    let s2 = sample(0.1, 0.07, 0.05, 0.02);
+    let names = ["--force", "--h", "--a", "--b", "--dh", "--da", "--db"];
+    let mut args: Vec<String> = vec!["calibrate".into(), "--json".into()];
+    for s in [s1, s2] {
+        for (n, v) in names.iter().zip(s) {
+            args.push(n.to_string());
+            args.push(format!("{v:e}"));
+        }
+    }
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let v = json_of(&softgrasp(&argv));
+    for key in ["young", "p1", "p2", "poisson", "samples", "spread"] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert!((v["young"].as_f64().unwrap() / 5.0e4 - 1.0).abs() < 1e-12);
+    assert!((v["poisson"].as_f64().unwrap() - 0.3).abs() < 0.02);
+    assert!((v["poisson_linear"].as_f64().unwrap() - 0.3).abs() < 1e-12);
+    assert_eq!(v["samples"].as_array().unwrap().len(), 2);
+    assert!(v["spread"]["p1"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["isotropy"]["isotropic"], true);
+
+    // The same from a file with a header; one sample has no spread.
+    let dir = temp_dir("calibrate");
+    let path = dir.join("samples.csv");
+    let row = |s: [f64; 7]| s.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(",");
+    std::fs::write(&path, format!("force,h,a,b,dh,da,db\n{}\n{}\n", row(s1), row(s2))).unwrap();
+    let w = json_of(&softgrasp(&[
+        "calibrate",
+        "--samples",
+        path.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(w["poisson"], v["poisson"]);
+    let one = dir.join("one.csv");
+    std::fs::write(&one, format!("{}\n", row(s1))).unwrap();
+    let w = json_of(&softgrasp(&[
+        "calibrate",
+        "--samples",
+        one.to_str().unwrap(),
+        "--json",
+    ]));
+    assert!(w["spread"].is_null());
+    let out = softgrasp(&["calibrate", "--samples", one.to_str().unwrap()]);
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("isotropic"));
+
+    // Bad input.
+    let err = one_line_error(&softgrasp(&[
+        "calibrate",
+        "--force",
+        "1",
+        "--h",
+        "0.08",
+        "--a",
+        "0.06",
+        "--b",
+        "0.04",
+        "--dh",
+        "0",
+        "--da",
+        "0.001",
+        "--db",
+        "0.001",
+    ]));
+    assert!(err.contains("dh = 0"), "{err}");
+    let err = one_line_error(&softgrasp(&[
+        "calibrate",
+        "--force",
+        "1",
+        "--h",
+        "-0.08",
+        "--a",
+        "0.06",
+        "--b",
+        "0.04",
+        "--dh",
+        "0.001",
+        "--da",
+        "0.001",
+        "--db",
+        "0.001",
+    ]));
+    assert!(err.contains("h = -0.08") && err.contains("positive"), "{err}");
+    let err = one_line_error(&softgrasp(&[
+        "calibrate",
+        "--force",
+        "1",
+        "--force",
+        "2",
+        "--h",
+        "0.08",
+        "--a",
+        "0.06",
+        "--b",
+        "0.04",
+        "--dh",
+        "0.001",
+        "--da",
+        "0.001",
+        "--db",
+        "0.001",
+    ]));
+    assert!(err.contains("once per sample"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn fit_material_json_has_the_documented_keys() {
+    use softgrasp::fem::Material;
+    use softgrasp::grasp::{EngineKind, SqueezeSolver};
+    let mesh_path = meshes("square_tri3_751.msh");
+    let mesh = std::sync::Arc::new(softgrasp::io::load_mesh(std::path::Path::new(&mesh_path), None).unwrap());
+    let solver = SqueezeSolver::new(mesh.clone(), &Material::foam(), EngineKind::Compliance).unwrap();
+    let still = solver.snap(nalgebra::Point2::new(-0.05, 0.0)).unwrap();
+    let moving = solver.snap(nalgebra::Point2::new(0.05, 0.0)).unwrap();
+    let sq = solver.pure_squeeze(still, moving, 0.1).unwrap();
+    let u = solver.displacement(&sq);
+    // The deformed outline's edge midpoints, in millimetres, turned by 0.2 rad.
+    let v = mesh.vertices();
+    let l = &mesh.loops()[0].nodes;
+    let mut text = String::from("x_mm,y_mm\n");
+    for k in 0..l.len() {
+        let (a, b) = (l[k], l[(k + 1) % l.len()]);
+        let x = 0.5 * (v[a].x + u[2 * a] + v[b].x + u[2 * b]) * 1000.0;
+        let y = 0.5 * (v[a].y + u[2 * a + 1] + v[b].y + u[2 * b + 1]) * 1000.0;
+        let (c, s) = (0.2f64.cos(), 0.2f64.sin());
+        text += &format!("{:.12e},{:.12e}\n", c * x - s * y, s * x + c * y);
+    }
+    let dir = temp_dir("fit");
+    let measured = dir.join("outline.csv");
+    std::fs::write(&measured, text).unwrap();
+    let m = measured.to_str().unwrap();
+    let args = [
+        "fit-material",
+        &mesh_path,
+        "--at",
+        "-0.05,0",
+        "--at",
+        "0.05,0",
+        "--rho",
+        "0.1",
+        "--measured",
+        m,
+    ];
+    let mut with_json = args.to_vec();
+    with_json.push("--json");
+    let v = json_of(&softgrasp(&with_json));
+    for key in ["poisson", "rms", "aligned", "interval"] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert!(v.get("young").is_none());
+    for key in ["scale", "rotation", "translation"] {
+        assert!(v["aligned"].get(key).is_some(), "missing aligned.{key}");
+    }
+    assert!(
+        (v["poisson"].as_f64().unwrap() - 0.3).abs() < 0.01,
+        "{}",
+        v["poisson"]
+    );
+    assert!((v["aligned"]["scale"].as_f64().unwrap() - 1e-3).abs() < 1e-7);
+    assert!((v["aligned"]["rotation"].as_f64().unwrap() + 0.2).abs() < 1e-4);
+    let iv = v["interval"].as_array().unwrap();
+    assert!(
+        iv[0].as_f64().unwrap() <= v["poisson"].as_f64().unwrap()
+            && v["poisson"].as_f64().unwrap() <= iv[1].as_f64().unwrap()
+    );
+    // With the measured force: E.
+    let force = format!("{}", sq.f);
+    let mut with_force = with_json.clone();
+    with_force.extend(["--force", &force]);
+    let w = json_of(&softgrasp(&with_force));
+    assert!(
+        (w["young"].as_f64().unwrap() / 5.0e4 - 1.0).abs() < 0.01,
+        "{}",
+        w["young"]
+    );
+    let out = softgrasp(&args);
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("ν = "));
+    // Bad input.
+    let err = one_line_error(&softgrasp(&[
+        "fit-material",
+        &mesh_path,
+        "--at",
+        "-0.05,0",
+        "--rho",
+        "0.1",
+        "--measured",
+        m,
+    ]));
+    assert!(err.contains("exactly two"), "{err}");
+    let err = one_line_error(&softgrasp(&[
+        "fit-material",
+        &mesh_path,
+        "--at",
+        "-0.05,0",
+        "--at",
+        "0.05,0",
+        "--rho",
+        "0.1",
+        "--measured",
+        m,
+        "--force",
+        "-3",
+    ]));
+    assert!(err.contains("force = -3"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

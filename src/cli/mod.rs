@@ -25,6 +25,7 @@ pub(crate) fn emit(text: &str) {
 mod area_cmd;
 mod bem_cmd;
 mod bench_cmd;
+mod calib_cmd;
 mod grasp_cmd;
 mod info;
 mod mesh_cmd;
@@ -69,6 +70,12 @@ pub enum Command {
     Gravity(solid_cmd::GravityArgs),
     /// Restore the gravity-free shape of a solid observed under gravity (Ch. 7).
     Restore(solid_cmd::RestoreArgs),
+    /// Least-squares similarity between two matched point sets, p ≈ s R q + t (Appendix A).
+    Match(calib_cmd::MatchArgs),
+    /// Young's modulus and Poisson's ratio from pressed cuboids (Appendix B).
+    Calibrate(calib_cmd::CalibrateArgs),
+    /// Fit ν (and E from a measured force) to a measured deformed outline of a squeeze.
+    FitMaterial(calib_cmd::FitMaterialArgs),
     /// Run a benchmark and print measured figures.
     Bench(bench_cmd::BenchArgs),
     /// Render the workbench headless (e.g. under Xvfb) into a PNG; refuses blank images.
@@ -101,6 +108,9 @@ where
         Some(Command::BemCheck(a)) => bem_cmd::run(&a),
         Some(Command::Gravity(a)) => solid_cmd::gravity(&a),
         Some(Command::Restore(a)) => solid_cmd::restore(&a),
+        Some(Command::Match(a)) => calib_cmd::match_points(&a),
+        Some(Command::Calibrate(a)) => calib_cmd::calibrate(&a),
+        Some(Command::FitMaterial(a)) => calib_cmd::fit_material(&a),
         Some(Command::Bench(a)) => bench_cmd::run(&a),
         #[cfg(feature = "gui")]
         Some(Command::Screenshot { mesh, output }) => {
