@@ -764,6 +764,14 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_workbench_can_fit_on_a_background_thread() {
+        fn send<T: Send + 'static>() {}
+        send::<SqueezeFit>();
+        send::<BoundaryCurves>();
+        send::<PoissonFit>();
+    }
+
+    #[test]
     fn quantiles_match_the_tables() {
         assert!((normal_quantile(0.975) - 1.959_963_985).abs() < 1e-8);
         assert!((normal_quantile(0.005) + 2.575_829_304).abs() < 1e-8);
