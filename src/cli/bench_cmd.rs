@@ -5,7 +5,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use softgrasp::bench::{
-    FemBenchRow, MapTiming, fem_bench_mesh, fitted_exponent, square_with_vertices, time_grasp_map,
+    Fem3dBenchRow, FemBenchRow, MapTiming, cube_with_vertices, fem_bench_mesh, fem3d_bench_mesh,
+    fitted_exponent, square_with_vertices, time_grasp_map,
 };
 use softgrasp::grasp::EngineKind;
 
@@ -25,6 +26,34 @@ pub enum BenchKind {
         /// Repetitions (best time kept) of each step.
         #[arg(long, default_value_t = 3)]
         reps: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Assembly, factorization and a gravity solve on tetrahedral cubes of growing size (3D).
+    Fem3d {
+        /// Target vertex counts.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![1_000usize, 10_000, 100_000])]
+        sizes: Vec<usize>,
+        /// Time this tet mesh (or closed surface) instead of the built-in cubes.
+        #[arg(long)]
+        mesh: Option<std::path::PathBuf>,
+        /// Repetitions (best time kept) of each step.
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Gravity-free restoration (Ch. 7): the jelly whole, and the cost of an iteration at
+    /// about 100k vertices beside one `bench fem3d` solve of the same mesh.
+    Restore {
+        /// Vertex count of the large frustum (0 to skip).
+        #[arg(long, default_value_t = 100_000)]
+        large: usize,
+        /// Also plot the sphere's convergence for r = 1, r = 0.5 and Anderson (PNG).
+        #[arg(long)]
+        plot: Option<std::path::PathBuf>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -175,6 +204,13 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        BenchKind::Fem3d {
+            sizes,
+            mesh,
+            reps,
+            json,
+        } => fem3d_bench(sizes, mesh.as_deref(), *reps, *json),
+        BenchKind::Restore { large, plot, json } => restore_bench(*large, plot.as_deref(), *json),
         #[cfg(feature = "gui")]
         BenchKind::FingerMove { engine, json } => finger_move(*engine, *json),
         BenchKind::Bem { sizes, json } => bem_bench(sizes, *json),
@@ -423,6 +459,238 @@ fn bem_bench(sizes: &[usize], json: bool) -> anyhow::Result<()> {
             r.speedup,
             r.verdicts_differ,
             2 * r.bem.pairs
+        );
+    }
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct Fem3dBenchReport {
+    rows: Vec<Fem3dBenchRow>,
+    /// Fitted growth exponents t ∝ n^k over the rows (absent for a single mesh).
+    exponents: Option<Exponents>,
+}
+
+fn fem3d_bench(
+    sizes: &[usize],
+    mesh: Option<&std::path::Path>,
+    reps: usize,
+    json: bool,
+) -> anyhow::Result<()> {
+    if sizes.is_empty() || sizes.iter().any(|&s| s < 8) {
+        anyhow::bail!("give sizes of at least 8 vertices");
+    }
+    let given = mesh.map(|p| softgrasp::io::load_tet_mesh(p, None)).transpose()?;
+    let meshes: Vec<usize> = if given.is_some() { vec![0] } else { sizes.to_vec() };
+    let bar = ProgressBar::new(meshes.len() as u64);
+    bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} meshes {msg}")?);
+    let mut rows = Vec::new();
+    for &target in &meshes {
+        let m = match &given {
+            Some(m) => m.clone(),
+            None => cube_with_vertices(target)?,
+        };
+        bar.set_message(format!("{} vertices", m.num_vertices()));
+        rows.push(fem3d_bench_mesh(&m, reps)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let exponents = (rows.len() >= 2).then(|| {
+        let n: Vec<f64> = rows.iter().map(|r| r.vertices as f64).collect();
+        let fit = |f: fn(&Fem3dBenchRow) -> f64| fitted_exponent(&n, &rows.iter().map(f).collect::<Vec<_>>());
+        Exponents {
+            assembly: fit(|r| r.assembly_s),
+            symbolic: fit(|r| r.symbolic_s),
+            numeric: fit(|r| r.numeric_s),
+            solve: fit(|r| r.solve_s),
+        }
+    });
+    let report = Fem3dBenchReport { rows, exponents };
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    outln!(
+        "{:>9} {:>9} {:>9} {:>11} {:>11} {:>10} {:>11} {:>11} {:>11} {:>11}",
+        "vertices",
+        "tets",
+        "dofs",
+        "L nnz",
+        "L nnz amd",
+        "pattern_s",
+        "assembly_s",
+        "symbolic_s",
+        "numeric_s",
+        "solve_s"
+    );
+    for r in &report.rows {
+        outln!(
+            "{:>9} {:>9} {:>9} {:>11} {:>11} {:>10.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e}",
+            r.vertices,
+            r.tetrahedra,
+            r.dofs,
+            r.factor_nnz,
+            r.amd_factor_nnz,
+            r.pattern_s,
+            r.assembly_s,
+            r.symbolic_s,
+            r.numeric_s,
+            r.solve_s
+        );
+    }
+    if let Some(e) = &report.exponents {
+        outln!(
+            "growth exponents (t ∝ n^k): assembly {:.2}, symbolic {:.2}, numeric {:.2}, solve {:.2}",
+            e.assembly,
+            e.symbolic,
+            e.numeric,
+            e.solve
+        );
+    }
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct SphereRun {
+    label: String,
+    iterations: usize,
+    converged: bool,
+    diverged: bool,
+    reason: String,
+    seconds: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct RestoreBenchReport {
+    /// The Chapter 7 jelly (frustum, ~1,100 vertices, r = 1).
+    jelly: softgrasp::bench::RestoreBenchRow,
+    /// The thesis's sphere on its lowest facet: r = 1, r = 0.5 and Anderson (m = 5, r = 1).
+    sphere: Vec<SphereRun>,
+    /// A frustum of about `large` vertices: two iterations.
+    large: Option<softgrasp::bench::RestoreBenchRow>,
+    /// One `bench fem3d` row on the same large mesh (pattern, assembly, analysis, factor, solve).
+    large_fem3d: Option<Fem3dBenchRow>,
+    /// per_iteration_s / (the fem3d row's whole solve from scratch).
+    iteration_over_solve: Option<f64>,
+}
+
+fn restore_bench(large: usize, plot: Option<&std::path::Path>, json: bool) -> anyhow::Result<()> {
+    use softgrasp::fem::SolidMaterial;
+    use softgrasp::mesh::SolidShape;
+    use softgrasp::restore::{RestoreOptions, restore};
+    let frustum = |size: f64| {
+        SolidShape::Frustum {
+            bottom_radius: 0.031,
+            top_radius: 0.025,
+            height: 0.031,
+        }
+        .mesh(size)
+    };
+    let spinner = ProgressBar::new_spinner();
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    spinner.set_message("jelly");
+    let jelly = softgrasp::bench::restore_bench_mesh(
+        &frustum(0.0055)?,
+        &SolidMaterial::jelly(),
+        &RestoreOptions::default(),
+    )?;
+    spinner.set_message("sphere");
+    let sphere = SolidShape::Sphere { radius: 0.05 }.mesh(0.0165)?;
+    let facet = sphere.surface_triangles()[sphere.lowest_surface_triangle()].to_vec();
+    let mut runs = Vec::new();
+    let mut curves = Vec::new();
+    for (label, r, anderson) in [
+        ("r = 1", 1.0, None),
+        ("r = 0.5", 0.5, None),
+        ("Anderson m = 5, r = 1", 1.0, Some(5)),
+    ] {
+        let options = RestoreOptions {
+            r,
+            anderson,
+            ..Default::default()
+        };
+        let t = std::time::Instant::now();
+        let res = restore(&sphere, &SolidMaterial::sphere(), &facet, &options, None)?;
+        runs.push(SphereRun {
+            label: label.into(),
+            iterations: res.iterations,
+            converged: res.converged,
+            diverged: res.diverged(),
+            reason: res.reason(),
+            seconds: t.elapsed().as_secs_f64(),
+        });
+        curves.push((label, res.update_norms, res.jacobian_ratios));
+    }
+    if let Some(p) = plot {
+        let series: Vec<softgrasp::report::ConvergenceRun<'_>> = curves
+            .iter()
+            .map(|(l, u, j)| softgrasp::report::ConvergenceRun {
+                label: l,
+                update_norms: u,
+                jacobian_ratios: j,
+            })
+            .collect();
+        softgrasp::report::restore_convergence_png(&series, 1e-6, p)?;
+    }
+    let (mut large_row, mut large_fem3d, mut ratio) = (None, None, None);
+    if large > 0 {
+        spinner.set_message(format!("frustum of ~{large} vertices"));
+        // Vertex count grows as size⁻³: 1,085 vertices at 5.5 mm.
+        let size = 0.0055 * (1085.0 / large as f64).cbrt();
+        let mesh = frustum(size)?;
+        let options = RestoreOptions {
+            max_iter: 2,
+            ..Default::default()
+        };
+        let row = softgrasp::bench::restore_bench_mesh(&mesh, &SolidMaterial::jelly(), &options)?;
+        let fem = fem3d_bench_mesh(&mesh, 1)?;
+        let from_scratch = fem.pattern_s + fem.assembly_s + fem.symbolic_s + fem.numeric_s + fem.solve_s;
+        ratio = Some(row.per_iteration_s / from_scratch);
+        large_row = Some(row);
+        large_fem3d = Some(fem);
+    }
+    spinner.finish_and_clear();
+    let report = RestoreBenchReport {
+        jelly,
+        sphere: runs,
+        large: large_row,
+        large_fem3d,
+        iteration_over_solve: ratio,
+    };
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    let j = &report.jelly;
+    outln!(
+        "jelly ({} vertices): {} iterations, {:.3} s whole ({:.3} s set-up, {:.4} s per iteration)",
+        j.vertices,
+        j.iterations,
+        j.whole_s,
+        j.setup_s,
+        j.per_iteration_s
+    );
+    for s in &report.sphere {
+        outln!(
+            "sphere, {}: {} iterations, {} ({:.3} s){}",
+            s.label,
+            s.iterations,
+            if s.converged { "converged" } else { "not converged" },
+            s.seconds,
+            if s.reason.is_empty() {
+                String::new()
+            } else {
+                format!(": {}", s.reason)
+            }
+        );
+    }
+    if let (Some(l), Some(f), Some(r)) = (&report.large, &report.large_fem3d, report.iteration_over_solve) {
+        outln!(
+            "frustum ({} vertices): {:.3} s per iteration vs {:.3} s for one bench fem3d solve from scratch (ratio {:.2})",
+            l.vertices,
+            l.per_iteration_s,
+            f.pattern_s + f.assembly_s + f.symbolic_s + f.numeric_s + f.solve_s,
+            r
         );
     }
     Ok(())
