@@ -1,14 +1,55 @@
 #!/usr/bin/env bash
-# Regenerates the README's screenshots with `softgrasp screenshot` under Xvfb + Mesa lavapipe.
-# Usage: bash screenshots/make.sh [path/to/softgrasp]
+# The README's screenshots are also the snapshot-test references: one per committed scene.
+#   bash screenshots/make.sh [path/to/softgrasp]          regenerates them (and the README GIF)
+#   bash screenshots/make.sh --check [path/to/softgrasp]  renders every scene afresh and compares
+#                                                         it with its reference (fails beyond the
+#                                                         tolerance of `softgrasp screenshot`)
+# Renders with `softgrasp screenshot` under Xvfb + Mesa lavapipe (WGPU_BACKEND=vulkan).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+check=0
+if [ "${1:-}" = "--check" ]; then
+  check=1
+  shift
+fi
 sg=${1:-softgrasp}
-shot() { WGPU_BACKEND=vulkan xvfb-run -a -s "-screen 0 1600x1000x24" "$sg" screenshot "$@" 2>/dev/null; }
-shot assets/scenes/default_mid_squeeze.json -o screenshots/workbench_default.png
-shot assets/scenes/failing_placement.json -o screenshots/workbench_failing.png
-shot assets/scenes/map_panel.json -o screenshots/workbench_map.png
-shot assets/scenes/area_contact.json -o screenshots/workbench_area.png
-shot assets/scenes/planning_ring.json -o screenshots/workbench_plan_ring.png
-shot assets/scenes/planning_solid.json -o screenshots/workbench_plan_solid.png
-shot assets/scenes/bem_engine.json -o screenshots/workbench_bem.png
+run() { WGPU_BACKEND=vulkan xvfb-run -a -s "-screen 0 1600x1000x24" "$sg" "$@" 2>/dev/null; }
+
+# scene → reference image (other scripts and the README use these names)
+pairs=(
+  "assets/scenes/default_mid_squeeze.json screenshots/workbench_default.png"
+  "assets/scenes/failing_placement.json screenshots/workbench_failing.png"
+  "assets/scenes/map_panel.json screenshots/workbench_map.png"
+  "assets/scenes/area_contact.json screenshots/workbench_area.png"
+  "assets/scenes/planning_ring.json screenshots/workbench_plan_ring.png"
+  "assets/scenes/planning_solid.json screenshots/workbench_plan_solid.png"
+  "assets/scenes/bem_engine.json screenshots/workbench_bem.png"
+)
+
+# Every committed scene has a reference.
+for scene in assets/scenes/*.json; do
+  printf '%s\n' "${pairs[@]}" | grep -q "^$scene " || {
+    echo "screenshots/make.sh: $scene has no reference image; add it to the list" >&2
+    exit 1
+  }
+done
+
+if [ "$check" = 1 ]; then
+  tmp=$(mktemp -d)
+  failed=0
+  for p in "${pairs[@]}"; do
+    read -r scene ref <<<"$p"
+    echo "== $scene"
+    run screenshot "$scene" -o "$tmp/$(basename "$ref")" --compare "$ref" || failed=1
+  done
+  [ "$failed" = 0 ] || { echo "snapshot differences: fresh renders in $tmp" >&2; exit 1; }
+  exit 0
+fi
+
+for p in "${pairs[@]}"; do
+  read -r scene ref <<<"$p"
+  run screenshot "$scene" -o "$ref"
+done
+# The README's animation: the default squeeze, half size.
+run animate assets/scenes/default_mid_squeeze.json -o docs/figures/squeeze_default.gif \
+  --frames 30 --fps 12 --downscale 2
