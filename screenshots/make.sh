@@ -24,6 +24,9 @@ pairs=(
   "assets/scenes/planning_ring.json screenshots/workbench_plan_ring.png"
   "assets/scenes/planning_solid.json screenshots/workbench_plan_solid.png"
   "assets/scenes/bem_engine.json screenshots/workbench_bem.png"
+  "assets/scenes/sphere.json screenshots/workbench_sphere.png"
+  "assets/scenes/jelly.json screenshots/workbench_jelly.png"
+  "assets/scenes/foam_cube.json screenshots/workbench_foam_cube.png"
 )
 
 # Every committed scene has a reference.
@@ -53,3 +56,6 @@ done
 # The README's animation: the default squeeze, half size.
 run animate assets/scenes/default_mid_squeeze.json -o docs/figures/squeeze_default.gif \
   --frames 30 --fps 12 --downscale 2
+# A 3D animation: the jelly's sag growing to the scene's exaggeration while the view turns.
+run animate assets/scenes/jelly.json -o docs/figures/jelly_sag.gif \
+  --frames 24 --fps 12 --downscale 2 --orbit 0.25

@@ -1,15 +1,22 @@
 //! A workbench scene as a versioned JSON file: the object, its material and friction, the
 //! finger placement, the squeeze depth and the view settings. Loading a saved scene gives the
 //! identical result (meshes are referenced by file or by a deterministic built-in name).
+//!
+//! Version 2 adds the 3D object ([`SolidScene`]: a tet mesh on the table, its material, how it
+//! is held and the drawn exaggeration of its sag); version-1 files (2D only) still open.
 
 use std::path::{Path, PathBuf};
 
-use crate::fem::Material;
+use crate::fem::{Material, SolidMaterial};
 use crate::grasp::EngineKind;
-use crate::mesh::TriMesh2d;
+use crate::gravity::{GravityError, Support};
+use crate::mesh::{SolidShape, TetMesh3d, TriMesh2d};
 
 /// The scene format version written by this build.
-pub const SCENE_VERSION: u32 = 1;
+pub const SCENE_VERSION: u32 = 2;
+
+/// The oldest scene format version this build still reads (version 1: 2D scenes).
+pub const OLDEST_SCENE_VERSION: u32 = 1;
 
 /// Where the object comes from.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -99,6 +106,106 @@ pub struct Scene {
     /// Open in the planning mode (Chapter 8) with these settings.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planning: Option<PlanningScene>,
+    /// A 3D scene: the solid on the table (version 2). When set, the workbench shows the solid
+    /// and its sag under gravity; the 2D fields above are kept but not used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solid: Option<SolidScene>,
+}
+
+/// How a solid is held on the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolidSupport {
+    /// Every node on the lowest plane is fixed (a flat base: the jelly, a cube).
+    #[default]
+    BasePlane,
+    /// The three vertices of the lowest surface triangle are fixed (a ball on its lowest facet,
+    /// as in Chapter 7).
+    LowestFacet,
+}
+
+impl SolidSupport {
+    /// The fixed nodes of `mesh` (sorted).
+    pub fn nodes(&self, mesh: &TetMesh3d) -> Result<Vec<usize>, GravityError> {
+        let support = match self {
+            SolidSupport::BasePlane => Support::BasePlane,
+            SolidSupport::LowestFacet => {
+                let t = mesh
+                    .surface_triangles()
+                    .get(mesh.lowest_surface_triangle())
+                    .copied()
+                    .unwrap_or_default();
+                Support::Nodes(t.to_vec())
+            }
+        };
+        support.nodes(mesh.vertices())
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// The solid of a 3D scene: a tetrahedral mesh resting on the table z = 0 (or at its lowest
+/// point), sagging under its own weight with the `support` nodes fixed.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SolidScene {
+    /// A built-in solid (`sphere`, `jelly`, `foam_cube`) or a file (tet mesh: MSH, MEDIT,
+    /// TetGen, VTU; closed surface: OBJ, STL, PLY, meshed on open).
+    pub object: ObjectSource,
+    /// E (Pa), ν and density (kg/m³).
+    pub material: SolidMaterial,
+    /// Which nodes hold the solid (default: its base plane).
+    #[serde(default)]
+    pub support: SolidSupport,
+    /// The sag is drawn `exaggeration` × its true size (default 1).
+    #[serde(default = "one")]
+    pub exaggeration: f64,
+}
+
+/// A built-in solid by name (deterministic meshes, the objects of `meshes/`):
+/// `sphere` — the Chapter 7 ball, R = 0.05 m (367 vertices); `jelly` — the Chapter 7 frustum
+/// (1,085 vertices); `foam_cube` — a 0.05 m foam cube (11³ vertices).
+pub fn builtin_solid(name: &str) -> Result<TetMesh3d, SceneError> {
+    let (shape, size) = match name {
+        "sphere" => (SolidShape::Sphere { radius: 0.05 }, 0.0165),
+        "jelly" => (
+            SolidShape::Frustum {
+                bottom_radius: 0.031,
+                top_radius: 0.025,
+                height: 0.031,
+            },
+            0.0055,
+        ),
+        "foam_cube" => (SolidShape::Box { extent: [0.05; 3] }, 0.005),
+        other => return Err(SceneError::UnknownBuiltin(other.into())),
+    };
+    shape.mesh(size).map_err(|e| SceneError::Invalid(e.to_string()))
+}
+
+impl SolidScene {
+    /// The solid's tetrahedral mesh.
+    pub fn resolve(&self) -> Result<TetMesh3d, SceneError> {
+        match &self.object {
+            ObjectSource::Builtin(name) => builtin_solid(name),
+            ObjectSource::File(p) => Ok(crate::io::load_tet_mesh(p, None)?),
+        }
+    }
+
+    /// Checks the material and the exaggeration.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        use crate::fem::ElasticMaterial;
+        self.material
+            .validate()
+            .map_err(|e| SceneError::Invalid(e.to_string()))?;
+        if !(self.exaggeration.is_finite() && self.exaggeration > 0.0) {
+            return Err(SceneError::Invalid(format!(
+                "exaggeration {} must be positive",
+                self.exaggeration
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// What the planning mode lifts.
@@ -141,9 +248,9 @@ pub enum SceneError {
     },
     #[error("{}: not a softgrasp scene: {message}", path.display())]
     Format { path: PathBuf, message: String },
-    #[error("{}: scene version {found} is not supported (this build reads version {SCENE_VERSION})", path.display())]
+    #[error("{}: scene version {found} is not supported (this build reads versions {OLDEST_SCENE_VERSION} to {SCENE_VERSION})", path.display())]
     Version { path: PathBuf, found: u32 },
-    #[error("unknown built-in object {0:?} (lobed, square, ring, disk)")]
+    #[error("unknown built-in object {0:?} (2D: lobed, square, ring, disk; 3D: sphere, jelly, foam_cube)")]
     UnknownBuiltin(String),
     #[error("finger node {node} is not a boundary node of the object")]
     BadFinger { node: usize },
@@ -170,6 +277,7 @@ impl Default for Scene {
             contact: ContactModel::Point,
             radius: default_radius(),
             planning: None,
+            solid: None,
         }
     }
 }
@@ -234,6 +342,9 @@ impl Scene {
                 p.t
             )));
         }
+        if let Some(solid) = &self.solid {
+            solid.validate()?;
+        }
         if !(self.view.deformation_scale.is_finite() && self.view.deformation_scale > 0.0) {
             return Err(SceneError::Invalid(format!(
                 "deformation scale {} must be positive",
@@ -254,7 +365,7 @@ impl Scene {
             message: e.to_string(),
         })?;
         let found = raw.get("version").and_then(|v| v.as_u64()).unwrap_or(0) as u32;
-        if found != SCENE_VERSION {
+        if !(OLDEST_SCENE_VERSION..=SCENE_VERSION).contains(&found) {
             return Err(SceneError::Version {
                 path: path.to_path_buf(),
                 found,
@@ -270,6 +381,15 @@ impl Scene {
         {
             scene.object = ObjectSource::File(dir.join(p));
         }
+        if let Some(solid) = &mut scene.solid
+            && let ObjectSource::File(p) = &solid.object
+            && p.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            solid.object = ObjectSource::File(dir.join(p));
+        }
+        // Read as the current version: saving it again writes version 2.
+        scene.version = SCENE_VERSION;
         scene.validate()?;
         Ok(scene)
     }
@@ -333,5 +453,101 @@ mod tests {
             builtin_object("teapot"),
             Err(SceneError::UnknownBuiltin(_))
         ));
+    }
+
+    fn scenes_dir() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes")
+    }
+
+    #[test]
+    fn version_1_scenes_still_open_and_are_saved_as_version_2() {
+        let p = scenes_dir().join("default_mid_squeeze.json");
+        let raw: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        assert_eq!(raw["version"], 1, "the committed 2D scenes are version-1 files");
+        let s = Scene::load(&p).unwrap();
+        assert_eq!(s.version, SCENE_VERSION);
+        assert_eq!(s.solid, None);
+        assert_eq!(s.fingers, Some([0, 76]));
+    }
+
+    #[test]
+    fn a_solid_scene_round_trips_and_resolves_its_built_in_solids() {
+        let dir = std::env::temp_dir().join(format!("softgrasp-solid-scene-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let s = Scene {
+            solid: Some(SolidScene {
+                object: ObjectSource::Builtin("sphere".into()),
+                material: SolidMaterial::sphere(),
+                support: SolidSupport::LowestFacet,
+                exaggeration: 100.0,
+            }),
+            fingers: None,
+            ..Scene::default()
+        };
+        let p = dir.join("s.json");
+        s.save(&p).unwrap();
+        assert_eq!(Scene::load(&p).unwrap(), s);
+        let mesh = s.solid.as_ref().unwrap().resolve().unwrap();
+        assert_eq!(
+            mesh.num_vertices(),
+            367,
+            "the sphere of meshes/sphere_tet4_367.msh"
+        );
+        assert_eq!(SolidSupport::LowestFacet.nodes(&mesh).unwrap().len(), 3);
+        // A ball touches its base plane at too few nodes to hold it.
+        assert!(SolidSupport::BasePlane.nodes(&mesh).is_err());
+        assert_eq!(builtin_solid("jelly").unwrap().num_vertices(), 1085);
+        assert_eq!(builtin_solid("foam_cube").unwrap().num_vertices(), 1331);
+        // A relative mesh path is relative to the scene file.
+        let mut f = s.clone();
+        f.solid.as_mut().unwrap().object = ObjectSource::File("ball.msh".into());
+        f.save(&p).unwrap();
+        let back = Scene::load(&p).unwrap();
+        assert_eq!(
+            back.solid.unwrap().object,
+            ObjectSource::File(dir.join("ball.msh"))
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn the_built_in_3d_scenes_open_round_trip_and_resolve() {
+        let dir = std::env::temp_dir().join(format!("softgrasp-scene3d-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, nodes, support) in [
+            ("sphere", 367, SolidSupport::LowestFacet),
+            ("jelly", 1085, SolidSupport::BasePlane),
+            ("foam_cube", 1331, SolidSupport::BasePlane),
+        ] {
+            let s = Scene::load(&scenes_dir().join(format!("{name}.json"))).unwrap();
+            let solid = s.solid.as_ref().expect("a 3D scene");
+            assert_eq!(solid.object, ObjectSource::Builtin(name.into()));
+            assert_eq!(solid.support, support);
+            let mesh = solid.resolve().unwrap();
+            assert_eq!(mesh.num_vertices(), nodes, "{name}");
+            let fixed = solid.support.nodes(&mesh).unwrap();
+            assert!(fixed.len() >= 3, "{name}: {} fixed nodes", fixed.len());
+            let p = dir.join(format!("{name}.json"));
+            s.save(&p).unwrap();
+            assert_eq!(Scene::load(&p).unwrap(), s);
+        }
+        // The foam cube is 0.05 m of the §5.5 foam.
+        let s = Scene::load(&scenes_dir().join("foam_cube.json")).unwrap();
+        let solid = s.solid.unwrap();
+        assert_eq!((solid.material.young, solid.material.poisson), (5e4, 0.3));
+        let (lo, hi) = solid.resolve().unwrap().bounding_box();
+        assert!(((hi - lo) - nalgebra::Vector3::repeat(0.05)).norm() < 1e-12);
+        // Invalid values are refused.
+        let mut bad = Scene::load(&scenes_dir().join("jelly.json")).unwrap();
+        bad.solid.as_mut().unwrap().exaggeration = 0.0;
+        assert!(bad.validate().is_err());
+        bad.solid.as_mut().unwrap().exaggeration = 1.0;
+        bad.solid.as_mut().unwrap().material.poisson = 0.5;
+        assert!(bad.validate().is_err());
+        assert!(matches!(
+            builtin_solid("teapot"),
+            Err(SceneError::UnknownBuiltin(_))
+        ));
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

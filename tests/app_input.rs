@@ -22,8 +22,13 @@ use softgrasp::app::{Workbench, WorkbenchCommand};
 /// The workbench on the default scene in a `w × h` (logical) window at `scale` physical
 /// pixels per logical pixel.
 fn app(w: u32, h: u32, scale: f32) -> App {
+    app_on(Workbench::default_scene(), w, h, scale)
+}
+
+/// The workbench on `bench` (see [`app`]).
+fn app_on(bench: Workbench, w: u32, h: u32, scale: f32) -> App {
     let mut app = App::new();
-    app.insert_resource(Workbench::default_scene());
+    app.insert_resource(bench);
     app.add_plugins(
         DefaultPlugins
             .set(WindowPlugin {
@@ -491,4 +496,182 @@ fn new_glyphs_reach_the_gpu_copy_of_the_font_atlas_in_the_frame_that_draws_them(
     assert!(log.delta_frames.len() >= 2, "{log:?}");
     // The asset change is announced (and so extracted to the render world) in the same frame.
     assert_eq!(log.event_frames, log.delta_frames, "{log:?}");
+}
+
+// ---- 3D: picking on the drawn, deformed surface of a solid ----
+
+/// The workbench on a built-in 3D scene (`assets/scenes/NAME.json`), its sag solved.
+fn solid_app(name: &str, w: u32, h: u32, scale: f32) -> App {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenes")
+        .join(format!("{name}.json"));
+    let b = softgrasp::app::workbench_for(Some(path)).expect("the 3D scene opens");
+    assert!(b.solid.is_some());
+    let app = app_on(b, w, h, scale);
+    assert!(
+        bench(&app).solid.as_ref().unwrap().sag.is_some(),
+        "the sag is solved"
+    );
+    app
+}
+
+fn picked(app: &App) -> Vec<usize> {
+    bench(app).solid.as_ref().unwrap().picked.clone()
+}
+
+/// Where surface node `k` of the solid is drawn (deformed, exaggerated).
+fn surface_node_on_screen(app: &mut App, k: usize) -> Vec2 {
+    let b = bench(app);
+    let x = b.scene.solid.as_ref().unwrap().exaggeration;
+    let p = b.solid.as_ref().unwrap().drawn_points(x)[k];
+    screen_of(app, Vec3::new(p.x as f32, p.y as f32, p.z as f32))
+}
+
+/// Surface nodes of the (convex) solid that face the camera squarely (the angle between the
+/// outward direction from the centre and the direction to the camera below 45°), every
+/// `step`-th of them.
+fn facing_nodes(app: &mut App, step: usize) -> Vec<usize> {
+    let world = app.world_mut();
+    let eye = world
+        .query_filtered::<&GlobalTransform, With<WorkbenchCamera>>()
+        .single(world)
+        .unwrap()
+        .translation();
+    let b = bench(app);
+    let s = b.solid.as_ref().unwrap();
+    let x = b.scene.solid.as_ref().unwrap().exaggeration;
+    let pts = s.drawn_points(x);
+    let c = s.mesh.centroid();
+    let eye = nalgebra::Point3::new(f64::from(eye.x), f64::from(eye.y), f64::from(eye.z));
+    let nodes: Vec<usize> = s
+        .mesh
+        .surface_nodes()
+        .iter()
+        .copied()
+        .filter(|&k| {
+            let out = (pts[k] - c).normalize();
+            let to_eye = (eye - pts[k]).normalize();
+            out.dot(&to_eye) > std::f64::consts::FRAC_1_SQRT_2
+        })
+        .collect();
+    assert!(
+        nodes.len() >= 8,
+        "only {} nodes face the camera at {eye:?} (centre {c:?})",
+        nodes.len()
+    );
+    nodes.into_iter().step_by(step).collect()
+}
+
+/// Clicks (alternately slow and quick) at the projected positions of `nodes`: each picks it.
+fn clicks_pick_surface_nodes(app: &mut App, nodes: &[usize]) {
+    for (i, &k) in nodes.iter().enumerate() {
+        let at = surface_node_on_screen(app, k);
+        assert!(
+            view_rect(app).contains(at),
+            "node {k} drawn at {at}, outside the view"
+        );
+        if i % 2 == 0 {
+            click(app, at);
+        } else {
+            quick_click(app, at);
+        }
+        assert_eq!(
+            picked(app).last(),
+            Some(&k),
+            "click {i} at {at} on surface node {k}"
+        );
+    }
+}
+
+#[test]
+fn clicks_at_projected_surface_nodes_of_a_solid_pick_them_in_several_views() {
+    let mut app = solid_app("sphere", 1400, 860, 1.0);
+    let home = app.world().resource::<HomeView>().0;
+    assert_eq!(orbit(&app), home);
+    let nodes = facing_nodes(&mut app, 7);
+    clicks_pick_surface_nodes(&mut app, &nodes[..nodes.len().min(6)]);
+
+    // A click in empty space (a corner of the view) picks nothing.
+    let before = picked(&app);
+    let r = view_rect(&app);
+    click(&mut app, r.min + Vec2::new(20.0, 20.0));
+    assert_eq!(picked(&app), before);
+
+    // A drag in empty space orbits without picking.
+    let corner = r.min + Vec2::new(40.0, r.height() - 40.0);
+    drag(
+        &mut app,
+        MouseButton::Left,
+        corner,
+        corner + Vec2::new(150.0, -40.0),
+        6,
+    );
+    let o = orbit(&app);
+    assert!((o.yaw - (home.yaw - 0.008 * 150.0)).abs() < 1e-4, "{o:?}");
+    assert_eq!(picked(&app), before, "orbiting picks nothing");
+    // A drag that starts on the solid orbits too, and picks nothing.
+    let centre = screen_of(&mut app, o.target);
+    drag(
+        &mut app,
+        MouseButton::Left,
+        centre,
+        centre + Vec2::new(-60.0, 30.0),
+        5,
+    );
+    assert_eq!(picked(&app), before, "a drag on the solid picks nothing");
+    let nodes = facing_nodes(&mut app, 5);
+    clicks_pick_surface_nodes(&mut app, &nodes[..nodes.len().min(4)]);
+
+    // Panned and zoomed.
+    let c = r.min + Vec2::new(60.0, 60.0);
+    drag(&mut app, MouseButton::Right, c, c + Vec2::new(70.0, 20.0), 4);
+    move_to(&mut app, r.center());
+    let wheel = bevy::input::mouse::MouseWheel {
+        unit: bevy::input::mouse::MouseScrollUnit::Line,
+        x: 0.0,
+        y: 2.0,
+        window: window(&mut app),
+        phase: bevy::input::touch::TouchPhase::Moved,
+    };
+    app.world_mut().write_message(wheel);
+    app.world_mut().write_message(WindowEvent::MouseWheel(wheel));
+    settle(&mut app);
+    assert!(orbit(&app).distance < home.distance);
+    let nodes = facing_nodes(&mut app, 3);
+    clicks_pick_surface_nodes(&mut app, &nodes[..nodes.len().min(4)]);
+
+    // Reset view returns exactly to the opening view; clicks still land.
+    let reset = app
+        .world()
+        .resource::<UiLayout>()
+        .reset_view
+        .expect("Reset view is drawn");
+    click(&mut app, reset.center());
+    assert_eq!(orbit(&app), home);
+    let nodes = facing_nodes(&mut app, 11);
+    clicks_pick_surface_nodes(&mut app, &nodes[..nodes.len().min(4)]);
+}
+
+#[test]
+fn picking_on_the_sagging_jelly_uses_the_drawn_exaggerated_surface() {
+    // The jelly sags visibly (millimetres at ×1); draw it ×8 so the drawn and the rest surface
+    // differ by far more than the node spacing near the top.
+    let mut app = solid_app("jelly", 1400, 860, 1.0);
+    app.world_mut()
+        .write_message(WorkbenchCommand::SetExaggeration(8.0));
+    settle(&mut app);
+    let s = bench(&app).solid.as_ref().unwrap();
+    let top = s
+        .mesh
+        .surface_nodes()
+        .iter()
+        .copied()
+        .max_by(|&a, &b| {
+            let (u, v) = (s.displacement_magnitude()[a], s.displacement_magnitude()[b]);
+            u.total_cmp(&v)
+        })
+        .unwrap();
+    let at = surface_node_on_screen(&mut app, top);
+    quick_click(&mut app, at);
+    assert_eq!(picked(&app), vec![top]);
 }

@@ -298,3 +298,105 @@ fn the_bem_engine_can_be_chosen_and_solves_the_squeeze() {
     assert!(b.displacement.iter().all(|x| x.is_finite()));
     assert!(b.displacement.iter().any(|x| *x != 0.0));
 }
+
+fn scene_path(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenes")
+        .join(format!("{name}.json"))
+}
+
+#[test]
+fn a_3d_scene_puts_the_solid_on_the_bench_and_solves_its_sag_in_the_background() {
+    let mut app = app();
+    send(&mut app, WorkbenchCommand::Open(scene_path("jelly")));
+    let b = bench(&app);
+    assert!(b.error.is_none(), "{:?}", b.error);
+    let s = b.solid.as_ref().expect("the jelly is on the bench");
+    assert_eq!(s.mesh.num_vertices(), 1085);
+    let run = s.sag.as_ref().expect("solved");
+    let sag = &run.sag;
+    assert!(
+        sag.max_displacement > 1e-4 && sag.max_displacement < 5e-3,
+        "{}",
+        sag.max_displacement
+    );
+    assert!(sag.height[1] < sag.height[0], "the jelly sags: {:?}", sag.height);
+    assert!(b.solver.is_none(), "the 2D engine stays idle");
+    let field = s.displacement_magnitude();
+    assert!(
+        s.fixed.iter().all(|&k| field[k] == 0.0),
+        "fixed nodes do not move"
+    );
+
+    // Linear elasticity: doubling E halves the sag (same ν, density).
+    let d1 = sag.max_displacement;
+    let mut m = run.material;
+    m.young *= 2.0;
+    send(&mut app, WorkbenchCommand::SetSolidMaterial(m));
+    let s = bench(&app).solid.as_ref().unwrap();
+    let run = s.sag.as_ref().unwrap();
+    assert_eq!(run.material, m);
+    assert!(
+        (run.sag.max_displacement - 0.5 * d1).abs() < 1e-9 * d1,
+        "{} vs {d1}",
+        run.sag.max_displacement
+    );
+
+    // The exaggeration only changes the drawing.
+    let rev = s.shape_revision;
+    send(&mut app, WorkbenchCommand::SetExaggeration(20.0));
+    let b = bench(&app);
+    let s = b.solid.as_ref().unwrap();
+    assert_eq!(b.scene.solid.as_ref().unwrap().exaggeration, 20.0);
+    assert!(s.shape_revision > rev);
+    let (v, p) = (s.mesh.vertices(), s.drawn_points(20.0));
+    let k = (0..v.len())
+        .max_by(|&a, &c| field[a].total_cmp(&field[c]))
+        .unwrap();
+    assert!(((p[k] - v[k]).norm() - 20.0 * 0.5 * d1).abs() < 1e-9);
+    send(&mut app, WorkbenchCommand::SetExaggeration(-1.0));
+    assert!(bench(&app).error.is_some());
+
+    // Picking keeps the last two surface nodes; interior nodes are refused.
+    let surface = bench(&app).solid.as_ref().unwrap().mesh.surface_nodes().to_vec();
+    for &k in &surface[..3] {
+        send(&mut app, WorkbenchCommand::PickSolidNode(k));
+    }
+    assert_eq!(bench(&app).solid.as_ref().unwrap().picked, surface[1..3].to_vec());
+    let interior = (0..1085).find(|k| !surface.contains(k)).unwrap();
+    send(&mut app, WorkbenchCommand::DismissError);
+    send(&mut app, WorkbenchCommand::PickSolidNode(interior));
+    assert!(bench(&app).error.is_some());
+
+    // Saving and opening the scene gives the same solid and settings; a 2D scene brings the
+    // plate back.
+    let dir = std::env::temp_dir().join(format!("softgrasp-app3d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("jelly.json");
+    send(&mut app, WorkbenchCommand::SaveScene(p.clone()));
+    let saved = Scene::load(&p).unwrap();
+    assert_eq!(saved.solid, bench(&app).scene.solid);
+    send(
+        &mut app,
+        WorkbenchCommand::Open(scene_path("default_mid_squeeze")),
+    );
+    assert!(bench(&app).solid.is_none());
+    assert!(bench(&app).current.is_some(), "the 2D squeeze is solved again");
+    send(&mut app, WorkbenchCommand::Open(p));
+    let b = bench(&app);
+    assert!(b.solid.is_some() && b.error.is_none(), "{:?}", b.error);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_tet_mesh_file_opens_as_a_solid() {
+    let mut app = app();
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("meshes/cube_tet4_1331.msh");
+    send(&mut app, WorkbenchCommand::Open(p));
+    let b = bench(&app);
+    assert!(b.error.is_none(), "{:?}", b.error);
+    let s = b.solid.as_ref().expect("a solid");
+    assert_eq!(s.mesh.num_vertices(), 1331);
+    assert_eq!(s.fixed.len(), 121, "the 11 × 11 nodes of the base");
+    assert!(s.sag.is_some());
+}

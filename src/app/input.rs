@@ -1,4 +1,5 @@
-//! Pointer input in the 3D view: a left click on the boundary places the next finger, a
+//! Pointer input in the 3D view: a left click on the boundary places the next finger (on a
+//! solid: picks the surface node under it, by a ray cast on the drawn deformed surface), a
 //! left-drag that starts on a finger moves it along the boundary, any other left-drag orbits,
 //! a right- or middle-drag pans, the wheel zooms.
 //!
@@ -94,6 +95,51 @@ impl PickCache {
     }
 }
 
+/// The drawn surface of the solid as a picking surface and its surface nodes where they are
+/// drawn, rebuilt when the solid or its drawn shape changes.
+#[derive(Default)]
+pub struct SolidPickCache {
+    key: Option<(u64, u64, u64)>,
+    surface: Option<PickSurface>,
+    nodes: PickPoints,
+}
+
+impl SolidPickCache {
+    fn refresh(&mut self, bench: &Workbench) {
+        let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
+            self.key = None;
+            self.surface = None;
+            self.nodes = PickPoints::default();
+            return;
+        };
+        let key = (
+            bench.revision,
+            solid.shape_revision,
+            settings.exaggeration.to_bits(),
+        );
+        if self.key == Some(key) {
+            return;
+        }
+        let pts = solid.drawn_points(settings.exaggeration);
+        let g = super::solid_view::solid_geometry(&solid.mesh, &pts);
+        self.surface = PickSurface::new(&g.positions, &g.indices);
+        self.nodes = PickPoints::new(solid.mesh.surface_nodes().iter().map(|&k| (pts[k], k)).collect());
+        self.key = Some(key);
+    }
+
+    /// The surface node the ray designates: the node nearest to where the ray meets the drawn
+    /// surface (never one hidden behind it), or beside the surface the node nearest on screen.
+    pub fn surface_node(&mut self, bench: &Workbench, ray: &PickRay) -> Option<usize> {
+        self.refresh(bench);
+        let size = f64::from(super::solid_view::size_of(&bench.solid.as_ref()?.mesh));
+        let tol = PickTolerance {
+            world: 0.1 * size,
+            pixels: PICK_PIXELS,
+        };
+        picking::pick(self.surface.as_ref(), &self.nodes, ray, tol).map(|p| p.id)
+    }
+}
+
 /// The finger (0 still, 1 moving) whose marker is under the ray.
 pub fn finger_under(bench: &Workbench, ray: &PickRay) -> Option<usize> {
     let f = bench.scene.fingers?;
@@ -140,6 +186,7 @@ pub fn pointer_input(
     mut orbit: ResMut<OrbitCamera>,
     mut state: ResMut<PointerState>,
     mut cache: Local<PickCache>,
+    mut solid_cache: Local<SolidPickCache>,
     mut out: MessageWriter<WorkbenchCommand>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
@@ -155,7 +202,7 @@ pub fn pointer_input(
         state.last = win.cursor_position();
     }
     // Fingers are placed and moved on the object, not in the planning mode.
-    let editable = bench.planning.is_none();
+    let editable = bench.planning.is_none() && bench.solid.is_none();
     let ray_at = |c: Vec2| PickRay::through_cursor(cam, gt, c);
     for event in events.read() {
         match event {
@@ -205,37 +252,44 @@ pub fn pointer_input(
                         });
                     }
                     (MouseButton::Left, ButtonState::Released) => {
-                        if let Gesture::Pressed { at, finger: None } = state.gesture
-                            && editable
-                            && let Some(node) = ray_at(at).and_then(|r| cache.boundary_node(&bench, &r))
-                        {
-                            out.write(WorkbenchCommand::PlaceNode(node));
+                        if let Gesture::Pressed { at, finger: None } = state.gesture {
+                            if editable
+                                && let Some(node) = ray_at(at).and_then(|r| cache.boundary_node(&bench, &r))
+                            {
+                                out.write(WorkbenchCommand::PlaceNode(node));
+                            }
+                            if bench.solid.is_some()
+                                && let Some(node) =
+                                    ray_at(at).and_then(|r| solid_cache.surface_node(&bench, &r))
+                            {
+                                out.write(WorkbenchCommand::PickSolidNode(node));
+                            }
                         }
                         if state.gesture != Gesture::Pan {
                             state.gesture = Gesture::Idle;
                         }
                     }
-                    (MouseButton::Right | MouseButton::Middle, ButtonState::Pressed) => {
-                        if at.is_some() && state.gesture == Gesture::Idle {
-                            state.gesture = Gesture::Pan;
-                        }
+                    (MouseButton::Right | MouseButton::Middle, ButtonState::Pressed)
+                        if at.is_some() && state.gesture == Gesture::Idle =>
+                    {
+                        state.gesture = Gesture::Pan;
                     }
-                    (MouseButton::Right | MouseButton::Middle, ButtonState::Released) => {
-                        if state.gesture == Gesture::Pan {
-                            state.gesture = Gesture::Idle;
-                        }
+                    (MouseButton::Right | MouseButton::Middle, ButtonState::Released)
+                        if state.gesture == Gesture::Pan =>
+                    {
+                        state.gesture = Gesture::Idle;
                     }
                     _ => {}
                 }
             }
-            WindowEvent::MouseWheel(w) if w.window == window_id => {
-                if state.last.is_some_and(|c| over_view(ctx, cam, c, to_points)) {
-                    let steps = match w.unit {
-                        MouseScrollUnit::Line => w.y,
-                        MouseScrollUnit::Pixel => w.y / 40.0,
-                    };
-                    orbit.distance *= (1.0 - 0.1 * steps.clamp(-3.0, 3.0)).max(0.2);
-                }
+            WindowEvent::MouseWheel(w)
+                if w.window == window_id && state.last.is_some_and(|c| over_view(ctx, cam, c, to_points)) =>
+            {
+                let steps = match w.unit {
+                    MouseScrollUnit::Line => w.y,
+                    MouseScrollUnit::Pixel => w.y / 40.0,
+                };
+                orbit.distance *= (1.0 - 0.1 * steps.clamp(-3.0, 3.0)).max(0.2);
             }
             _ => {}
         }

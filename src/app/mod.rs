@@ -7,6 +7,8 @@ pub mod picking;
 pub mod planning;
 pub mod record;
 pub mod screenshot;
+pub mod solid;
+pub mod solid_view;
 pub mod state;
 pub mod tasks;
 pub mod ui;

@@ -28,12 +28,18 @@ pub enum Track {
     PlanPath,
     /// The camera turned `turns` times around the object (yaw), from where it is.
     Orbit { turns: f32 },
+    /// A solid's sag drawn growing from nothing to `exaggeration` × its true size.
+    Sag { exaggeration: f64 },
 }
 
 impl Track {
     /// The scene's own animation: the planned path in the planning mode, else the squeeze.
     pub fn for_scene(bench: &Workbench) -> Vec<Track> {
-        if bench.planning.is_some() {
+        if let Some(s) = bench.solid.as_ref().and(bench.scene.solid.as_ref()) {
+            vec![Track::Sag {
+                exaggeration: s.exaggeration,
+            }]
+        } else if bench.planning.is_some() {
             vec![Track::PlanPath]
         } else {
             vec![Track::Squeeze]
@@ -49,6 +55,10 @@ impl Track {
             Track::PlanPath => bench.apply(&WorkbenchCommand::SetPlanT(t)),
             Track::Orbit { turns } => {
                 orbit.yaw = start.yaw + std::f32::consts::TAU * turns * t as f32;
+            }
+            // Exaggerations must be positive: frame 0 shows a millionth of the sag.
+            Track::Sag { exaggeration } => {
+                bench.apply(&WorkbenchCommand::SetExaggeration(exaggeration * t.max(1e-6)))
             }
         }
     }
@@ -243,6 +253,7 @@ pub fn captured_rgb(image: &Image) -> Result<RgbImage, String> {
 struct Restore {
     depth: f64,
     plan_t: Option<f64>,
+    exaggeration: Option<f64>,
     orbit: OrbitCamera,
 }
 
@@ -305,6 +316,7 @@ impl Recorder {
             restore: Restore {
                 depth: bench.scene.depth,
                 plan_t: bench.planning.as_ref().map(|p| p.settings.t),
+                exaggeration: bench.scene.solid.as_ref().map(|s| s.exaggeration),
                 orbit: *orbit,
             },
             settings,
@@ -328,6 +340,9 @@ fn restore(job: &Job, bench: &mut Workbench, orbit: &mut OrbitCamera) {
     bench.apply(&WorkbenchCommand::SetDepth(job.restore.depth));
     if let Some(t) = job.restore.plan_t {
         bench.apply(&WorkbenchCommand::SetPlanT(t));
+    }
+    if let Some(x) = job.restore.exaggeration {
+        bench.apply(&WorkbenchCommand::SetExaggeration(x));
     }
     *orbit = job.restore.orbit;
 }

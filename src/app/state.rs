@@ -9,12 +9,16 @@ use bevy::prelude::*;
 use nalgebra::Point2;
 
 use super::planning::Planning;
+use super::solid::SolidBench;
 use super::tasks::BackgroundTask;
 use crate::contact::{AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult};
 use crate::fem::Material;
+use crate::fem::SolidMaterial;
 use crate::grasp::{EngineKind, GraspMap, GraspTest, IndependentSegments, SqueezeSolver};
 use crate::mesh::{BoundaryPicker, MeshInfo, TriMesh2d};
-use crate::scene::{ColorMode, ContactModel, ObjectSource, PlanTarget, PlanningScene, Scene};
+use crate::scene::{
+    ColorMode, ContactModel, ObjectSource, PlanTarget, PlanningScene, Scene, SolidScene, SolidSupport,
+};
 
 /// Seconds for a full squeeze (depth 0 → ρ) when playing.
 pub const PLAY_SECONDS: f64 = 2.5;
@@ -56,6 +60,9 @@ pub struct Workbench {
     pub area: Option<AreaRun>,
     /// The planning mode (Chapter 8), when active.
     pub planning: Option<Planning>,
+    /// The 3D object (a scene with [`Scene::solid`]): while it is set, the view and the panels
+    /// show the solid and its sag, and the 2D fields above are idle.
+    pub solid: Option<SolidBench>,
     /// The last error, shown in the UI until dismissed.
     pub error: Option<String>,
     /// Recently opened files, newest first.
@@ -128,6 +135,7 @@ impl Workbench {
             playing: false,
             next_finger: 0,
             planning: None,
+            solid: None,
             error: None,
             recent: Vec::new(),
             revision: 0,
@@ -209,11 +217,17 @@ impl Workbench {
         if let Some(p) = self.planning.as_ref().and_then(|p| p.task.as_ref()) {
             t.push((p.label.clone(), p.progress.fraction()));
         }
+        if let Some(s) = self.solid.as_ref().and_then(|s| s.task()) {
+            t.push(s);
+        }
         t
     }
 
     /// True when no background work is pending and the displayed state is up to date.
     pub fn is_idle(&self) -> bool {
+        if let Some(s) = &self.solid {
+            return s.is_idle();
+        }
         self.solver_task.is_none()
             && self.map_task.is_none()
             && self.area_task.is_none()
@@ -227,6 +241,10 @@ impl Workbench {
     }
 
     fn start_solver(&mut self) {
+        if self.solid.is_some() {
+            // The 2D engine is idle while a solid is on the bench.
+            return;
+        }
         self.solver = None;
         self.squeeze_dirty = true;
         self.map_dirty = true;
@@ -262,6 +280,9 @@ impl Workbench {
     }
 
     fn set_mesh(&mut self, scene: Scene, mesh: TriMesh2d, source: String) {
+        if let Some(mut s) = self.solid.take() {
+            s.cancel();
+        }
         self.info = MeshInfo::of(&mesh);
         self.picker = BoundaryPicker::new(&mesh);
         self.mesh = Arc::new(mesh);
@@ -290,12 +311,106 @@ impl Workbench {
         self.recent.truncate(8);
     }
 
-    /// Opens a scene (`.json`) or a mesh/outline file; errors go to [`Self::error`].
+    /// Puts the solid of `scene` on the bench (the 2D mesh stays, idle) and starts its
+    /// gravity solve.
+    fn set_solid(
+        &mut self,
+        scene: Scene,
+        mesh: crate::mesh::TetMesh3d,
+        source: String,
+    ) -> Result<(), String> {
+        let settings = scene.solid.clone().ok_or("not a 3D scene")?;
+        let solid = SolidBench::new(mesh, &settings, source.clone())?;
+        if let Some(mut s) = self.solid.take() {
+            s.cancel();
+        }
+        if let Some(t) = self.solver_task.take() {
+            t.cancel();
+        }
+        self.invalidate_map();
+        if let Some(t) = self.planning.take().and_then(|p| p.task) {
+            t.cancel();
+        }
+        self.scene = scene;
+        self.scene.planning = None;
+        self.source = source;
+        self.solid = Some(solid);
+        // The 2D engine and its results are dropped; opening a 2D object prepares them again.
+        self.solver = None;
+        self.full = None;
+        self.current = None;
+        self.area = None;
+        self.displacement.clear();
+        self.full_displacement.clear();
+        self.solver_restart = false;
+        self.squeeze_dirty = false;
+        self.area_dirty = false;
+        self.playing = false;
+        self.revision += 1;
+        self.shape_revision += 1;
+        Ok(())
+    }
+
+    /// Opens a solid: a 3D scene's, or a tet-mesh or closed-surface file with the current
+    /// solid settings (or the foam's).
+    fn open_solid(&mut self, path: &Path, scene: Option<Scene>) -> Result<(), String> {
+        let scene = match scene {
+            Some(s) => s,
+            None => {
+                let mesh_file = ObjectSource::File(path.to_path_buf());
+                let settings = match &self.scene.solid {
+                    Some(s) => SolidScene {
+                        object: mesh_file,
+                        ..s.clone()
+                    },
+                    None => SolidScene {
+                        object: mesh_file,
+                        material: SolidMaterial::foam(),
+                        support: SolidSupport::BasePlane,
+                        exaggeration: 1.0,
+                    },
+                };
+                Scene {
+                    solid: Some(settings),
+                    fingers: None,
+                    ..self.scene.clone()
+                }
+            }
+        };
+        let settings = scene.solid.as_ref().ok_or("not a 3D scene")?;
+        let mesh = settings.resolve().map_err(|e| e.to_string())?;
+        self.set_solid(scene, mesh, path.display().to_string())
+    }
+
+    /// Opens a scene (`.json`), a 2D mesh/outline file or a solid (tet mesh or closed surface);
+    /// errors go to [`Self::error`].
     pub fn open(&mut self, path: &Path) {
         let is_scene = path
             .extension()
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let solid = if is_scene {
+            match Scene::load(path) {
+                Ok(s) if s.solid.is_some() => Some(self.open_solid(path, Some(s))),
+                Ok(_) => None,
+                Err(e) => Some(Err(e.to_string())),
+            }
+        } else {
+            match crate::io::read_any(path) {
+                Ok(crate::io::AnyMeshSource::Solid(_)) => Some(self.open_solid(path, None)),
+                _ => None,
+            }
+        };
+        if let Some(r) = solid {
+            match r {
+                Ok(()) => {
+                    self.remember(path);
+                    self.error = None;
+                }
+                Err(e) => self.error = Some(format!("cannot open {}: {e}", path.display())),
+            }
+            return;
+        }
         let result = if is_scene {
             Scene::load(path)
                 .and_then(|s| s.resolve_mesh().map(|m| (s, m)))
@@ -309,6 +424,7 @@ impl Workbench {
             Ok((mut scene, mesh)) => {
                 if !is_scene {
                     // A new object keeps the current material, friction and view.
+                    scene.solid = None;
                     scene.material = self.scene.material;
                     scene.mu = self.scene.mu;
                     scene.rho = self.scene.rho;
@@ -520,6 +636,9 @@ impl Workbench {
                 self.shape_revision += 1;
             }
             WorkbenchCommand::CancelTasks => {
+                if let Some(s) = self.solid.as_mut() {
+                    s.cancel();
+                }
                 if let Some(t) = self.map_task.take() {
                     t.cancel();
                 }
@@ -530,11 +649,43 @@ impl Workbench {
                 self.scene.view.show_map = false;
             }
             WorkbenchCommand::DismissError => self.error = None,
+            WorkbenchCommand::SetSolidMaterial(m) => {
+                use crate::fem::ElasticMaterial;
+                match (m.validate(), self.scene.solid.as_mut(), self.solid.as_mut()) {
+                    (Err(e), _, _) => self.error = Some(e.to_string()),
+                    (Ok(()), Some(settings), Some(solid)) => {
+                        settings.material = *m;
+                        solid.solve(*m);
+                    }
+                    _ => {}
+                }
+            }
+            WorkbenchCommand::SetExaggeration(x) => {
+                let ok = x.is_finite() && *x > 0.0;
+                self.set_checked(&format!("exaggeration {x}"), ok, |b| {
+                    if let (Some(settings), Some(solid)) = (b.scene.solid.as_mut(), b.solid.as_mut()) {
+                        settings.exaggeration = *x;
+                        solid.shape_revision += 1;
+                    }
+                })
+            }
+            WorkbenchCommand::PickSolidNode(node) => {
+                if let Some(solid) = self.solid.as_mut()
+                    && let Err(e) = solid.pick(*node)
+                {
+                    self.error = Some(e);
+                }
+            }
         }
     }
 
     /// Collects finished background work and starts what is needed; recomputes the squeeze.
     pub fn step(&mut self) {
+        if let Some(s) = self.solid.as_mut()
+            && let Err(e) = s.poll()
+        {
+            self.error = Some(format!("gravity solve failed: {e}"));
+        }
         if let Some(p) = self.planning.as_mut() {
             match p.poll() {
                 Ok(true) => self.sync_planning(),
@@ -800,6 +951,12 @@ pub enum WorkbenchCommand {
     /// Stop the map computation (and planning) and hide the map.
     CancelTasks,
     DismissError,
+    /// E, ν and density of the solid (re-solves its sag in the background).
+    SetSolidMaterial(SolidMaterial),
+    /// Drawn sag of the solid = this × its true size.
+    SetExaggeration(f64),
+    /// Pick a surface node of the solid (a click on its drawn surface).
+    PickSolidNode(usize),
 }
 
 fn apply_commands(mut commands: MessageReader<WorkbenchCommand>, mut bench: ResMut<Workbench>) {

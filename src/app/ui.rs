@@ -275,6 +275,13 @@ fn panels(
             }
             ui.separator();
             ui.label(egui::RichText::new(&bench.source).strong());
+            if bench.solid.is_some() {
+                solid_panel(ui, &bench, &legend, &mut out);
+                ui.separator();
+                record_panel(ui, &bench, &mut st, &mut layout, to_logical, start_dir.as_deref());
+                tasks_and_error(ui, &bench, &mut out);
+                return;
+            }
             let i = &bench.info;
             ui.label(format!(
                 "{} nodes, {} triangles, {} boundary nodes, {} loop(s)",
@@ -427,17 +434,7 @@ fn panels(
                 }
             });
             if let Some((lo, hi)) = legend.0 {
-                let (rect, _) = ui.allocate_exact_size(egui::vec2(220.0, 12.0), egui::Sense::hover());
-                let steps = 40;
-                for k in 0..steps {
-                    let x0 = rect.left() + rect.width() * k as f32 / steps as f32;
-                    let x1 = rect.left() + rect.width() * (k + 1) as f32 / steps as f32;
-                    ui.painter().rect_filled(
-                        egui::Rect::from_min_max(egui::pos2(x0, rect.top()), egui::pos2(x1, rect.bottom())),
-                        0.0,
-                        color32(ramp(k as f64 / (steps - 1) as f64)),
-                    );
-                }
+                color_bar(ui);
                 if scene.view.color == ColorMode::StrainEnergy {
                     ui.label(format!("{lo:.3e} … {hi:.3e} J/m³ (log scale)"));
                 } else {
@@ -468,23 +465,7 @@ fn panels(
                 planning_panel(ui, &bench, &mut out);
             }
 
-            for (label, frac) in bench.tasks() {
-                ui.separator();
-                ui.label(&label);
-                ui.horizontal(|ui| {
-                    ui.add(egui::ProgressBar::new(frac as f32).desired_width(180.0).animate(true));
-                    if ui.button("Cancel").clicked() {
-                        out.write(WorkbenchCommand::CancelTasks);
-                    }
-                });
-            }
-            if let Some(e) = &bench.error {
-                ui.separator();
-                ui.colored_label(egui::Color32::from_rgb(230, 80, 70), e);
-                if ui.button("Dismiss").clicked() {
-                    out.write(WorkbenchCommand::DismissError);
-                }
-            }
+            tasks_and_error(ui, &bench, &mut out);
         });
     });
 
@@ -514,6 +495,185 @@ fn panels(
     Ok(())
 }
 
+/// The running background tasks with progress and Cancel, and the last error.
+fn tasks_and_error(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<WorkbenchCommand>) {
+    for (label, frac) in bench.tasks() {
+        ui.separator();
+        ui.label(&label);
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::ProgressBar::new(frac as f32)
+                    .desired_width(180.0)
+                    .animate(true),
+            );
+            if ui.button("Cancel").clicked() {
+                out.write(WorkbenchCommand::CancelTasks);
+            }
+        });
+    }
+    if let Some(e) = &bench.error {
+        ui.separator();
+        ui.colored_label(egui::Color32::from_rgb(230, 80, 70), e);
+        if ui.button("Dismiss").clicked() {
+            out.write(WorkbenchCommand::DismissError);
+        }
+    }
+}
+
+/// The colour ramp of the fields as a bar (low values left).
+fn color_bar(ui: &mut egui::Ui) {
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(220.0, 12.0), egui::Sense::hover());
+    let steps = 40;
+    for k in 0..steps {
+        let x0 = rect.left() + rect.width() * k as f32 / steps as f32;
+        let x1 = rect.left() + rect.width() * (k + 1) as f32 / steps as f32;
+        ui.painter().rect_filled(
+            egui::Rect::from_min_max(egui::pos2(x0, rect.top()), egui::pos2(x1, rect.bottom())),
+            0.0,
+            color32(ramp(k as f64 / (steps - 1) as f64)),
+        );
+    }
+}
+
+/// The 3D object: mesh statistics, material, the sag under gravity with its numbers, the
+/// exaggeration, the colour bar and the picked points.
+fn solid_panel(
+    ui: &mut egui::Ui,
+    bench: &Workbench,
+    legend: &Legend,
+    out: &mut MessageWriter<WorkbenchCommand>,
+) {
+    let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
+        return;
+    };
+    let i = &solid.info;
+    ui.label(format!(
+        "{} nodes, {} tetrahedra, {} surface triangles; {} nodes fixed",
+        i.nodes,
+        i.tetrahedra,
+        i.surface_triangles,
+        solid.fixed.len()
+    ));
+    ui.label(format!(
+        "{:.3} × {:.3} × {:.3} m, volume {:.4e} m³",
+        i.bbox[1][0] - i.bbox[0][0],
+        i.bbox[1][1] - i.bbox[0][1],
+        i.bbox[1][2] - i.bbox[0][2],
+        i.volume
+    ));
+
+    ui.separator();
+    ui.label(egui::RichText::new("Material").strong());
+    let mut m = settings.material;
+    let mut changed = false;
+    egui::Grid::new("solid-material").num_columns(2).show(ui, |ui| {
+        ui.label("E (Pa)");
+        let speed = m.young * 0.01;
+        changed |= ui
+            .add(egui::DragValue::new(&mut m.young).speed(speed).range(1.0..=1e12))
+            .changed();
+        ui.end_row();
+        ui.label("ν");
+        changed |= ui
+            .add(
+                egui::DragValue::new(&mut m.poisson)
+                    .speed(0.005)
+                    .range(-0.99..=0.499),
+            )
+            .changed();
+        ui.end_row();
+        ui.label("density (kg/m³)");
+        let speed = (m.density * 0.01).max(0.1);
+        changed |= ui
+            .add(egui::DragValue::new(&mut m.density).speed(speed).range(0.0..=1e5))
+            .changed();
+        ui.end_row();
+    });
+    if changed {
+        out.write(WorkbenchCommand::SetSolidMaterial(m));
+    }
+
+    ui.separator();
+    ui.label(egui::RichText::new("Gravity").strong());
+    match &solid.sag {
+        Some(run) => {
+            let s = &run.sag;
+            ui.label(format!("max |δ| = {:.4e} m", s.max_displacement));
+            ui.label(format!(
+                "height {:.5} m -> {:.5} m ({:+.3e} m)",
+                s.height[0],
+                s.height[1],
+                s.height[1] - s.height[0]
+            ));
+            ui.label(format!(
+                "volume {:.5e} m³ -> {:.5e} m³ ({:+.3} %)",
+                s.volume[0],
+                s.volume[1],
+                100.0 * (s.volume[1] / s.volume[0] - 1.0)
+            ));
+            ui.label(format!(
+                "weight {:.4} N on {} fixed nodes; solved in {:.0} ms",
+                s.weight,
+                s.fixed.len(),
+                1e3 * run.seconds
+            ));
+            if run.material != settings.material {
+                ui.small("re-solving for the new material…");
+            }
+        }
+        None => {
+            ui.label("solving…");
+        }
+    }
+    let mut x = settings.exaggeration;
+    if ui
+        .add(
+            egui::Slider::new(&mut x, 1.0..=10_000.0)
+                .logarithmic(true)
+                .text("× sag (drawn)"),
+        )
+        .changed()
+    {
+        out.write(WorkbenchCommand::SetExaggeration(x));
+    }
+    ui.small("the sag is drawn exaggerated; the numbers are at true scale");
+
+    ui.separator();
+    ui.label(egui::RichText::new("View").strong());
+    if let Some((lo, hi)) = legend.0 {
+        color_bar(ui);
+        ui.label(format!("|δ|: {lo:.3e} … {hi:.3e} m"));
+    }
+    let mut edges = bench.scene.view.show_edges;
+    if ui.checkbox(&mut edges, "surface edges").changed() {
+        out.write(WorkbenchCommand::SetShowEdges(edges));
+    }
+    ui.small("light lines: the undeformed shape · red dots: fixed nodes · grey: the table");
+
+    ui.separator();
+    ui.label(egui::RichText::new("Picked points").strong());
+    let v = solid.mesh.vertices();
+    let u = solid.displacement();
+    for (n, &k) in solid.picked.iter().enumerate() {
+        let p = v[k];
+        let sag = u.map_or(0.0, |u| {
+            (u[3 * k].powi(2) + u[3 * k + 1].powi(2) + u[3 * k + 2].powi(2)).sqrt()
+        });
+        ui.label(format!(
+            "{}: node {k} at ({:.4}, {:.4}, {:.4}) m, |δ| = {:.3e} m",
+            n + 1,
+            p.x,
+            p.y,
+            p.z,
+            sag
+        ));
+    }
+    if let [a, b] = solid.picked[..] {
+        ui.label(format!("distance {:.4} m", (v[a] - v[b]).norm()));
+    }
+    ui.small("click the surface: pick a point · drag: orbit · right-drag: pan · wheel: zoom");
+}
+
 /// The Record button: renders the scene's animation (squeeze, area-contact states or the
 /// planned path; optionally one turn of the camera) from the current view into a GIF.
 fn record_panel(
@@ -541,7 +701,9 @@ fn record_panel(
         let rec = ui.add_enabled(!st.dialogs.is_open(), egui::Button::new("⏺ Record…"));
         layout.record = Some(logical(rec.rect, to_logical));
         if rec
-            .on_hover_text(if bench.planning.is_some() {
+            .on_hover_text(if bench.solid.is_some() {
+                "the sag growing from nothing to the drawn exaggeration, from this view, into an animated GIF"
+            } else if bench.planning.is_some() {
                 "the planned path, from this view, into an animated GIF"
             } else {
                 "the squeeze from depth 0 to ρ, from this view, into an animated GIF"

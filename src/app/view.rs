@@ -311,6 +311,9 @@ fn setup(
 /// The view a scene opens with: the object framed from slightly above its plane (the §8.4
 /// ring's box when planning the ring lift).
 pub fn opening_view(bench: &Workbench) -> OrbitCamera {
+    if let Some(solid) = &bench.solid {
+        return OrbitCamera::framing_solid(&solid.mesh);
+    }
     let ring = bench
         .planning
         .as_ref()
@@ -364,15 +367,16 @@ fn sync_geometry(
             }
         }
     }
+    let solid = bench.solid.is_some();
     for (_, mut vis) in &mut plate {
-        *vis = if ring {
+        *vis = if ring || solid {
             Visibility::Hidden
         } else {
             Visibility::Visible
         };
     }
     for (_, mut vis) in &mut edges {
-        *vis = if bench.scene.view.show_edges && !ring {
+        *vis = if bench.scene.view.show_edges && !ring && !solid {
             Visibility::Visible
         } else {
             Visibility::Hidden
@@ -388,6 +392,10 @@ const MOVING: Color = Color::srgb(1.0, 0.55, 0.1);
 /// Fingers, contact segment, friction cones (green when they contain the segment, red when
 /// not), contact forces, the independent segments and the hovered map placement.
 fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
+    if bench.solid.is_some() {
+        // The solid draws its own overlays (super::solid_view).
+        return;
+    }
     let size = size_of(&bench.mesh);
     let z = overlay_z(&bench.mesh);
     let pts = drawn_points(&bench);
@@ -636,10 +644,12 @@ pub fn plugin(app: &mut App) {
         .init_resource::<Legend>()
         .init_resource::<super::input::PointerState>()
         .add_systems(Startup, setup)
+        .add_plugins(super::solid_view::plugin)
         .add_systems(
             Update,
             (
                 sync_geometry,
+                super::solid_view::sync_solid,
                 super::input::pointer_input,
                 apply_orbit,
                 draw_overlays,

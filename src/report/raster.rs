@@ -101,8 +101,8 @@ impl RgbImage {
                     let row = (y * f + dy) * self.width as usize;
                     for dx in 0..f {
                         let i = 3 * (row + x * f + dx);
-                        for c in 0..3 {
-                            acc[c] += u32::from(self.data[i + c]);
+                        for (a, &v) in acc.iter_mut().zip(&self.data[i..i + 3]) {
+                            *a += u32::from(v);
                         }
                     }
                 }

@@ -1,0 +1,174 @@
+//! The 3D object on the workbench: a tetrahedral solid on the table, its sag under its own
+//! weight solved in the background ([`crate::gravity::GravitySolver`]), and the surface nodes
+//! picked on it. Plain data, like [`super::state`]: the view draws it, the panels change it
+//! through [`super::WorkbenchCommand`]s.
+
+use std::sync::Arc;
+
+use nalgebra::Point3;
+
+use super::tasks::BackgroundTask;
+use crate::fem::SolidMaterial;
+use crate::gravity::{GravitySolver, Sag};
+use crate::mesh::{SolidInfo, TetMesh3d};
+use crate::scene::SolidScene;
+
+/// A finished gravity solve and what it cost.
+#[derive(Debug, Clone)]
+pub struct SagRun {
+    pub sag: Sag,
+    /// The material it was solved for.
+    pub material: SolidMaterial,
+    /// Wall time of assembly, factorization and solve (s).
+    pub seconds: f64,
+}
+
+/// The solid on the bench (the settings live in the scene's [`SolidScene`]).
+pub struct SolidBench {
+    pub mesh: Arc<TetMesh3d>,
+    /// Where it came from (a file path or the built-in name).
+    pub source: String,
+    pub info: SolidInfo,
+    /// The nodes held fixed (from the scene's support).
+    pub fixed: Vec<usize>,
+    /// The last finished sag (of the material in [`SagRun::material`]).
+    pub sag: Option<SagRun>,
+    /// Picked surface nodes, oldest first (at most [`MAX_PICKS`]).
+    pub picked: Vec<usize>,
+    /// Bumped when the drawn shape changes (sag, exaggeration).
+    pub shape_revision: u64,
+    task: Option<BackgroundTask<Result<SagRun, String>>>,
+    /// The material changed while a solve was running: solve again when it finishes.
+    restart: Option<SolidMaterial>,
+}
+
+/// How many picked points are kept (two: a pair of contact points).
+pub const MAX_PICKS: usize = 2;
+
+impl std::fmt::Debug for SolidBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SolidBench")
+            .field("source", &self.source)
+            .field("nodes", &self.mesh.num_vertices())
+            .field("fixed", &self.fixed.len())
+            .field("picked", &self.picked)
+            .finish()
+    }
+}
+
+impl SolidBench {
+    /// The solid of `scene` on its support; starts the gravity solve.
+    pub fn new(mesh: TetMesh3d, scene: &SolidScene, source: String) -> Result<Self, String> {
+        let fixed = scene
+            .support
+            .nodes(&mesh)
+            .map_err(|e| format!("cannot hold the solid: {e}"))?;
+        let mut b = Self {
+            info: SolidInfo::of(&mesh),
+            mesh: Arc::new(mesh),
+            source,
+            fixed,
+            sag: None,
+            picked: Vec::new(),
+            shape_revision: 0,
+            task: None,
+            restart: None,
+        };
+        b.solve(scene.material);
+        Ok(b)
+    }
+
+    /// Solves the sag for `material` in the background (once the running solve finishes).
+    pub fn solve(&mut self, material: SolidMaterial) {
+        if self.task.is_some() {
+            self.restart = Some(material);
+            return;
+        }
+        let (mesh, fixed) = (self.mesh.clone(), self.fixed.clone());
+        self.task = Some(BackgroundTask::spawn(
+            "gravity: assembling, factorizing and solving K Δ = G",
+            move |_p| {
+                let start = std::time::Instant::now();
+                let solver = GravitySolver::new(&*mesh, &material, &fixed).map_err(|e| e.to_string())?;
+                let sag = solver.solve(&*mesh, &material).map_err(|e| e.to_string())?;
+                Ok(SagRun {
+                    sag,
+                    material,
+                    seconds: start.elapsed().as_secs_f64(),
+                })
+            },
+        ));
+    }
+
+    /// Collects a finished solve; returns an error message if it failed.
+    pub fn poll(&mut self) -> Result<(), String> {
+        let Some(r) = self.task.as_mut().and_then(|t| t.poll()) else {
+            return Ok(());
+        };
+        self.task = None;
+        if let Some(m) = self.restart.take() {
+            self.solve(m);
+        }
+        let run = r?;
+        self.sag = Some(run);
+        self.shape_revision += 1;
+        Ok(())
+    }
+
+    /// The running solve's label and progress.
+    pub fn task(&self) -> Option<(String, f64)> {
+        self.task
+            .as_ref()
+            .map(|t| (t.label.clone(), t.progress.fraction()))
+    }
+
+    /// True when no solve is running or pending.
+    pub fn is_idle(&self) -> bool {
+        self.task.is_none() && self.restart.is_none()
+    }
+
+    /// Stops waiting for the running solve (its result is dropped).
+    pub fn cancel(&mut self) {
+        if let Some(t) = self.task.take() {
+            t.cancel();
+        }
+        self.restart = None;
+    }
+
+    /// The true-scale displacement of every node (3 per node), if solved.
+    pub fn displacement(&self) -> Option<&[f64]> {
+        self.sag.as_ref().map(|r| r.sag.displacement.as_slice())
+    }
+
+    /// Vertex positions as drawn: p + exaggeration · Δ (the rest shape before the solve).
+    pub fn drawn_points(&self, exaggeration: f64) -> Vec<Point3<f64>> {
+        match self.displacement() {
+            Some(u) => self.mesh.displaced_vertices(u, exaggeration),
+            None => self.mesh.vertices().to_vec(),
+        }
+    }
+
+    /// |δ| per node (zeros before the solve).
+    pub fn displacement_magnitude(&self) -> Vec<f64> {
+        match self.displacement() {
+            Some(u) => u
+                .chunks_exact(3)
+                .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
+                .collect(),
+            None => vec![0.0; self.mesh.num_vertices()],
+        }
+    }
+
+    /// Picks surface node `node` (the oldest pick is dropped beyond [`MAX_PICKS`]).
+    pub fn pick(&mut self, node: usize) -> Result<(), String> {
+        if !self.mesh.is_surface_node(node) {
+            return Err(format!("node {node} is not on the solid's surface"));
+        }
+        self.picked.retain(|&k| k != node);
+        self.picked.push(node);
+        if self.picked.len() > MAX_PICKS {
+            self.picked.remove(0);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,363 @@
+//! Drawing the 3D object: the lit surface of the deformed solid coloured by |δ| (flat-shaded
+//! triangles, one per surface facet), its surface edges, the undeformed shape as a ghost
+//! wireframe, the table plane, the fixed nodes and the picked points.
+
+use bevy::asset::RenderAssetUsages;
+use bevy::mesh::{Indices, PrimitiveTopology};
+use bevy::prelude::*;
+use nalgebra::Point3;
+
+use super::solid::SolidBench;
+use super::state::Workbench;
+use super::view::{Legend, OrbitCamera, ramp};
+use crate::mesh::TetMesh3d;
+
+/// Marks the solid's surface entity.
+#[derive(Component)]
+pub struct SolidSurface;
+
+/// Marks the solid's (deformed) surface edges.
+#[derive(Component)]
+pub struct SolidEdges;
+
+/// Marks the undeformed ghost wireframe.
+#[derive(Component)]
+pub struct SolidGhost;
+
+/// Marks the table plane.
+#[derive(Component)]
+pub struct TablePlane;
+
+/// Colour of the surface without a field (before the solve).
+const PLAIN: [f32; 4] = [0.93, 0.62, 0.28, 1.0];
+
+/// The solid's surface as drawn: three vertices per surface triangle (flat shading), the
+/// model node each vertex shows, and a triangle list. The view's mesh and the picking
+/// surface are both built from this.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SolidGeometry {
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    pub nodes: Vec<usize>,
+    pub indices: Vec<u32>,
+}
+
+/// The surface triangles of `mesh` at vertex positions `pts` (outward normals).
+pub fn solid_geometry(mesh: &TetMesh3d, pts: &[Point3<f64>]) -> SolidGeometry {
+    let tris = mesh.surface_triangles();
+    let mut g = SolidGeometry {
+        positions: Vec::with_capacity(3 * tris.len()),
+        normals: Vec::with_capacity(3 * tris.len()),
+        nodes: Vec::with_capacity(3 * tris.len()),
+        indices: Vec::with_capacity(3 * tris.len()),
+    };
+    for t in tris {
+        let [a, b, c] = [pts[t[0]], pts[t[1]], pts[t[2]]];
+        let n = (b - a).cross(&(c - a));
+        let n = n / n.norm().max(f64::MIN_POSITIVE);
+        let normal = [n.x as f32, n.y as f32, n.z as f32];
+        for &k in t {
+            let base = g.positions.len() as u32;
+            g.positions
+                .push([pts[k].x as f32, pts[k].y as f32, pts[k].z as f32]);
+            g.normals.push(normal);
+            g.nodes.push(k);
+            g.indices.push(base);
+        }
+    }
+    g
+}
+
+/// The lit surface mesh of `g`, coloured per node.
+pub fn surface_mesh(g: SolidGeometry, colors: &[[f32; 4]]) -> Mesh {
+    let col: Vec<[f32; 4]> = g.nodes.iter().map(|&i| colors[i]).collect();
+    Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, g.positions)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, g.normals)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, col)
+        .with_inserted_indices(Indices::U32(g.indices))
+}
+
+/// The surface edges of `mesh` at positions `pts`, as a line list.
+pub fn surface_edge_mesh(mesh: &TetMesh3d, pts: &[Point3<f64>]) -> Mesh {
+    let pos: Vec<[f32; 3]> = mesh
+        .surface_edges()
+        .iter()
+        .flat_map(|e| e.map(|k| [pts[k].x as f32, pts[k].y as f32, pts[k].z as f32]))
+        .collect();
+    Mesh::new(PrimitiveTopology::LineList, RenderAssetUsages::default())
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
+}
+
+/// A square of half-width `half` in the plane z = `z` around (cx, cy), facing up.
+pub fn table_mesh(cx: f32, cy: f32, half: f32, z: f32) -> Mesh {
+    let pos = vec![
+        [cx - half, cy - half, z],
+        [cx + half, cy - half, z],
+        [cx + half, cy + half, z],
+        [cx - half, cy + half, z],
+    ];
+    Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, vec![[0.0, 0.0, 1.0]; 4])
+        .with_inserted_indices(Indices::U32(vec![0, 1, 2, 0, 2, 3]))
+}
+
+/// The size of a solid: the diagonal of its bounding box.
+pub fn size_of(mesh: &TetMesh3d) -> f32 {
+    let (lo, hi) = mesh.bounding_box();
+    (hi - lo).norm() as f32
+}
+
+impl OrbitCamera {
+    /// The opening view of a solid: its bounding box framed from the front, above and a little
+    /// to the side (z is up).
+    pub fn framing_solid(mesh: &TetMesh3d) -> Self {
+        let (lo, hi) = mesh.bounding_box();
+        let c = nalgebra::center(&lo, &hi);
+        Self {
+            target: Vec3::new(c.x as f32, c.y as f32, c.z as f32),
+            yaw: 0.5,
+            pitch: 1.1,
+            distance: 2.0 * size_of(mesh),
+        }
+    }
+}
+
+/// Vertex colours by |δ| and the legend's range (plain colour before the solve).
+pub fn solid_colors(solid: &SolidBench) -> (Vec<[f32; 4]>, Option<(f64, f64)>) {
+    if solid.sag.is_none() {
+        return (vec![PLAIN; solid.mesh.num_vertices()], None);
+    }
+    let f = solid.displacement_magnitude();
+    let hi = f.iter().copied().fold(0.0, f64::max);
+    let span = hi.max(f64::MIN_POSITIVE);
+    (f.iter().map(|x| ramp(x / span)).collect(), Some((0.0, hi)))
+}
+
+fn setup(
+    mut commands: Commands,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
+    let empty = || Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default());
+    let lines = || Mesh::new(PrimitiveTopology::LineList, RenderAssetUsages::default());
+    commands.spawn((
+        Mesh3d(meshes.add(empty())),
+        MeshMaterial3d(materials.add(StandardMaterial {
+            base_color: Color::WHITE,
+            perceptual_roughness: 0.6,
+            ..default()
+        })),
+        Visibility::Hidden,
+        SolidSurface,
+    ));
+    commands.spawn((
+        Mesh3d(meshes.add(lines())),
+        MeshMaterial3d(materials.add(StandardMaterial {
+            base_color: Color::srgba(0.05, 0.04, 0.03, 0.45),
+            unlit: true,
+            alpha_mode: AlphaMode::Blend,
+            ..default()
+        })),
+        Visibility::Hidden,
+        SolidEdges,
+    ));
+    commands.spawn((
+        Mesh3d(meshes.add(lines())),
+        MeshMaterial3d(materials.add(StandardMaterial {
+            base_color: Color::srgba(0.85, 0.88, 0.95, 0.35),
+            unlit: true,
+            alpha_mode: AlphaMode::Blend,
+            ..default()
+        })),
+        Visibility::Hidden,
+        SolidGhost,
+    ));
+    commands.spawn((
+        Mesh3d(meshes.add(empty())),
+        MeshMaterial3d(materials.add(StandardMaterial {
+            base_color: Color::srgb(0.42, 0.44, 0.47),
+            perceptual_roughness: 0.95,
+            ..default()
+        })),
+        Visibility::Hidden,
+        TablePlane,
+    ));
+}
+
+type SurfaceQuery<'w, 's> = Query<
+    'w,
+    's,
+    (&'static Mesh3d, &'static mut Visibility),
+    (
+        With<SolidSurface>,
+        Without<SolidEdges>,
+        Without<SolidGhost>,
+        Without<TablePlane>,
+    ),
+>;
+type EdgesQuery<'w, 's> = Query<
+    'w,
+    's,
+    (&'static Mesh3d, &'static mut Visibility),
+    (
+        With<SolidEdges>,
+        Without<SolidSurface>,
+        Without<SolidGhost>,
+        Without<TablePlane>,
+    ),
+>;
+type GhostQuery<'w, 's> = Query<
+    'w,
+    's,
+    (&'static Mesh3d, &'static mut Visibility),
+    (
+        With<SolidGhost>,
+        Without<SolidSurface>,
+        Without<SolidEdges>,
+        Without<TablePlane>,
+    ),
+>;
+type TableQuery<'w, 's> = Query<
+    'w,
+    's,
+    (&'static Mesh3d, &'static mut Visibility),
+    (
+        With<TablePlane>,
+        Without<SolidSurface>,
+        Without<SolidEdges>,
+        Without<SolidGhost>,
+    ),
+>;
+
+fn set_mesh(meshes: &mut Assets<Mesh>, h: &Mesh3d, m: Mesh) {
+    if let Some(mut slot) = meshes.get_mut(&h.0) {
+        *slot = m;
+    }
+}
+
+/// Rebuilds the solid's meshes when the solid, its sag or the exaggeration change; shows them
+/// only while a solid is on the bench.
+#[allow(clippy::too_many_arguments)]
+pub fn sync_solid(
+    bench: Res<Workbench>,
+    mut last: Local<Option<(u64, u64, u64)>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut surface: SurfaceQuery,
+    mut edges: EdgesQuery,
+    mut ghost: GhostQuery,
+    mut table: TableQuery,
+    mut legend: ResMut<Legend>,
+) {
+    let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
+        *last = None;
+        for (_, mut v) in surface.iter_mut() {
+            *v = Visibility::Hidden;
+        }
+        for (_, mut v) in edges.iter_mut().chain(ghost.iter_mut()).chain(table.iter_mut()) {
+            *v = Visibility::Hidden;
+        }
+        return;
+    };
+    let key = (
+        bench.revision,
+        solid.shape_revision,
+        settings.exaggeration.to_bits(),
+    );
+    if *last != Some(key) {
+        let rebuilt_solid = last.is_none_or(|l| l.0 != key.0);
+        *last = Some(key);
+        let pts = solid.drawn_points(settings.exaggeration);
+        let (colors, range) = solid_colors(solid);
+        legend.0 = range;
+        for (h, _) in &surface {
+            set_mesh(
+                &mut meshes,
+                h,
+                surface_mesh(solid_geometry(&solid.mesh, &pts), &colors),
+            );
+        }
+        for (h, _) in &edges {
+            set_mesh(&mut meshes, h, surface_edge_mesh(&solid.mesh, &pts));
+        }
+        if rebuilt_solid {
+            for (h, _) in &ghost {
+                set_mesh(
+                    &mut meshes,
+                    h,
+                    surface_edge_mesh(&solid.mesh, solid.mesh.vertices()),
+                );
+            }
+            let (lo, hi) = solid.mesh.bounding_box();
+            let c = nalgebra::center(&lo, &hi);
+            // Just below the lowest point, so the base does not flicker against the table.
+            let z = lo.z as f32 - 1e-4 * size_of(&solid.mesh);
+            for (h, _) in &table {
+                set_mesh(
+                    &mut meshes,
+                    h,
+                    table_mesh(c.x as f32, c.y as f32, 1.5 * size_of(&solid.mesh), z),
+                );
+            }
+        }
+    }
+    let show = |on: bool| {
+        if on {
+            Visibility::Visible
+        } else {
+            Visibility::Hidden
+        }
+    };
+    for (_, mut v) in &mut surface {
+        *v = Visibility::Visible;
+    }
+    for (_, mut v) in &mut table {
+        *v = Visibility::Visible;
+    }
+    for (_, mut v) in &mut edges {
+        *v = show(bench.scene.view.show_edges);
+    }
+    // The ghost shows the rest shape once there is a sag to compare it with.
+    for (_, mut v) in &mut ghost {
+        *v = show(solid.sag.is_some());
+    }
+}
+
+/// Colour of the fixed nodes' markers.
+pub const FIXED: Color = Color::srgb(0.95, 0.25, 0.2);
+/// Colours of the first and the second picked point.
+pub const PICKS: [Color; 2] = [Color::srgb(0.2, 0.45, 1.0), Color::srgb(1.0, 0.55, 0.1)];
+
+/// Radius of a picked point's marker.
+pub fn pick_marker_radius(mesh: &TetMesh3d) -> f32 {
+    0.02 * size_of(mesh)
+}
+
+/// Fixed nodes (small red spheres) and picked points (blue, orange) on the drawn surface.
+fn draw_solid_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
+    let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
+        return;
+    };
+    let pts = solid.drawn_points(settings.exaggeration);
+    let at = |k: usize| Vec3::new(pts[k].x as f32, pts[k].y as f32, pts[k].z as f32);
+    let size = size_of(&solid.mesh);
+    for &k in &solid.fixed {
+        gizmos.sphere(Isometry3d::from_translation(at(k)), 0.006 * size, FIXED);
+    }
+    for (i, &k) in solid.picked.iter().enumerate() {
+        let c = PICKS[i.min(1)];
+        gizmos.sphere(
+            Isometry3d::from_translation(at(k)),
+            pick_marker_radius(&solid.mesh),
+            c,
+        );
+    }
+}
+
+/// The 3D object's entities and overlays ([`sync_solid`] runs in the view's chain, after
+/// the 2D geometry sync and before the pointer input).
+pub fn plugin(app: &mut App) {
+    app.add_systems(Startup, setup)
+        .add_systems(Update, draw_solid_overlays);
+}
