@@ -611,10 +611,14 @@ fn solid_panel(
                 s.volume[1],
                 100.0 * (s.volume[1] / s.volume[0] - 1.0)
             ));
+            // The solve time varies from run to run: a tooltip, so screenshots stay comparable.
             ui.label(format!(
-                "weight {:.4} N on {} fixed nodes; solved in {:.0} ms",
+                "weight {:.4} N on {} fixed nodes",
                 s.weight,
-                s.fixed.len(),
+                s.fixed.len()
+            ))
+            .on_hover_text(format!(
+                "assembled, factorized and solved in {:.0} ms",
                 1e3 * run.seconds
             ));
             if run.material != settings.material {

@@ -68,6 +68,20 @@ pub enum BenchKind {
         #[arg(long)]
         json: bool,
     },
+    /// Redrawing a deformed solid in the workbench (CPU side of a frame): the drawn points,
+    /// the |δ| colours and the flat-shaded surface and edge meshes of a ~100k-tet cube.
+    #[cfg(feature = "gui")]
+    View {
+        /// Cells per side of the Kuhn cube (6 tetrahedra each; 26 gives 105,456 tets).
+        #[arg(long, default_value_t = 26)]
+        cells: usize,
+        /// Redraws timed (each with another exaggeration, as the slider does).
+        #[arg(long, default_value_t = 50)]
+        frames: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Whole graspable map by boundary elements vs the FEM compliance engine at growing size.
     Bem {
         /// Vertex counts of refined lobed solids (the first uses the reference mesh if 3111).
@@ -213,6 +227,8 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         BenchKind::Restore { large, plot, json } => restore_bench(*large, plot.as_deref(), *json),
         #[cfg(feature = "gui")]
         BenchKind::FingerMove { engine, json } => finger_move(*engine, *json),
+        #[cfg(feature = "gui")]
+        BenchKind::View { cells, frames, json } => view_bench(*cells, *frames, *json),
         BenchKind::Bem { sizes, json } => bem_bench(sizes, *json),
         BenchKind::Plan {
             seeds,
@@ -364,6 +380,89 @@ fn finger_move(engine: EngineKind, json: bool) -> anyhow::Result<()> {
             r.frame_mean_us,
             r.frame_max_us,
             r.budget_us
+        );
+    }
+    Ok(())
+}
+
+#[cfg(feature = "gui")]
+#[derive(Debug, Serialize)]
+struct ViewReport {
+    tets: usize,
+    nodes: usize,
+    surface_triangles: usize,
+    frames: usize,
+    /// Mean and worst CPU time of one redraw (µs).
+    redraw_mean_us: f64,
+    redraw_max_us: f64,
+    /// The budget per frame (µs).
+    budget_us: f64,
+    /// The gravity solve that gives the field (assembly, factorization, solve; ms).
+    solve_ms: f64,
+}
+
+/// Times the redraw of a sagging Kuhn cube of `cells`³ cells as the exaggeration slider
+/// moves: what the workbench does on the CPU in a frame where the drawn shape changes.
+#[cfg(feature = "gui")]
+fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
+    use softgrasp::app::solid::SolidBench;
+    use softgrasp::app::solid_view;
+    use softgrasp::fem::SolidMaterial;
+    use softgrasp::mesh::SolidShape;
+    use softgrasp::scene::{ObjectSource, SolidScene, SolidSupport};
+    use std::time::Instant;
+    anyhow::ensure!((2..=60).contains(&cells), "--cells must be in 2..=60");
+    anyhow::ensure!(frames >= 1, "--frames must be at least 1");
+    let side = 0.1;
+    let mesh = SolidShape::Box { extent: [side; 3] }.mesh(side / cells as f64)?;
+    let scene = SolidScene {
+        object: ObjectSource::Builtin("bench cube".into()),
+        material: SolidMaterial::foam(),
+        support: SolidSupport::BasePlane,
+        exaggeration: 1.0,
+    };
+    let t0 = Instant::now();
+    let mut solid = SolidBench::new(mesh, &scene, "bench".into()).map_err(anyhow::Error::msg)?;
+    while solid.sag.is_none() {
+        solid.poll().map_err(anyhow::Error::msg)?;
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        anyhow::ensure!(t0.elapsed().as_secs() < 600, "the gravity solve did not finish");
+    }
+    let solve_ms = solid.sag.as_ref().map_or(0.0, |r| 1e3 * r.seconds);
+    let mut times = Vec::with_capacity(frames);
+    for f in 0..frames {
+        let x = 1.0 + 999.0 * f as f64 / frames.max(2) as f64;
+        let t = Instant::now();
+        let pts = solid.drawn_points(x);
+        let (colors, _) = solid_view::solid_colors(&solid);
+        let surface = solid_view::surface_mesh(solid_view::solid_geometry(&solid.mesh, &pts), &colors);
+        let edges = solid_view::surface_edge_mesh(&solid.mesh, &pts);
+        std::hint::black_box((surface, edges));
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    let r = ViewReport {
+        tets: solid.mesh.num_tets(),
+        nodes: solid.mesh.num_vertices(),
+        surface_triangles: solid.mesh.surface_triangles().len(),
+        frames,
+        redraw_mean_us: times.iter().sum::<f64>() / frames as f64,
+        redraw_max_us: times.iter().copied().fold(0.0, f64::max),
+        budget_us: 2000.0,
+        solve_ms,
+    };
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        outln!(
+            "{} tets, {} nodes, {} surface triangles: redraw {:.0} µs mean / {:.0} µs worst over {} frames (budget {:.0} µs); gravity solve {:.0} ms",
+            r.tets,
+            r.nodes,
+            r.surface_triangles,
+            r.redraw_mean_us,
+            r.redraw_max_us,
+            r.frames,
+            r.budget_us,
+            r.solve_ms
         );
     }
     Ok(())
