@@ -24,13 +24,15 @@
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
 //! - [`report`]: PNG plots (grasp maps);
 //! - [`scene`]: versioned workbench scenes (JSON);
-//! - [`bench`]: measured figures for the `softgrasp bench` command.
+//! - [`bench`]: measured figures for the `softgrasp bench` command;
+//! - [`budget`]: the memory budget that refuses oversized dense matrices and meshes.
 //!
 //! `app` (feature `gui`) is the Bevy workbench; the command line lives in the `softgrasp`
 //! binary (`src/cli/`). Neither is used by the core.
 
 pub mod bem;
 pub mod bench;
+pub mod budget;
 pub mod contact;
 pub mod fem;
 pub mod grasp;

@@ -172,6 +172,7 @@ impl SqueezeSolver {
     /// Assembles K and runs the engine's preprocessing (dense decomposition, or sparse
     /// factorization plus boundary compliance).
     pub fn new(mesh: Arc<TriMesh2d>, material: &Material, kind: EngineKind) -> Result<Self, GraspError> {
+        Self::check_budget(&mesh, kind)?;
         let k = StiffnessAssembler::new(&*mesh)?.assemble(&*mesh, material)?;
         let core = match kind {
             EngineKind::Spectral => {
@@ -210,6 +211,32 @@ impl SqueezeSolver {
             }
         };
         Ok(Self { mesh, kind, core })
+    }
+
+    /// Refuses, before anything is assembled, an engine whose dense matrices would exceed the
+    /// [memory budget](crate::budget): the spectral engine's dense K, eigenvectors U and Uᵀ
+    /// (2n × 2n each, five at the peak with the decomposition's workspace), the compliance
+    /// engine's 2m × 2m boundary block (m boundary nodes) and its solve blocks; the `bem`
+    /// engine checks its own matrices in [`crate::bem::BemModel`].
+    fn check_budget(mesh: &TriMesh2d, kind: EngineKind) -> Result<(), GraspError> {
+        use crate::budget::{check_entries, dense_entries};
+        let dofs = 2 * mesh.num_vertices();
+        let nb = 2 * mesh.num_boundary_vertices();
+        match kind {
+            EngineKind::Spectral => {
+                check_entries("the spectral engine's dense K, U and Uᵀ (2n × 2n)", dense_entries(dofs, dofs, 5))?
+            }
+            EngineKind::Compliance => {
+                let full = dense_entries(dofs, nb, 1);
+                let kept = if full <= FULL_COLUMNS_BUDGET as u64 { full } else { 0 };
+                let entries = dense_entries(nb, nb, 1)
+                    .saturating_add(kept)
+                    .saturating_add(dense_entries(dofs, 64, 1));
+                check_entries("the boundary compliance (2m × 2m) of the compliance engine", entries)?
+            }
+            EngineKind::Bem => {}
+        }
+        Ok(())
     }
 
     fn compliance_core(
@@ -332,8 +359,11 @@ impl SqueezeSolver {
                 };
                 pair_response(&bc.bindex, &bc.c, full, still, moving, r, k)
             }
-            Core::Spectral { ut, .. } => {
-                let p = p.expect("spectral squeezes carry P");
+            Core::Spectral { ut, inv } => {
+                // A squeeze of another engine or mesh carries no (fitting) P: no response.
+                let Some(p) = p.filter(|p| p.len() == inv.len()) else {
+                    return Vector2::new(f64::NAN, f64::NAN);
+                };
                 let dot = |dof: usize| {
                     ut.col_as_slice(dof)
                         .iter()
@@ -491,6 +521,9 @@ impl SqueezeSolver {
     ) -> Result<GeneralSqueeze, GraspError> {
         self.check_node(still)?;
         self.check_node(moving)?;
+        if still == moving {
+            return Err(GraspError::CoincidentFingers { node: still });
+        }
         if !(d.x.is_finite() && d.y.is_finite()) {
             return Err(GraspError::NonFiniteDisplacement(d.x, d.y));
         }
@@ -509,10 +542,42 @@ impl SqueezeSolver {
         })
     }
 
+    /// Whether `sq` is a finite squeeze this solver can evaluate: its nodes are two different
+    /// boundary nodes of this mesh and, for the spectral engine, it carries this engine's P.
+    pub(super) fn check_squeeze(&self, sq: &Squeeze) -> Result<(), GraspError> {
+        if !(sq.f.is_finite() && sq.d.iter().chain(&sq.r).chain(&sq.null).all(|x| x.is_finite())) {
+            return Err(GraspError::NonFiniteSqueeze {
+                f: sq.f,
+                d: [sq.d.x, sq.d.y],
+            });
+        }
+        self.check_node(sq.still)?;
+        self.check_node(sq.moving)?;
+        if sq.still == sq.moving {
+            return Err(GraspError::CoincidentFingers { node: sq.still });
+        }
+        if let Core::Spectral { inv, .. } = &self.core
+            && sq.p.as_ref().is_none_or(|p| p.len() != inv.len())
+        {
+            return Err(GraspError::ForeignSqueeze);
+        }
+        Ok(())
+    }
+
     /// Displacement δ_k of node k under a squeeze: O(1) for boundary nodes with the compliance
     /// engine (O(n) for interior ones without full columns … then use [`Self::displacement`]),
-    /// O(n) with the spectral engine.
+    /// O(n) with the spectral engine. NaN for a node or squeeze this solver cannot evaluate
+    /// (see [`Self::try_displacement`]).
     pub fn displacement_at(&self, sq: &Squeeze, k: usize) -> Vector2<f64> {
+        if k >= self.mesh.num_vertices() || self.check_squeeze(sq).is_err() {
+            return Vector2::new(f64::NAN, f64::NAN);
+        }
+        self.displacement_at_checked(sq, k)
+    }
+
+    /// [`Self::displacement_at`] for a squeeze that passed [`Self::check_squeeze`] and a node
+    /// of this mesh.
+    pub(super) fn displacement_at_checked(&self, sq: &Squeeze, k: usize) -> Vector2<f64> {
         let g = self.response(sq.still, sq.moving, sq.r, sq.p.as_deref(), k);
         let nr = self.null_rows(k);
         let rigid = |row: usize| nr[row][0] * sq.null[0] + nr[row][1] * sq.null[1] + nr[row][2] * sq.null[2];
@@ -526,8 +591,18 @@ impl SqueezeSolver {
     }
 
     /// The full deformation Δ (2n entries): O(n) with stored compliance columns, one sparse
-    /// solve without them, O(n²) with the spectral engine.
+    /// solve without them, O(n²) with the spectral engine. A squeeze this solver cannot
+    /// evaluate (non-finite, e.g. `scaled(NaN)`, or from another solver) gives NaN everywhere;
+    /// [`Self::try_displacement`] reports it as an error instead.
     pub fn displacement(&self, sq: &Squeeze) -> Vec<f64> {
+        self.try_displacement(sq)
+            .unwrap_or_else(|_| vec![f64::NAN; 2 * self.mesh.num_vertices()])
+    }
+
+    /// [`Self::displacement`], with an error for a squeeze this solver cannot evaluate (not
+    /// finite, nodes not two different boundary nodes of this mesh, another engine's squeeze).
+    pub fn try_displacement(&self, sq: &Squeeze) -> Result<Vec<f64>, GraspError> {
+        self.check_squeeze(sq)?;
         let n = self.mesh.num_vertices();
         let mut u = match &self.core {
             Core::Compliance(cc) => {
@@ -536,24 +611,21 @@ impl SqueezeSolver {
                 } = &**cc;
                 match full {
                     Some(full) => columns_field(full, bindex, sq),
-                    None => pinv
-                        .apply(&squeeze_load(sq, n))
-                        .expect("a squeeze load is self-equilibrated"),
+                    None => pinv.apply(&squeeze_load(sq, n))?,
                 }
             }
             Core::Bem(bc) => match bc.full() {
                 Some(full) => columns_field(full, &bc.bindex, sq),
-                None => Self::bem_field(bc, self.mesh.vertices(), &squeeze_load(sq, n))
-                    .expect("squeeze loads sit on boundary nodes"),
+                None => Self::bem_field(bc, self.mesh.vertices(), &squeeze_load(sq, n))?,
             },
             Core::Spectral { ut, .. } => {
                 // Δ = U (f P + y), y in the three null coordinates.
-                let p = sq.p.as_deref().expect("spectral squeezes carry P");
+                let p = sq.p.as_deref().ok_or(GraspError::ForeignSqueeze)?;
                 let mut q: Vec<f64> = p.iter().map(|x| sq.f * x).collect();
                 q[..3].copy_from_slice(&sq.null);
-                return (0..2 * n)
+                return Ok((0..2 * n)
                     .map(|dof| ut.col_as_slice(dof).iter().zip(&q).map(|(a, b)| a * b).sum())
-                    .collect();
+                    .collect());
             }
         };
         for k in 0..n {
@@ -562,7 +634,7 @@ impl SqueezeSolver {
                 u[2 * k + row] += nr[row][0] * sq.null[0] + nr[row][1] * sq.null[1] + nr[row][2] * sq.null[2];
             }
         }
-        u
+        Ok(u)
     }
 
     /// Every node's displacement for unit nodal forces at the boundary DOFs: the flexibility on

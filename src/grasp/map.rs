@@ -206,7 +206,7 @@ impl SqueezeSolver {
                 }
                 let mut row = vec![0u8; m];
                 for (j, cell) in row.iter_mut().enumerate().skip(i + 1) {
-                    let t = self.test_squeeze(self.pure_squeeze(l.nodes[i], l.nodes[j], rho)?, half);
+                    let t = self.try_test_squeeze(self.pure_squeeze(l.nodes[i], l.nodes[j], rho)?, half)?;
                     *cell = if t.grasp { DEFORMABLE } else { 0 } | if t.rigid_grasp() { RIGID } else { 0 };
                 }
                 if let Some(p) = progress {

@@ -14,7 +14,7 @@ mod rho_squeeze;
 pub use bem_check::{BemCheck, compare_with_fem};
 pub use engine::{EngineKind, GeneralSqueeze, Squeeze, SqueezeSolver, snap_to_boundary};
 pub use map::{GraspMap, IndependentSegments, TwoLevelMap, max_independent_segments};
-pub use rho_squeeze::{ConeFailure, ContactRole, GraspTest, Stage};
+pub use rho_squeeze::{ConeFailure, ContactRole, GraspTest, Stage, check_half_angle};
 
 use crate::fem::FemError;
 use crate::solve::SolveError;
@@ -48,6 +48,31 @@ pub enum GraspError {
     /// A displacement is not finite.
     #[error("finger displacement ({0}, {1}) is not finite")]
     NonFiniteDisplacement(f64, f64),
+    /// A friction-cone half-angle outside [0, π/2) (or not a number) was given to the cone test.
+    #[error("friction-cone half-angle {0} rad must be finite and in [0, π/2)")]
+    InvalidHalfAngle(f64),
+    /// A squeeze with a non-finite force or displacement (e.g. from `Squeeze::scaled(NaN)`).
+    #[error("the squeeze is not finite (force {f}, finger displacement ({}, {})): no deformation or verdict", d[0], d[1])]
+    NonFiniteSqueeze { f: f64, d: [f64; 2] },
+    /// A cone angle of the ρ-squeeze test is not a number: the boundary tangent or the contact
+    /// segment has no direction (zero length or not finite), so the test gives no verdict.
+    #[error(
+        "no verdict: the cone angle at the {contact:?} finger {stage:?} the squeeze is undefined \
+         (boundary tangent ({}, {}), contact segment ({}, {}))",
+        tangent[0], tangent[1], segment[0], segment[1]
+    )]
+    NoVerdict {
+        contact: ContactRole,
+        stage: Stage,
+        tangent: [f64; 2],
+        segment: [f64; 2],
+    },
+    /// A squeeze made by another solver (another engine or mesh) was given to this one.
+    #[error("the squeeze was solved by another solver (engine or mesh) and cannot be evaluated here")]
+    ForeignSqueeze,
+    /// A dense matrix of the engine would exceed the memory budget.
+    #[error(transparent)]
+    Budget(#[from] crate::budget::BudgetError),
     /// A boundary loop index does not exist.
     #[error("boundary loop {index} does not exist (the mesh has {loops})")]
     NoSuchLoop { index: usize, loops: usize },

@@ -82,11 +82,33 @@ const ANGLE_TOL: f64 = 1e-12;
 
 /// Angle between the direction from `contact` to `other` and the inward normal at `contact`,
 /// whose tangent runs from `prev` to `next` (the object lies on the left of that direction).
-pub fn cone_angle(contact: Point2<f64>, other: Point2<f64>, prev: Point2<f64>, next: Point2<f64>) -> f64 {
-    let t = (next - prev).normalize();
+/// `Err` with the tangent and segment vectors when either has no direction (zero length, or
+/// not finite): the angle is then not a number and no verdict can be drawn from it.
+fn cone_angle(
+    contact: Point2<f64>,
+    other: Point2<f64>,
+    prev: Point2<f64>,
+    next: Point2<f64>,
+) -> Result<f64, ([f64; 2], [f64; 2])> {
+    let (tangent, segment) = (next - prev, other - contact);
+    let unit = |v: Vector2<f64>| {
+        let n = v.norm();
+        (n.is_finite() && n > 0.0).then(|| v / n)
+    };
+    let (Some(t), Some(dir)) = (unit(tangent), unit(segment)) else {
+        return Err(([tangent.x, tangent.y], [segment.x, segment.y]));
+    };
     let inward = Vector2::new(-t.y, t.x);
-    let dir = (other - contact).normalize();
-    dir.dot(&inward).clamp(-1.0, 1.0).acos()
+    Ok(dir.dot(&inward).clamp(-1.0, 1.0).acos())
+}
+
+/// Checks a friction-cone half-angle φ = atan μ: finite, in [0, π/2).
+pub fn check_half_angle(half_angle: f64) -> Result<f64, GraspError> {
+    if half_angle.is_finite() && (0.0..std::f64::consts::FRAC_PI_2).contains(&half_angle) {
+        Ok(half_angle)
+    } else {
+        Err(GraspError::InvalidHalfAngle(half_angle))
+    }
 }
 
 impl SqueezeSolver {
@@ -102,33 +124,76 @@ impl SqueezeSolver {
     ) -> Result<GraspTest, GraspError> {
         let mu = check_mu(mu)?;
         let sq = self.pure_squeeze(still, moving, rho)?;
-        Ok(self.test_squeeze(sq, mu.atan()))
+        self.try_test_squeeze(sq, mu.atan())
     }
 
-    /// Cone checks for a solved squeeze with half-angle φ.
+    /// Cone checks for a solved squeeze with half-angle φ. A squeeze or half-angle that gives
+    /// no verdict (a non-finite value, see [`Self::try_test_squeeze`]) never counts as a
+    /// grasp: the result then has `grasp == false` and a failure whose angle is NaN. Prefer
+    /// [`Self::try_test_squeeze`], which reports such inputs as an error.
     pub fn test_squeeze(&self, sq: Squeeze, half_angle: f64) -> GraspTest {
+        match self.try_test_squeeze(sq.clone(), half_angle) {
+            Ok(t) => t,
+            Err(e) => {
+                let (contact, stage) = match e {
+                    GraspError::NoVerdict { contact, stage, .. } => (contact, stage),
+                    _ => (ContactRole::Still, Stage::Before),
+                };
+                GraspTest {
+                    squeeze: sq,
+                    half_angle,
+                    before: [f64::NAN; 2],
+                    after: [f64::NAN; 2],
+                    grasp: false,
+                    failure: Some(ConeFailure {
+                        contact,
+                        stage,
+                        angle: f64::NAN,
+                        excess: f64::NAN,
+                    }),
+                }
+            }
+        }
+    }
+
+    /// Cone checks for a solved squeeze with half-angle φ. Errors (instead of a verdict) when
+    /// φ is not in [0, π/2), the squeeze is not finite or not on two boundary nodes, or a cone
+    /// angle is not a number (a zero-length tangent or contact segment).
+    pub fn try_test_squeeze(&self, sq: Squeeze, half_angle: f64) -> Result<GraspTest, GraspError> {
+        let half_angle = check_half_angle(half_angle)?;
+        self.check_squeeze(&sq)?;
         let mesh = self.mesh();
         let v = mesh.vertices();
         let nb = |k: usize| {
-            let pos = mesh.boundary_position(k).expect("fingers are on the boundary");
-            mesh.loops()[pos.loop_index].neighbours(pos.position)
+            let pos = mesh.boundary_position(k).ok_or(GraspError::NotOnBoundary { node: k })?;
+            Ok::<_, GraspError>(mesh.loops()[pos.loop_index].neighbours(pos.position))
         };
-        let (ps, pm) = (nb(sq.still), nb(sq.moving));
+        let (ps, pm) = (nb(sq.still)?, nb(sq.moving)?);
+        let angle = |contact, stage, a: Result<f64, ([f64; 2], [f64; 2])>| {
+            a.map_err(|(tangent, segment)| GraspError::NoVerdict {
+                contact,
+                stage,
+                tangent,
+                segment,
+            })
+        };
+        use ContactRole::{Moving, Still};
+        use Stage::{After, Before};
         let before = [
-            cone_angle(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]),
-            cone_angle(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]),
+            angle(Still, Before, cone_angle(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]))?,
+            angle(Moving, Before, cone_angle(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]))?,
         ];
-        let moved = |k: usize| v[k] + self.displacement_at(&sq, k);
+        let moved = |k: usize| v[k] + self.displacement_at_checked(&sq, k);
         let (s, m) = (moved(sq.still), moved(sq.moving));
         let after = [
-            cone_angle(s, m, moved(ps.0), moved(ps.1)),
-            cone_angle(m, s, moved(pm.0), moved(pm.1)),
+            angle(Still, After, cone_angle(s, m, moved(ps.0), moved(ps.1)))?,
+            angle(Moving, After, cone_angle(m, s, moved(pm.0), moved(pm.1)))?,
         ];
         let checks = [
-            (ContactRole::Still, Stage::Before, before[0]),
-            (ContactRole::Moving, Stage::Before, before[1]),
-            (ContactRole::Still, Stage::After, after[0]),
-            (ContactRole::Moving, Stage::After, after[1]),
+            (Still, Before, before[0]),
+            (Moving, Before, before[1]),
+            (Still, After, after[0]),
+            (Moving, After, after[1]),
         ];
         let failure = checks
             .iter()
@@ -139,13 +204,13 @@ impl SqueezeSolver {
                 angle,
                 excess: angle - half_angle,
             });
-        GraspTest {
+        Ok(GraspTest {
             squeeze: sq,
             half_angle,
             before,
             after,
             grasp: failure.is_none(),
             failure,
-        }
+        })
     }
 }
