@@ -3,11 +3,13 @@
 use std::sync::Arc;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky,
 };
-use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::{Conj, MatMut, Side};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, Mat, MatMut, Side};
 
 use super::SolveError;
 
@@ -43,6 +45,40 @@ impl Ordering {
         let order = super::metis_nested_dissection(&adjacency, &[])
             .unwrap_or_else(|| super::nested_dissection(vertices, &adjacency, &[]));
         Ordering::Custom(super::node_order_to_dofs(&order, D))
+    }
+
+    /// As [`Self::for_mesh`], with the DOFs `last` (free DOFs, each once) eliminated after all
+    /// others in the given order, so that the trailing block of the factor is the Cholesky
+    /// factor of the Schur complement on them: METIS's nested dissection of the node graph
+    /// without the nodes of `last` (its geometric counterpart if METIS refuses the graph), then
+    /// `last`. In 2D too: with a boundary last, minimum degree on the interior fills far more
+    /// (on the 98k-vertex lobed solid: 23 M factor entries and 19 GFlop against 17 M and
+    /// 10 GFlop).
+    pub fn for_mesh_then_last<const D: usize>(
+        vertices: &[nalgebra::Point<f64, D>],
+        pattern: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
+        last: &[usize],
+    ) -> Self {
+        let n = pattern.nrows() / D;
+        let mut is_last = vec![false; D * n];
+        let mut node_last = vec![false; n];
+        let mut last_nodes = Vec::new();
+        for &d in last.iter().filter(|&&d| d < D * n) {
+            if !node_last[d / D] {
+                node_last[d / D] = true;
+                last_nodes.push(d / D);
+            }
+            is_last[d] = true;
+        }
+        let adjacency = super::node_adjacency(pattern, D);
+        let order = super::metis_nested_dissection(&adjacency, &last_nodes)
+            .unwrap_or_else(|| super::nested_dissection(vertices, &adjacency, &last_nodes));
+        let mut dofs: Vec<usize> = super::node_order_to_dofs(&order, D)
+            .into_iter()
+            .filter(|&d| !is_last[d])
+            .collect();
+        dofs.extend_from_slice(last);
+        Ordering::Custom(dofs)
     }
 }
 
@@ -387,6 +423,86 @@ impl ConstrainedSolver {
     /// (rows in the order of [`Self::free_dofs`]).
     pub fn solve_free_in_place(&self, rhs: MatMut<'_, f64>) {
         self.factor.solve_in_place(rhs);
+    }
+
+    /// The last `t` rows and columns of the Cholesky factor L (in elimination order) as a dense
+    /// lower-triangular t × t matrix. When the last t eliminated DOFs are a set B (an ordering
+    /// such as [`Ordering::for_mesh_then_last`]), this block L₂₂ is the Cholesky factor of the
+    /// Schur complement S = K_BB − K_BI K_II⁻¹ K_IB of K restricted to the free DOFs on B:
+    /// (K_ff⁻¹)_BB = S⁻¹ = L₂₂⁻ᵀ L₂₂⁻¹. Reads faer's supernodal or simplicial storage.
+    ///
+    /// # Panics
+    /// If `t` exceeds the number of free DOFs.
+    pub fn trailing_factor(&self, t: usize) -> Mat<f64> {
+        let m = self.free.len();
+        assert!(t <= m, "trailing block of {t} rows in a factor of {m}");
+        let off = m - t;
+        let mut l = Mat::<f64>::zeros(t, t);
+        let values = &self.factor.values;
+        match self.factor.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                let llt = SupernodalLltRef::new(sym, values);
+                for s in 0..sym.n_supernodes() {
+                    let (begin, end) = (sym.supernode_begin()[s], sym.supernode_end()[s]);
+                    if end <= off {
+                        continue;
+                    }
+                    let node = llt.supernode(s);
+                    let val = node.val();
+                    let width = end - begin;
+                    for c in begin.max(off)..end {
+                        let jc = c - begin;
+                        // The diagonal block holds rows begin..end (lower part valid).
+                        for r in c..end {
+                            l[(r - off, c - off)] = val[(r - begin, jc)];
+                        }
+                        for (p, &r) in node.pattern().iter().enumerate() {
+                            l[(r - off, c - off)] = val[(width + p, jc)];
+                        }
+                    }
+                }
+            }
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let (cp, ri) = (sym.col_ptr(), sym.row_idx());
+                for c in off..m {
+                    for p in cp[c]..cp[c + 1] {
+                        l[(ri[p] - off, c - off)] = values[p];
+                    }
+                }
+            }
+        }
+        l
+    }
+
+    /// Solves Lᵀ X = B in place, B given in elimination order (row i is the free DOF
+    /// [`Self::elimination_order`]`()[i]`): the backward half of a solve.
+    ///
+    /// # Panics
+    /// If `rhs` does not have one row per free DOF.
+    pub fn solve_lt_in_place(&self, rhs: MatMut<'_, f64>) {
+        let par = faer::get_global_parallelism();
+        let values = &self.factor.values;
+        match self.factor.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                let req = sym.solve_in_place_scratch::<f64>(rhs.ncols(), par);
+                let mut mem = MemBuffer::new(req);
+                SupernodalLltRef::new(sym, values).l_transpose_solve_with_conj(
+                    Conj::No,
+                    rhs,
+                    par,
+                    MemStack::new(&mut mem),
+                );
+            }
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let l = SparseColMatRef::new(sym.factor(), values);
+                faer::sparse::linalg::triangular_solve::solve_lower_triangular_transpose_in_place(
+                    l,
+                    Conj::No,
+                    rhs,
+                    par,
+                );
+            }
+        }
     }
 
     /// Index of `dof` among the free DOFs, if it is free.

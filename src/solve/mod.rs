@@ -3,12 +3,17 @@
 //! factorization, the pseudo-inverse K⁺ applied to self-equilibrated loads, and the dense
 //! spectral decomposition (3.6) used as the reference.
 
+mod compliance;
 mod constrained;
 mod ordering;
 mod pseudo_inverse;
 mod rigid;
 mod spectral;
 
+pub use compliance::{
+    ComplianceMethod, ComplianceOptions, DEFAULT_COLUMNS_BUDGET, DEFAULT_COMPLIANCE_BUDGET, NodeCompliance,
+    compliance_block,
+};
 pub use constrained::{ConstrainedSolution, ConstrainedSolver, Ordering};
 pub use ordering::{metis_nested_dissection, nested_dissection, node_adjacency, node_order_to_dofs};
 pub use pseudo_inverse::{EQUILIBRIUM_TOL, SparsePseudoInverse, rigid_pins};
@@ -53,6 +58,24 @@ pub enum SolveError {
     /// The problem is too large for the dense method.
     #[error("{dofs} DOFs are too many for a dense decomposition (limit {limit})")]
     TooLarge { dofs: usize, limit: usize },
+    /// A node index is out of range.
+    #[error("node {node} does not exist (the mesh has {nodes})")]
+    InvalidNode { node: usize, nodes: usize },
+    /// A node set lists a node twice.
+    #[error("node {node} appears twice in the node set")]
+    DuplicateNode { node: usize },
+    /// The dense compliance of a node set would need more memory than its budget.
+    #[error(
+        "the dense compliance of {dofs} DOFs needs {bytes} bytes, over the budget of {budget} bytes: choose fewer nodes or raise ComplianceOptions::budget_bytes"
+    )]
+    ComplianceTooLarge {
+        /// DOFs of the node set (D per node).
+        dofs: usize,
+        /// Dense working memory the computation needs.
+        bytes: usize,
+        /// The budget it was refused against.
+        budget: usize,
+    },
     /// A factorization needs more memory than can be allocated.
     #[error("the factorization needs {bytes} bytes, more than can be allocated")]
     OutOfMemory { bytes: usize },

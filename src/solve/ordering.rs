@@ -138,6 +138,11 @@ fn dissect<const D: usize>(
 /// the graph `neighbours` (symmetric, self-loops ignored), with the `last` nodes eliminated
 /// after all others. `None` when the graph is too large for METIS's 32-bit indices or METIS
 /// reports an error (the caller falls back to [`nested_dissection`]).
+///
+/// Calls are serialised: METIS keeps its random-number state in a process-wide variable
+/// (GKlib's `random.c`), so concurrent calls would race on it and give orderings that depend
+/// on the timing of other threads. One at a time, each call reseeds and the order is
+/// reproducible.
 pub fn metis_nested_dissection(neighbours: &[Vec<usize>], last: &[usize]) -> Option<Vec<usize>> {
     use metis_sys::idx_t;
     let n = neighbours.len();
@@ -170,6 +175,8 @@ pub fn metis_nested_dissection(neighbours: &[Vec<usize>], last: &[usize]) -> Opt
         let mut perm: Vec<idx_t> = vec![0; head.len()];
         let mut iperm: Vec<idx_t> = vec![0; head.len()];
         let mut options = [0 as idx_t; metis_sys::METIS_NOPTIONS as usize];
+        static METIS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _one_at_a_time = METIS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         // SAFETY: `options` has METIS_NOPTIONS entries; xadj (nvtxs + 1 entries, non-decreasing
         // from 0 to adjncy.len()), adjncy (every entry in 0..nvtxs, no self-loops) and
         // perm/iperm (nvtxs entries each) are valid for the duration of the calls, which keep

@@ -29,6 +29,16 @@ impl<const D: usize> SparsePseudoInverse<D> {
         k: faer::sparse::SparseColMat<usize, f64>,
         vertices: &[Point<f64, D>],
     ) -> Result<Self, SolveError> {
+        Self::with_ordering(k, vertices, &super::Ordering::Amd)
+    }
+
+    /// As [`Self::new`] with a chosen fill-reducing ordering of the unpinned DOFs (e.g.
+    /// [`super::Ordering::for_mesh_then_last`] for the compliance of a node set).
+    pub fn with_ordering(
+        k: faer::sparse::SparseColMat<usize, f64>,
+        vertices: &[Point<f64, D>],
+        ordering: &super::Ordering,
+    ) -> Result<Self, SolveError> {
         if k.nrows() != D * vertices.len() {
             return Err(SolveError::DimensionMismatch {
                 expected: D * vertices.len(),
@@ -36,7 +46,7 @@ impl<const D: usize> SparsePseudoInverse<D> {
             });
         }
         let pins = rigid_pins(vertices);
-        let solver = ConstrainedSolver::new(k, &pins)?;
+        let solver = ConstrainedSolver::with_ordering(k, &pins, ordering)?;
         Ok(Self {
             solver,
             modes: RigidModes::new(vertices),
