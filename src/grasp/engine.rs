@@ -7,19 +7,24 @@
 //!
 //! - [`EngineKind::Spectral`]: the thesis's method. K = UΛUᵀ once (dense, O(n³)); each
 //!   placement needs P = Λ⁺Uᵀa (O(n)) and rows of U.
-//! - [`EngineKind::Compliance`]: no dense decomposition. A sparse Cholesky of K (rigid modes
-//!   pinned) gives the compliance K⁺ between all boundary DOFs (2m solves, rigid part removed);
-//!   each placement is then O(1), and a full deformed shape O(n).
+//! - [`EngineKind::Compliance`]: no dense decomposition. One sparse Cholesky of K (rigid modes
+//!   pinned, boundary DOFs ordered last) gives the compliance K⁺ between all boundary DOFs from
+//!   the Schur complement in its trailing block ([`NodeCompliance`], rigid part removed); each
+//!   placement is then O(1), and a full deformed shape O(n) from stored columns (one backward
+//!   substitution, on first use) or one solve when they do not fit ([`FieldPath`]). The
+//!   previous path (2m solves) is [`ComplianceMethod::Solves`] in [`EngineOptions`].
 
 use std::sync::Arc;
 
-use faer::Mat;
+use faer::{Mat, MatRef};
 use nalgebra::{Matrix4, Point2, Vector2, Vector4};
 
 use super::GraspError;
 use crate::fem::{Material, StiffnessAssembler};
 use crate::mesh::TriMesh2d;
-use crate::solve::{RigidModes2d, SparsePseudoInverse, SpectralDecomposition};
+use crate::solve::{
+    ComplianceMethod, ComplianceOptions, NodeCompliance, RigidModes2d, SpectralDecomposition,
+};
 
 /// Which engine solves squeezes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -128,10 +133,14 @@ struct BemCore {
 }
 
 impl BemCore {
+    fn fits(&self) -> bool {
+        2 * self.vertices.len() * self.c.ncols() <= FULL_COLUMNS_BUDGET
+    }
+
     fn full(&self) -> Option<&Mat<f64>> {
         self.full
             .get_or_init(|| {
-                (2 * self.vertices.len() * self.c.ncols() <= FULL_COLUMNS_BUDGET)
+                self.fits()
                     .then(|| SqueezeSolver::bem_full(&self.model, &self.bindex, &self.vertices, &self.c))
             })
             .as_ref()
@@ -142,15 +151,54 @@ struct ComplianceCore {
     modes: RigidModes2d,
     /// Node → position among the boundary nodes (`usize::MAX` inside).
     bindex: Vec<usize>,
-    /// K⁺ between boundary DOFs (2m × 2m).
-    c: Mat<f64>,
-    /// K⁺ columns of the boundary DOFs over all DOFs (2n × 2m), kept when affordable.
-    full: Option<Mat<f64>>,
-    pinv: SparsePseudoInverse,
+    /// K⁺ between boundary DOFs (2m × 2m), its factorization and, on first use when they fit,
+    /// the K⁺ columns of the boundary DOFs over all DOFs (2n × 2m).
+    block: NodeCompliance<2>,
 }
 
-/// Largest number of entries (2n · 2m) for which full compliance columns are kept (≈ 200 MB).
+/// Largest number of entries (2n · 2m) for which the `bem` engine keeps its interior influence
+/// (≈ 200 MB, as [`crate::solve::DEFAULT_COLUMNS_BUDGET`] for the compliance columns).
 const FULL_COLUMNS_BUDGET: usize = 25_000_000;
+
+/// Options of [`SqueezeSolver::with_options`].
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct EngineOptions {
+    /// How the `compliance` engine computes the boundary compliance, its memory budget and the
+    /// budget of stored field columns (default: [`ComplianceOptions::default`]: the Schur
+    /// complement, 1 GiB, 200 MB).
+    pub compliance: ComplianceOptions,
+}
+
+/// How [`SqueezeSolver::displacement`] computes a whole displacement field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FieldPath {
+    /// O(n) per field from stored K⁺ columns of the boundary DOFs over all nodes (2n × 2m),
+    /// built once, on first use or by [`SqueezeSolver::prepare_interior`]; `ready` once built.
+    Columns { ready: bool },
+    /// One sparse solve per field with the engine's factorization (the columns would exceed
+    /// their budget).
+    Solve,
+    /// The `bem` engine without its influence matrix: Somigliana's identity at every interior
+    /// node per field (O(n m)).
+    Somigliana,
+    /// The spectral engine: Δ = U (f P + y), O(n²) per field ((4.17), (4.19)).
+    Spectral,
+}
+
+impl std::fmt::Display for FieldPath {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Columns { ready: true } => f.write_str("O(n) from stored compliance columns"),
+            Self::Columns { ready: false } => {
+                f.write_str("O(n) from compliance columns (built on first use)")
+            }
+            Self::Solve => f.write_str("one sparse solve per field (columns over budget)"),
+            Self::Somigliana => f.write_str("Somigliana's identity per field (influence over budget)"),
+            Self::Spectral => f.write_str("O(n²) from the spectral decomposition"),
+        }
+    }
+}
 
 /// Squeeze solves on one mesh and material, with the expensive set-up done once.
 pub struct SqueezeSolver {
@@ -170,8 +218,18 @@ impl std::fmt::Debug for SqueezeSolver {
 
 impl SqueezeSolver {
     /// Assembles K and runs the engine's preprocessing (dense decomposition, or sparse
-    /// factorization plus boundary compliance).
+    /// factorization plus boundary compliance), with default [`EngineOptions`].
     pub fn new(mesh: Arc<TriMesh2d>, material: &Material, kind: EngineKind) -> Result<Self, GraspError> {
+        Self::with_options(mesh, material, kind, &EngineOptions::default())
+    }
+
+    /// As [`Self::new`] with chosen options (the compliance method and its memory budgets).
+    pub fn with_options(
+        mesh: Arc<TriMesh2d>,
+        material: &Material,
+        kind: EngineKind,
+        options: &EngineOptions,
+    ) -> Result<Self, GraspError> {
         let k = StiffnessAssembler::new(&*mesh)?.assemble(&*mesh, material)?;
         let core = match kind {
             EngineKind::Spectral => {
@@ -191,7 +249,7 @@ impl SqueezeSolver {
                     inv,
                 }
             }
-            EngineKind::Compliance => Self::compliance_core(&mesh, k)?,
+            EngineKind::Compliance => Self::compliance_core(&mesh, k, &options.compliance)?,
             EngineKind::Bem => {
                 let model = crate::bem::BemModel::new(&mesh, material)?;
                 let c = model.flexibility()?;
@@ -215,62 +273,22 @@ impl SqueezeSolver {
     fn compliance_core(
         mesh: &TriMesh2d,
         k: faer::sparse::SparseColMat<usize, f64>,
+        options: &ComplianceOptions,
     ) -> Result<Core, GraspError> {
-        let n = mesh.num_vertices();
-        let pinv = SparsePseudoInverse::new(k, mesh.vertices())?;
-        let modes = pinv.rigid_modes().clone();
         let nodes: Vec<usize> = mesh
             .loops()
             .iter()
             .flat_map(|l| l.nodes.iter().copied())
             .collect();
-        let mut bindex = vec![usize::MAX; n];
+        let block = NodeCompliance::new(k, mesh.vertices(), &nodes, options)?;
+        let mut bindex = vec![usize::MAX; mesh.num_vertices()];
         for (b, &v) in nodes.iter().enumerate() {
             bindex[v] = b;
         }
-        let nb = 2 * nodes.len();
-        let keep_full = 2 * n * nb <= FULL_COLUMNS_BUDGET;
-        let mut c = Mat::<f64>::zeros(nb, nb);
-        let mut full = keep_full.then(|| Mat::<f64>::zeros(2 * n, nb));
-        let basis = modes.basis();
-        const BLOCK: usize = 64;
-        let mut start = 0;
-        while start < nb {
-            let cols = BLOCK.min(nb - start);
-            let mut rhs = Mat::<f64>::zeros(2 * n, cols);
-            for jc in 0..cols {
-                let col = start + jc;
-                let dof = 2 * nodes[col / 2] + col % 2;
-                // e_dof with its rigid part removed: K⁺e = K⁺(e − NNᵀe).
-                rhs[(dof, jc)] = 1.0;
-                for b in basis.iter() {
-                    let w = b[dof];
-                    for i in 0..2 * n {
-                        rhs[(i, jc)] -= w * b[i];
-                    }
-                }
-            }
-            pinv.apply_unchecked_in_place(rhs.as_mut());
-            for jc in 0..cols {
-                let col = start + jc;
-                for (row, &v) in nodes.iter().enumerate() {
-                    c[(2 * row, col)] = rhs[(2 * v, jc)];
-                    c[(2 * row + 1, col)] = rhs[(2 * v + 1, jc)];
-                }
-                if let Some(full) = full.as_mut() {
-                    for i in 0..2 * n {
-                        full[(i, col)] = rhs[(i, jc)];
-                    }
-                }
-            }
-            start += cols;
-        }
         Ok(Core::Compliance(Box::new(ComplianceCore {
-            modes,
+            modes: block.rigid_modes().clone(),
             bindex,
-            c,
-            full,
-            pinv,
+            block,
         })))
     }
 
@@ -287,9 +305,46 @@ impl SqueezeSolver {
     /// Computes now what whole-field displacements need later (the `bem` engine's interior
     /// influence, otherwise built on first use); a no-op for the other engines.
     pub fn prepare_interior(&self) {
-        if let Core::Bem(bc) = &self.core {
-            let _ = bc.full();
+        match &self.core {
+            Core::Bem(bc) => {
+                let _ = bc.full();
+            }
+            Core::Compliance(cc) => {
+                let _ = cc.block.columns();
+            }
+            Core::Spectral { .. } => {}
         }
+    }
+
+    /// How whole displacement fields ([`Self::displacement`]) are computed with this engine.
+    pub fn field_path(&self) -> FieldPath {
+        match &self.core {
+            Core::Compliance(cc) if cc.block.columns_fit() => FieldPath::Columns {
+                ready: cc.block.columns_stored(),
+            },
+            Core::Compliance(_) => FieldPath::Solve,
+            Core::Bem(bc) => match bc.full.get() {
+                Some(Some(_)) => FieldPath::Columns { ready: true },
+                Some(None) => FieldPath::Somigliana,
+                None if bc.fits() => FieldPath::Columns { ready: false },
+                None => FieldPath::Somigliana,
+            },
+            Core::Spectral { .. } => FieldPath::Spectral,
+        }
+    }
+
+    /// The `compliance` engine's boundary compliance with its factorization (`None` for the
+    /// other engines).
+    pub fn node_compliance(&self) -> Option<&NodeCompliance<2>> {
+        match &self.core {
+            Core::Compliance(cc) => Some(&cc.block),
+            _ => None,
+        }
+    }
+
+    /// How the `compliance` engine computed its boundary compliance.
+    pub fn compliance_method(&self) -> Option<ComplianceMethod> {
+        self.node_compliance().map(|b| b.method())
     }
 
     /// The boundary-element model of the `bem` engine.
@@ -322,15 +377,23 @@ impl SqueezeSolver {
         k: usize,
     ) -> Vector2<f64> {
         match &self.core {
-            Core::Compliance(cc) => pair_response(&cc.bindex, &cc.c, cc.full.as_ref(), still, moving, r, k),
-            Core::Bem(bc) => {
-                // The interior influence is built on first use only when an interior node asks.
-                let full = if bc.bindex[k] == usize::MAX {
-                    bc.full()
+            Core::Compliance(cc) => {
+                // The columns are built on first use only when an interior node asks.
+                let full = if cc.bindex[k] == usize::MAX {
+                    cc.block.columns()
                 } else {
                     None
                 };
-                pair_response(&bc.bindex, &bc.c, full, still, moving, r, k)
+                pair_response(&cc.bindex, cc.block.matrix(), full, still, moving, r, k)
+            }
+            Core::Bem(bc) => {
+                // The interior influence is built on first use only when an interior node asks.
+                let full = if bc.bindex[k] == usize::MAX {
+                    bc.full().map(|f| f.as_ref())
+                } else {
+                    None
+                };
+                pair_response(&bc.bindex, bc.c.as_ref(), full, still, moving, r, k)
             }
             Core::Spectral { ut, .. } => {
                 let p = p.expect("spectral squeezes carry P");
@@ -357,9 +420,9 @@ impl SqueezeSolver {
                     return None;
                 }
                 if ia != usize::MAX {
-                    Some(cc.c[(2 * ia + ca, 2 * ib + cb)])
+                    Some(cc.block.matrix()[(2 * ia + ca, 2 * ib + cb)])
                 } else {
-                    cc.full.as_ref().map(|f| f[(2 * a + ca, 2 * ib + cb)])
+                    cc.block.columns().map(|f| f[(2 * a + ca, 2 * ib + cb)])
                 }
             }
             Core::Bem(bc) => {
@@ -377,7 +440,7 @@ impl SqueezeSolver {
     /// compliance engine, O(n²) with the spectral one.
     pub fn apply_pseudo_inverse(&self, load: &[f64]) -> Result<Vec<f64>, GraspError> {
         match &self.core {
-            Core::Compliance(cc) => Ok(cc.pinv.apply(load)?),
+            Core::Compliance(cc) => Ok(cc.block.pseudo_inverse().apply(load)?),
             Core::Bem(bc) => Self::bem_field(bc, self.mesh.vertices(), load),
             Core::Spectral { ut, inv } => {
                 let n = load.len();
@@ -422,6 +485,17 @@ impl SqueezeSolver {
         if !(d.x.is_finite() && d.y.is_finite()) {
             return Err(GraspError::NonFiniteDisplacement(d.x, d.y));
         }
+        self.squeeze_checked(still, moving, d)
+    }
+
+    /// [`Self::squeeze`] for nodes and a displacement already checked (two distinct boundary
+    /// nodes, finite d).
+    pub(super) fn squeeze_checked(
+        &self,
+        still: usize,
+        moving: usize,
+        d: Vector2<f64>,
+    ) -> Result<Squeeze, GraspError> {
         let v = self.mesh.vertices();
         let r = (v[moving] - v[still]).normalize();
         let p = match &self.core {
@@ -530,19 +604,16 @@ impl SqueezeSolver {
     pub fn displacement(&self, sq: &Squeeze) -> Vec<f64> {
         let n = self.mesh.num_vertices();
         let mut u = match &self.core {
-            Core::Compliance(cc) => {
-                let ComplianceCore {
-                    bindex, full, pinv, ..
-                } = &**cc;
-                match full {
-                    Some(full) => columns_field(full, bindex, sq),
-                    None => pinv
-                        .apply(&squeeze_load(sq, n))
-                        .expect("a squeeze load is self-equilibrated"),
-                }
-            }
+            Core::Compliance(cc) => match cc.block.columns() {
+                Some(full) => columns_field(full, &cc.bindex, sq),
+                None => cc
+                    .block
+                    .pseudo_inverse()
+                    .apply(&squeeze_load(sq, n))
+                    .expect("a squeeze load is self-equilibrated"),
+            },
             Core::Bem(bc) => match bc.full() {
-                Some(full) => columns_field(full, &bc.bindex, sq),
+                Some(full) => columns_field(full.as_ref(), &bc.bindex, sq),
                 None => Self::bem_field(bc, self.mesh.vertices(), &squeeze_load(sq, n))
                     .expect("squeeze loads sit on boundary nodes"),
             },
@@ -686,8 +757,8 @@ fn basis_rows(modes: &RigidModes2d, k: usize) -> [[f64; 3]; 2] {
 /// (NaN when they are not kept).
 fn pair_response(
     bindex: &[usize],
-    c: &Mat<f64>,
-    full: Option<&Mat<f64>>,
+    c: MatRef<'_, f64>,
+    full: Option<MatRef<'_, f64>>,
     still: usize,
     moving: usize,
     r: Vector2<f64>,
@@ -707,7 +778,7 @@ fn pair_response(
 }
 
 /// The squeeze's deformation (rigid part aside) from all-node columns of unit loads.
-fn columns_field(full: &Mat<f64>, bindex: &[usize], sq: &Squeeze) -> Vec<f64> {
+fn columns_field(full: MatRef<'_, f64>, bindex: &[usize], sq: &Squeeze) -> Vec<f64> {
     let (bi, bj) = (bindex[sq.still], bindex[sq.moving]);
     let mut u = vec![0.0; full.nrows()];
     for (col, wt) in [
@@ -716,8 +787,9 @@ fn columns_field(full: &Mat<f64>, bindex: &[usize], sq: &Squeeze) -> Vec<f64> {
         (2 * bj, -sq.r.x),
         (2 * bj + 1, -sq.r.y),
     ] {
-        for (ui, c) in u.iter_mut().zip(full.col_as_slice(col)) {
-            *ui += sq.f * wt * c;
+        let column = full.col(col);
+        for (i, ui) in u.iter_mut().enumerate() {
+            *ui += sq.f * wt * column[i];
         }
     }
     u

@@ -206,8 +206,8 @@ impl SqueezeSolver {
                 }
                 let mut row = vec![0u8; m];
                 for (j, cell) in row.iter_mut().enumerate().skip(i + 1) {
-                    let t = self.test_squeeze(self.pure_squeeze(l.nodes[i], l.nodes[j], rho)?, half);
-                    *cell = if t.grasp { DEFORMABLE } else { 0 } | if t.rigid_grasp() { RIGID } else { 0 };
+                    // The bits of test_squeeze(pure_squeeze(..)): grasp (1) and rigid grasp (2).
+                    *cell = self.map_cell(l, (i, j), rho, half)?;
                 }
                 if let Some(p) = progress {
                     p.done.fetch_add(1, Ordering::Relaxed);

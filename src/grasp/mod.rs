@@ -12,7 +12,9 @@ mod map;
 mod rho_squeeze;
 
 pub use bem_check::{BemCheck, compare_with_fem};
-pub use engine::{EngineKind, GeneralSqueeze, Squeeze, SqueezeSolver, snap_to_boundary};
+pub use engine::{
+    EngineKind, EngineOptions, FieldPath, GeneralSqueeze, Squeeze, SqueezeSolver, snap_to_boundary,
+};
 pub use map::{GraspMap, IndependentSegments, TwoLevelMap, max_independent_segments};
 pub use rho_squeeze::{ConeFailure, ContactRole, GraspTest, Stage};
 

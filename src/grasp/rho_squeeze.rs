@@ -80,16 +80,85 @@ impl GraspTest {
 /// Tolerance on cone angles (rad): a segment exactly on a cone edge does not slip (§4.3).
 const ANGLE_TOL: f64 = 1e-12;
 
-/// Angle between the direction from `contact` to `other` and the inward normal at `contact`,
-/// whose tangent runs from `prev` to `next` (the object lies on the left of that direction).
-pub fn cone_angle(contact: Point2<f64>, other: Point2<f64>, prev: Point2<f64>, next: Point2<f64>) -> f64 {
+/// The cosine (clamped to [−1, 1]) of the angle between the direction from `contact` to
+/// `other` and the inward normal at `contact`, whose tangent runs from `prev` to `next` (the
+/// object lies on the left of that direction); the cone angle is its arc cosine.
+fn cone_cosine(contact: Point2<f64>, other: Point2<f64>, prev: Point2<f64>, next: Point2<f64>) -> f64 {
     let t = (next - prev).normalize();
     let inward = Vector2::new(-t.y, t.x);
     let dir = (other - contact).normalize();
-    dir.dot(&inward).clamp(-1.0, 1.0).acos()
+    dir.dot(&inward).clamp(-1.0, 1.0)
 }
 
+/// Whether a cone angle acos(`cosine`) exceeds `limit` (half-angle plus [`ANGLE_TOL`]), given
+/// `cos_limit` = cos(limit): decided on the cosines when they differ by more than 10⁻¹² (acos
+/// is monotone with slope ≤ −1, so the comparison of the angles cannot differ there), by the
+/// angles otherwise — the same verdict as comparing `cosine.acos()` with `limit`.
+fn exceeds(cosine: f64, limit: f64, cos_limit: f64) -> bool {
+    if cosine < cos_limit - COS_MARGIN {
+        true
+    } else if cosine > cos_limit + COS_MARGIN {
+        false
+    } else {
+        cosine.acos() > limit
+    }
+}
+
+/// Whether acos(`cosine`) ≤ `limit`, decided as in [`exceeds`] (false for a NaN cosine, as the
+/// comparison of angles).
+fn within(cosine: f64, limit: f64, cos_limit: f64) -> bool {
+    if cosine > cos_limit + COS_MARGIN {
+        true
+    } else if cosine < cos_limit - COS_MARGIN {
+        false
+    } else {
+        cosine.acos() <= limit
+    }
+}
+
+/// Cosines this far apart decide a comparison of cone angles without the arc cosine.
+const COS_MARGIN: f64 = 1e-12;
+
 impl SqueezeSolver {
+    /// The cosines of the four cone angles of Algorithm 1 for a solved squeeze, [still before,
+    /// moving before, still after, moving after], given the loop neighbours of the still (`ps`)
+    /// and moving (`pm`) nodes: `cone_angle` without its final acos.
+    fn cone_cosines(&self, sq: &Squeeze, ps: (usize, usize), pm: (usize, usize)) -> [f64; 4] {
+        let v = self.mesh().vertices();
+        let moved = |k: usize| v[k] + self.displacement_at(sq, k);
+        let (s, m) = (moved(sq.still), moved(sq.moving));
+        [
+            cone_cosine(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]),
+            cone_cosine(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]),
+            cone_cosine(s, m, moved(ps.0), moved(ps.1)),
+            cone_cosine(m, s, moved(pm.0), moved(pm.1)),
+        ]
+    }
+
+    /// The map cell of a pure squeeze (bit 0: ρ-squeeze grasp, bit 1: rigid grasp) with the
+    /// still finger at loop position `i` and the moving one at `j` of loop `l`: the verdicts of
+    /// [`Self::grasp_test`] (same arithmetic, same comparisons) without its per-call checks,
+    /// boundary look-ups and, away from a cone edge, its arc cosines.
+    pub(super) fn map_cell(
+        &self,
+        l: &crate::mesh::BoundaryLoop,
+        (i, j): (usize, usize),
+        rho: f64,
+        half_angle: f64,
+    ) -> Result<u8, GraspError> {
+        let v = self.mesh().vertices();
+        let (still, moving) = (l.nodes[i], l.nodes[j]);
+        let sq = self.squeeze_checked(still, moving, (v[still] - v[moving]) * rho)?;
+        let cos = self.cone_cosines(&sq, l.neighbours(i), l.neighbours(j));
+        let limit = half_angle + ANGLE_TOL;
+        let cos_limit = limit.cos();
+        // As GraspTest: a grasp when no angle exceeds the limit, a rigid grasp when both angles
+        // before the squeeze are within it.
+        let grasp = !cos.iter().any(|&c| exceeds(c, limit, cos_limit));
+        let rigid = cos[..2].iter().all(|&c| within(c, limit, cos_limit));
+        Ok(u8::from(grasp) | (u8::from(rigid) << 1))
+    }
+
     /// Algorithm 1: tests the placement (still on `still`, moving on `moving`) for a ρ-squeeze
     /// grasp with friction coefficient μ. All four cone angles are computed even when the
     /// test fails early, so callers can show them.
@@ -108,22 +177,14 @@ impl SqueezeSolver {
     /// Cone checks for a solved squeeze with half-angle φ.
     pub fn test_squeeze(&self, sq: Squeeze, half_angle: f64) -> GraspTest {
         let mesh = self.mesh();
-        let v = mesh.vertices();
         let nb = |k: usize| {
             let pos = mesh.boundary_position(k).expect("fingers are on the boundary");
             mesh.loops()[pos.loop_index].neighbours(pos.position)
         };
         let (ps, pm) = (nb(sq.still), nb(sq.moving));
-        let before = [
-            cone_angle(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]),
-            cone_angle(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]),
-        ];
-        let moved = |k: usize| v[k] + self.displacement_at(&sq, k);
-        let (s, m) = (moved(sq.still), moved(sq.moving));
-        let after = [
-            cone_angle(s, m, moved(ps.0), moved(ps.1)),
-            cone_angle(m, s, moved(pm.0), moved(pm.1)),
-        ];
+        let [b0, b1, a0, a1] = self.cone_cosines(&sq, ps, pm);
+        let before = [b0.acos(), b1.acos()];
+        let after = [a0.acos(), a1.acos()];
         let checks = [
             (ContactRole::Still, Stage::Before, before[0]),
             (ContactRole::Moving, Stage::Before, before[1]),
