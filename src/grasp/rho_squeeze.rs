@@ -80,11 +80,12 @@ impl GraspTest {
 /// Tolerance on cone angles (rad): a segment exactly on a cone edge does not slip (§4.3).
 const ANGLE_TOL: f64 = 1e-12;
 
-/// Angle between the direction from `contact` to `other` and the inward normal at `contact`,
-/// whose tangent runs from `prev` to `next` (the object lies on the left of that direction).
-/// `Err` with the tangent and segment vectors when either has no direction (zero length, or
-/// not finite): the angle is then not a number and no verdict can be drawn from it.
-fn cone_angle(
+/// The cosine (clamped to [−1, 1]) of the angle between the direction from `contact` to
+/// `other` and the inward normal at `contact`, whose tangent runs from `prev` to `next` (the
+/// object lies on the left of that direction); the cone angle is its arc cosine. `Err` with
+/// the tangent and segment vectors when either has no direction (zero length, or not
+/// finite): the angle is then not a number and no verdict can be drawn from it.
+fn cone_cosine(
     contact: Point2<f64>,
     other: Point2<f64>,
     prev: Point2<f64>,
@@ -99,7 +100,7 @@ fn cone_angle(
         return Err(([tangent.x, tangent.y], [segment.x, segment.y]));
     };
     let inward = Vector2::new(-t.y, t.x);
-    Ok(dir.dot(&inward).clamp(-1.0, 1.0).acos())
+    Ok(dir.dot(&inward).clamp(-1.0, 1.0))
 }
 
 /// Checks a friction-cone half-angle φ = atan μ: finite, in [0, π/2).
@@ -111,7 +112,98 @@ pub fn check_half_angle(half_angle: f64) -> Result<f64, GraspError> {
     }
 }
 
+/// Whether a cone angle acos(`cosine`) exceeds `limit` (half-angle plus [`ANGLE_TOL`]), given
+/// `cos_limit` = cos(limit): decided on the cosines when they differ by more than 10⁻¹² (acos
+/// is monotone with slope ≤ −1, so the comparison of the angles cannot differ there), by the
+/// angles otherwise — the same verdict as comparing `cosine.acos()` with `limit`.
+fn exceeds(cosine: f64, limit: f64, cos_limit: f64) -> bool {
+    if cosine < cos_limit - COS_MARGIN {
+        true
+    } else if cosine > cos_limit + COS_MARGIN {
+        false
+    } else {
+        cosine.acos() > limit
+    }
+}
+
+/// Whether acos(`cosine`) ≤ `limit`, decided as in [`exceeds`] (false for a NaN cosine, as the
+/// comparison of angles).
+fn within(cosine: f64, limit: f64, cos_limit: f64) -> bool {
+    if cosine > cos_limit + COS_MARGIN {
+        true
+    } else if cosine < cos_limit - COS_MARGIN {
+        false
+    } else {
+        cosine.acos() <= limit
+    }
+}
+
+/// Cosines this far apart decide a comparison of cone angles without the arc cosine.
+const COS_MARGIN: f64 = 1e-12;
+
 impl SqueezeSolver {
+    /// The cosines of the four cone angles of Algorithm 1 for a solved squeeze, [still before,
+    /// moving before, still after, moving after], given the loop neighbours of the still (`ps`)
+    /// and moving (`pm`) nodes: `cone_angle` without its final acos.
+    fn cone_cosines(
+        &self,
+        sq: &Squeeze,
+        ps: (usize, usize),
+        pm: (usize, usize),
+    ) -> Result<[f64; 4], GraspError> {
+        use ContactRole::{Moving, Still};
+        use Stage::{After, Before};
+        let v = self.mesh().vertices();
+        let moved = |k: usize| v[k] + self.displacement_at_checked(sq, k);
+        let (s, m) = (moved(sq.still), moved(sq.moving));
+        let cosine = |contact, stage, c: Result<f64, ([f64; 2], [f64; 2])>| {
+            c.map_err(|(tangent, segment)| GraspError::NoVerdict {
+                contact,
+                stage,
+                tangent,
+                segment,
+            })
+        };
+        Ok([
+            cosine(
+                Still,
+                Before,
+                cone_cosine(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]),
+            )?,
+            cosine(
+                Moving,
+                Before,
+                cone_cosine(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]),
+            )?,
+            cosine(Still, After, cone_cosine(s, m, moved(ps.0), moved(ps.1)))?,
+            cosine(Moving, After, cone_cosine(m, s, moved(pm.0), moved(pm.1)))?,
+        ])
+    }
+
+    /// The map cell of a pure squeeze (bit 0: ρ-squeeze grasp, bit 1: rigid grasp) with the
+    /// still finger at loop position `i` and the moving one at `j` of loop `l`: the verdicts of
+    /// [`Self::grasp_test`] (same arithmetic, same comparisons) without its per-call checks,
+    /// boundary look-ups and, away from a cone edge, its arc cosines.
+    pub(super) fn map_cell(
+        &self,
+        l: &crate::mesh::BoundaryLoop,
+        (i, j): (usize, usize),
+        rho: f64,
+        half_angle: f64,
+    ) -> Result<u8, GraspError> {
+        let v = self.mesh().vertices();
+        let (still, moving) = (l.nodes[i], l.nodes[j]);
+        let sq = self.squeeze_checked(still, moving, (v[still] - v[moving]) * rho)?;
+        let cos = self.cone_cosines(&sq, l.neighbours(i), l.neighbours(j))?;
+        let limit = half_angle + ANGLE_TOL;
+        let cos_limit = limit.cos();
+        // As GraspTest: a grasp when no angle exceeds the limit, a rigid grasp when both angles
+        // before the squeeze are within it.
+        let grasp = !cos.iter().any(|&c| exceeds(c, limit, cos_limit));
+        let rigid = cos[..2].iter().all(|&c| within(c, limit, cos_limit));
+        Ok(u8::from(grasp) | (u8::from(rigid) << 1))
+    }
+
     /// Algorithm 1: tests the placement (still on `still`, moving on `moving`) for a ρ-squeeze
     /// grasp with friction coefficient μ. All four cone angles are computed even when the
     /// test fails early, so callers can show them.
@@ -163,32 +255,18 @@ impl SqueezeSolver {
         let half_angle = check_half_angle(half_angle)?;
         self.check_squeeze(&sq)?;
         let mesh = self.mesh();
-        let v = mesh.vertices();
         let nb = |k: usize| {
-            let pos = mesh.boundary_position(k).ok_or(GraspError::NotOnBoundary { node: k })?;
+            let pos = mesh
+                .boundary_position(k)
+                .ok_or(GraspError::NotOnBoundary { node: k })?;
             Ok::<_, GraspError>(mesh.loops()[pos.loop_index].neighbours(pos.position))
         };
         let (ps, pm) = (nb(sq.still)?, nb(sq.moving)?);
-        let angle = |contact, stage, a: Result<f64, ([f64; 2], [f64; 2])>| {
-            a.map_err(|(tangent, segment)| GraspError::NoVerdict {
-                contact,
-                stage,
-                tangent,
-                segment,
-            })
-        };
+        let [b0, b1, a0, a1] = self.cone_cosines(&sq, ps, pm)?;
+        let before = [b0.acos(), b1.acos()];
+        let after = [a0.acos(), a1.acos()];
         use ContactRole::{Moving, Still};
         use Stage::{After, Before};
-        let before = [
-            angle(Still, Before, cone_angle(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]))?,
-            angle(Moving, Before, cone_angle(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]))?,
-        ];
-        let moved = |k: usize| v[k] + self.displacement_at_checked(&sq, k);
-        let (s, m) = (moved(sq.still), moved(sq.moving));
-        let after = [
-            angle(Still, After, cone_angle(s, m, moved(ps.0), moved(ps.1)))?,
-            angle(Moving, After, cone_angle(m, s, moved(pm.0), moved(pm.1)))?,
-        ];
         let checks = [
             (Still, Before, before[0]),
             (Moving, Before, before[1]),
