@@ -116,6 +116,19 @@ impl BarrettHand {
     }
 }
 
+/// Rotation senses [s₁, s₂] (±1) of the two fingertips of a closing Barrett hand whose tips
+/// start at `still` (finger 1) and `moving` (finger 2): each tip turns by sᵢ α(d).
+///
+/// The sense belongs to the finger's side of the grasp, not to its role: the finger on the
+/// left (smaller x; lower y when both are at the same x) turns counter-clockwise (+α), the
+/// one on the right clockwise (−α). Swapping the two placements therefore swaps the senses
+/// with them, and the hand closes the same way whichever finger is the moving one.
+pub fn rotation_senses(still: nalgebra::Point2<f64>, moving: nalgebra::Point2<f64>) -> [f64; 2] {
+    let d = moving - still;
+    let still_on_left = if d.x != 0.0 { d.x > 0.0 } else { d.y >= 0.0 };
+    if still_on_left { [1.0, -1.0] } else { [-1.0, 1.0] }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,21 +23,32 @@ pub enum RingError {
     Coincident(usize, usize),
     #[error("invalid {name} = {value}: must be positive and finite")]
     Invalid { name: &'static str, value: f64 },
+    /// An elliptic ring needs at least 8 nodes to be a closed curve of its shape.
+    #[error("an elliptic ring needs at least 8 nodes, got {0}")]
+    TooFewEllipseNodes(usize),
+    /// A node is not finite.
+    #[error("ring node {index} = ({x}, {y}) is not finite")]
+    NonFiniteNode { index: usize, x: f64, y: f64 },
+    /// The nodes enclose no area (all on a line).
+    #[error("the ring nodes enclose no area")]
+    ZeroArea,
 }
 
-/// A thin ring: closed centre curve (counter-clockwise) and cross section.
+/// A thin ring: closed centre curve (counter-clockwise) and cross section. The fields are
+/// private so that every ring went through [`Ring::new`]'s checks; read them with the
+/// accessors.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ring {
     /// Nodes of the centre curve, counter-clockwise, not repeating the first.
-    pub nodes: Vec<Point2<f64>>,
+    nodes: Vec<Point2<f64>>,
     /// In-plane thickness h (m).
-    pub thickness: f64,
+    thickness: f64,
     /// Out-of-plane width w (m).
-    pub width: f64,
+    width: f64,
     /// Young's modulus E (Pa).
-    pub young: f64,
+    young: f64,
     /// Density (kg/m³).
-    pub density: f64,
+    density: f64,
 }
 
 impl Ring {
@@ -63,13 +74,28 @@ impl Ring {
         if nodes.len() < 4 {
             return Err(RingError::TooFewNodes(nodes.len()));
         }
+        if let Some((index, p)) = nodes
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !(p.x.is_finite() && p.y.is_finite()))
+        {
+            return Err(RingError::NonFiniteNode {
+                index,
+                x: p.x,
+                y: p.y,
+            });
+        }
         let n = nodes.len();
         for i in 0..n {
             if (nodes[(i + 1) % n] - nodes[i]).norm() == 0.0 {
                 return Err(RingError::Coincident(i, (i + 1) % n));
             }
         }
-        if polygon_signed_area(&nodes) < 0.0 {
+        let area = polygon_signed_area(&nodes);
+        if !(area.is_finite() && area != 0.0) {
+            return Err(RingError::ZeroArea);
+        }
+        if area < 0.0 {
             nodes.reverse();
         }
         Ok(Self {
@@ -81,7 +107,8 @@ impl Ring {
         })
     }
 
-    /// An elliptic ring with semi-axes a, b sampled at `n` nodes equally spaced in arc length.
+    /// An elliptic ring with semi-axes a, b sampled at `n` ≥ 8 nodes equally spaced in arc
+    /// length.
     pub fn ellipse(
         a: f64,
         b: f64,
@@ -91,19 +118,41 @@ impl Ring {
         young: f64,
         density: f64,
     ) -> Result<Self, RingError> {
-        let perimeter = {
-            let pts =
-                crate::mesh::sample_closed_curve(|t| Point2::new(a * t.cos(), b * t.sin()), (a + b) / 2000.0);
-            (0..pts.len())
-                .map(|i| (pts[(i + 1) % pts.len()] - pts[i]).norm())
-                .sum::<f64>()
-        };
-        let mut pts = crate::mesh::sample_closed_curve(
-            |t| Point2::new(a * t.cos(), b * t.sin()),
-            perimeter / n as f64 * 1.000001,
-        );
-        pts.truncate(n);
+        for (name, value) in [("semi-axis a", a), ("semi-axis b", b)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(RingError::Invalid { name, value });
+            }
+        }
+        if n < 8 {
+            return Err(RingError::TooFewEllipseNodes(n));
+        }
+        let pts = crate::mesh::sample_closed_curve_n(|t| Point2::new(a * t.cos(), b * t.sin()), n);
         Self::new(pts, thickness, width, young, density)
+    }
+
+    /// Nodes of the centre curve, counter-clockwise, not repeating the first.
+    pub fn nodes(&self) -> &[Point2<f64>] {
+        &self.nodes
+    }
+
+    /// In-plane thickness h (m).
+    pub fn thickness(&self) -> f64 {
+        self.thickness
+    }
+
+    /// Out-of-plane width w (m).
+    pub fn width(&self) -> f64 {
+        self.width
+    }
+
+    /// Young's modulus E (Pa).
+    pub fn young(&self) -> f64 {
+        self.young
+    }
+
+    /// Density (kg/m³).
+    pub fn density(&self) -> f64 {
+        self.density
     }
 
     /// Number of nodes n (K is 2n × 2n).

@@ -15,7 +15,7 @@ fn stiffness_has_rank_2n_minus_3_with_the_rigid_null_space() {
     assert_eq!(spec.numerical_rank(1e-10), n - 3);
     let ev = spec.eigenvalues();
     assert!(ev[0] > -1e-10 * ev[n - 1]);
-    let modes = RigidModes2d::new(&ring.nodes);
+    let modes = RigidModes2d::new(ring.nodes());
     let d = k.as_ref().to_dense();
     for b in modes.basis() {
         let kb: f64 = (0..n)
@@ -36,7 +36,7 @@ fn diametral_compression_matches_the_thin_ring_value() {
         .map(|t| Point2::new(r * t.cos(), r * t.sin()))
         .collect();
     let ring = Ring::new(nodes, h, w, e, 0.0).unwrap();
-    let pinv = SparsePseudoInverse::new(ring.stiffness(), &ring.nodes).unwrap();
+    let pinv = SparsePseudoInverse::new(ring.stiffness(), ring.nodes()).unwrap();
     let (top, bottom) = (0, n / 2);
     let force = 1.0;
     let mut f = vec![0.0; 2 * n];
@@ -59,7 +59,7 @@ fn gravity_loads_sum_to_the_weight_and_bad_input_is_refused() {
     let g = ring.gravity_loads(nalgebra::Vector2::new(0.0, -9.81));
     let fy: f64 = g.iter().skip(1).step_by(2).sum();
     let length: f64 = (0..ring.len())
-        .map(|k| (ring.nodes[(k + 1) % ring.len()] - ring.nodes[k]).norm())
+        .map(|k| (ring.nodes()[(k + 1) % ring.len()] - ring.nodes()[k]).norm())
         .sum();
     let w = 1e3 * 0.012 * 1.8e-3 * length * 9.81;
     assert!((fy + w).abs() < 1e-12 * w);
@@ -88,10 +88,10 @@ mod lift {
         let n = 120;
         let ring = section_8_4_ellipse(n);
         let g = ring.gravity_loads(Vector2::new(0.0, -9.81));
-        let pinv = SparsePseudoInverse::new(ring.stiffness(), &ring.nodes).unwrap();
+        let pinv = SparsePseudoInverse::new(ring.stiffness(), ring.nodes()).unwrap();
         // p1, p2 beside the bottom (node 0); fingers at ±12° on the left (p3) and right (p4) sides,
         // mirror images of each other (3° per node).
-        let lift = LiftSetup::new(&pinv, &ring.nodes, &g, [n - 1, 1, 86, 34]).unwrap();
+        let lift = LiftSetup::new(&pinv, ring.nodes(), &g, [n - 1, 1, 86, 34]).unwrap();
         (ring, lift, g)
     }
 
@@ -112,7 +112,7 @@ mod lift {
                 .all(|&l| l > -1e-9 * cmax),
             "PSD"
         );
-        let [p1, p2, p3, p4] = lift.nodes.map(|k| ring.nodes[k]);
+        let [p1, p2, p3, p4] = lift.nodes.map(|k| ring.nodes()[k]);
         for null in [
             [1.0, 0.0, 1.0, 0.0, 0.0, 0.0],
             [0.0, 1.0, 0.0, 1.0, 1.0, 1.0],
@@ -151,7 +151,7 @@ mod lift {
         // Squeeze and lift a little: forces and moments balance with the weight.
         let psi = Vector4::new(0.004, 0.002, -0.004, 0.002);
         let (ft, fs) = lift.forces(&psi);
-        let [p1, p2, p3, p4] = lift.nodes.map(|k| ring.nodes[k]);
+        let [p1, p2, p3, p4] = lift.nodes.map(|k| ring.nodes()[k]);
         let fx = ft[0] + ft[2];
         let fy = ft[1] + ft[3] + fs.x + fs.y - weight;
         assert!(
@@ -160,7 +160,7 @@ mod lift {
         );
         let mut m = p3.coords.perp(&Vector2::new(ft[0], ft[1])) + p4.coords.perp(&Vector2::new(ft[2], ft[3]));
         m += p1.x * fs.x + p2.x * fs.y;
-        for (k, p) in ring.nodes.iter().enumerate() {
+        for (k, p) in ring.nodes().iter().enumerate() {
             m += p.x * g[2 * k + 1] - p.y * g[2 * k];
         }
         assert!(m.abs() < 1e-9 * weight * 0.1, "moments balance: {m}");
@@ -185,9 +185,9 @@ mod lift_vs_dirichlet {
         let ring = section_8_4_ellipse(n);
         let g = ring.gravity_loads(Vector2::new(0.0, -9.81));
         let k = ring.stiffness();
-        let pinv = SparsePseudoInverse::new(k.clone(), &ring.nodes).unwrap();
+        let pinv = SparsePseudoInverse::new(k.clone(), ring.nodes()).unwrap();
         let [p1, p2, p3, p4] = [n - 1, 1, 69, 27];
-        let lift = LiftSetup::new(&pinv, &ring.nodes, &g, [p1, p2, p3, p4]).unwrap();
+        let lift = LiftSetup::new(&pinv, ring.nodes(), &g, [p1, p2, p3, p4]).unwrap();
         let psi = Vector4::new(0.003, 0.004, -0.002, 0.001);
         let (ft, fs) = lift.forces(&psi);
         let d = psi + lift.rest_sag;
@@ -232,9 +232,9 @@ mod lift_vs_dirichlet {
         // Cone ratios of a horizontal squeeze: finite, and inside the cone with enough friction.
         let squeeze = Vector4::new(0.004, 0.0, -0.004, 0.0);
         let nb = |k: usize| [(k + n - 1) % n, (k + 1) % n];
-        let r = lift.cone_ratios(&ring.nodes, [nb(p3), nb(p4)], &squeeze, 1.0, 1.0);
+        let r = lift.cone_ratios(ring.nodes(), [nb(p3), nb(p4)], &squeeze, 1.0, 1.0);
         assert!(r.iter().all(|x| x.is_finite() && *x >= 0.0), "{r:?}");
-        let tight = lift.cone_ratios(&ring.nodes, [nb(p3), nb(p4)], &squeeze, 0.01, 1.0);
+        let tight = lift.cone_ratios(ring.nodes(), [nb(p3), nb(p4)], &squeeze, 0.01, 1.0);
         assert!(tight[0] > r[0] && tight[1] > r[1], "less friction, tighter cones");
     }
 }

@@ -108,7 +108,7 @@ impl Planning {
                 let rest = lift.setup.displacement(&Vector4::zeros());
                 let [_, _, p3, p4] = lift.setup.nodes;
                 let finger_rest =
-                    [p3, p4].map(|k| lift.ring.nodes[k] + Vector2::new(rest[2 * k], rest[2 * k + 1]));
+                    [p3, p4].map(|k| lift.ring.nodes()[k] + Vector2::new(rest[2 * k], rest[2 * k + 1]));
                 let sampling = if settings.biased {
                     Sampling::ConeBiased(
                         ConeRatioDistribution::new([0.0, 0.0], [0.5, 0.5]).map_err(|e| e.to_string())?,
@@ -322,7 +322,7 @@ impl Planning {
         match self.outcome.as_ref().expect("psi implies an outcome") {
             PlanOutcome::Ring { lift, plan } => {
                 let u = lift.setup.displacement(&psi);
-                let p = &lift.ring.nodes;
+                let p = lift.ring.nodes();
                 o.outline = (0..p.len())
                     .map(|k| p[k] + Vector2::new(u[2 * k], u[2 * k + 1]))
                     .collect();

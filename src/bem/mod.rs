@@ -39,6 +39,9 @@ pub enum BemError {
     BadConditions { expected: usize, got: usize },
     #[error("interior point ({0}, {1}) is outside the object or on its boundary")]
     NotInterior(f64, f64),
+    /// The dense H, G and system matrices would exceed the memory budget.
+    #[error(transparent)]
+    Budget(#[from] crate::budget::BudgetError),
 }
 
 /// Somigliana rows of an interior point: per boundary DOF, the (x, y) coefficients of the
@@ -169,6 +172,13 @@ impl BemModel {
                 });
             }
         }
+        // H (2m × 2m), G (2m × 4E = 4m²·2), then the flexibility's continuous G, the bordered
+        // system and its LU: about six 2m × 2m blocks at the peak.
+        let dofs = 2 * points.len();
+        crate::budget::check_entries(
+            "the boundary-element matrices H, G and the system LU (about six 2m × 2m blocks)",
+            crate::budget::dense_entries(dofs, dofs, 6),
+        )?;
         let nu = material.poisson / (1.0 + material.poisson);
         let shear = material.young / (2.0 * (1.0 + material.poisson));
         let mut model = Self {
@@ -561,8 +571,30 @@ impl BemModel {
         f * self.thickness
     }
 
-    /// Displacement at an interior point by Somigliana's identity (3.11).
+    /// Winding number of the boundary around `x`: 1 inside the object (the object lies on the
+    /// left of every element), 0 outside it or in a hole; `None` for a point on an element.
+    pub fn winding_number(&self, x: Point2<f64>) -> Option<f64> {
+        let mut turn = 0.0;
+        for &[a, b] in &self.elements {
+            let (pa, pb) = (self.points[a] - x, self.points[b] - x);
+            let (cross, dot) = (pa.perp(&pb), pa.dot(&pb));
+            let len = (self.points[b] - self.points[a]).norm();
+            // On the element (collinear and between its ends, to round-off).
+            if cross.abs() <= 1e-12 * len * (pa.norm() + pb.norm()) && dot <= 0.0 {
+                return None;
+            }
+            turn += cross.atan2(dot);
+        }
+        Some(turn / std::f64::consts::TAU)
+    }
+
+    /// Displacement at an interior point by Somigliana's identity (3.11);
+    /// [`BemError::NotInterior`] for a point outside the object, in a hole, on the boundary
+    /// or not finite (where the identity gives no displacement of the object).
     pub fn interior_displacement(&self, sol: &BemSolution, x: Point2<f64>) -> Result<Vector2<f64>, BemError> {
+        if !(x.x.is_finite() && x.y.is_finite()) || self.winding_number(x).is_none_or(|w| w.abs() < 0.5) {
+            return Err(BemError::NotInterior(x.x, x.y));
+        }
         let mut u = Vector2::zeros();
         for (e, &[a, b]) in self.elements.iter().enumerate() {
             let [ua, ub, ta, tb] = self.integrate(x, e);

@@ -116,9 +116,11 @@ pub fn run(a: &AreaArgs) -> anyhow::Result<()> {
         // Both ends of the squeeze must be reachable; the fingers turn symmetrically.
         hand.inverse(d0)?;
         hand.inverse(d0 - a.depth)?;
+        // The senses follow the fingers' sides, not the order of --at.
+        let [s1, s2] = softgrasp::kinematics::rotation_senses(squeeze.centre(1, 0.0), squeeze.centre(2, 0.0));
         squeeze = squeeze.with_rotation(move |d| {
             let al = hand.alpha(d0, d0 - d).unwrap_or(0.0);
-            [al, -al]
+            [s1 * al, s2 * al]
         });
     }
     let r = squeeze.run()?;

@@ -162,7 +162,11 @@ pub fn build_lift(a: &PlanArgs) -> anyhow::Result<RingLift> {
     let nearest = |p: [f64; 2]| {
         let q = Point2::new(p[0], p[1]);
         (0..ring.len())
-            .min_by(|&i, &j| (ring.nodes[i] - q).norm().total_cmp(&(ring.nodes[j] - q).norm()))
+            .min_by(|&i, &j| {
+                (ring.nodes()[i] - q)
+                    .norm()
+                    .total_cmp(&(ring.nodes()[j] - q).norm())
+            })
             .unwrap_or(0)
     };
     let nodes = [
@@ -172,16 +176,20 @@ pub fn build_lift(a: &PlanArgs) -> anyhow::Result<RingLift> {
         nearest(a.finger[1]),
     ];
     // Level the supports: turn the ring about p1 so that p2 has the same height.
-    let d = ring.nodes[nodes[1]] - ring.nodes[nodes[0]];
+    let d = ring.nodes()[nodes[1]] - ring.nodes()[nodes[0]];
     let turn = -d.y.atan2(d.x) + if d.x < 0.0 { std::f64::consts::PI } else { 0.0 };
     let rot = nalgebra::Rotation2::new(turn);
-    let origin = ring.nodes[nodes[0]];
-    let mut turned: Vec<Point2<f64>> = ring.nodes.iter().map(|p| origin + rot * (p - origin)).collect();
+    let origin = ring.nodes()[nodes[0]];
+    let mut turned: Vec<Point2<f64>> = ring.nodes().iter().map(|p| origin + rot * (p - origin)).collect();
     turned[nodes[1]].y = turned[nodes[0]].y;
-    let ring = Ring {
-        nodes: turned,
-        ..ring
-    };
+    // A rotation keeps the (counter-clockwise) orientation, so Ring::new keeps the node order.
+    let ring = Ring::new(
+        turned,
+        ring.thickness(),
+        ring.width(),
+        ring.young(),
+        ring.density(),
+    )?;
     if turn.abs() > 1e-12 {
         eprintln!(
             "note: the ring was turned by {:.3}° to level its supports",
@@ -339,6 +347,7 @@ struct SolidOut {
     iterations: usize,
     goal_phi: [f64; 2],
     rounds: Vec<RoundOut>,
+    contacts_converged: bool,
 }
 
 /// §8.3: a solid gripped by round fingertips.
@@ -410,6 +419,7 @@ fn run_solid(a: &PlanArgs, path: &std::path::Path) -> anyhow::Result<()> {
                     goal_phi: [r.goal.x, r.goal.y],
                 })
                 .collect(),
+            contacts_converged: plan.contacts_converged,
         };
         outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -428,6 +438,12 @@ fn run_solid(a: &PlanArgs, path: &std::path::Path) -> anyhow::Result<()> {
                 r.contacts[1].len(),
                 r.goal.x,
                 r.goal.y
+            );
+        }
+        if !plan.contacts_converged {
+            outln!(
+                "  warning: the contact estimates did not repeat within {} rounds; the plan uses the last one",
+                plan.rounds.len()
             );
         }
         outln!(

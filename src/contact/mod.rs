@@ -256,13 +256,26 @@ impl<'a> AreaSqueeze<'a> {
         }
     }
 
+    /// The compliance entry between (node `a`, component `ca`) and (node `b`, component `cb`);
+    /// [`ContactError::NoCompliance`] when the engine does not provide it (never a silent 0).
+    fn compliance(&self, a: usize, ca: usize, b: usize, cb: usize) -> Result<f64, ContactError> {
+        self.solver
+            .compliance(a, ca, b, cb)
+            .ok_or(ContactError::NoCompliance { node: a })
+    }
+
     /// Displacement of node k for unknowns x (forces of `contacts`, then rigid y).
-    fn displacement(&self, contacts: &[Contact], x: &DVector<f64>, k: usize) -> Vector2<f64> {
+    fn displacement(
+        &self,
+        contacts: &[Contact],
+        x: &DVector<f64>,
+        k: usize,
+    ) -> Result<Vector2<f64>, ContactError> {
         let mut u = Vector2::zeros();
         for (c, ct) in contacts.iter().enumerate() {
             for row in 0..2 {
                 for col in 0..2 {
-                    u[row] += self.solver.compliance(k, row, ct.node, col).unwrap_or(0.0) * x[2 * c + col];
+                    u[row] += self.compliance(k, row, ct.node, col)? * x[2 * c + col];
                 }
             }
         }
@@ -271,7 +284,7 @@ impl<'a> AreaSqueeze<'a> {
         for row in 0..2 {
             u[row] += nr[row][0] * x[m] + nr[row][1] * x[m + 1] + nr[row][2] * x[m + 2];
         }
-        u
+        Ok(u)
     }
 
     /// Solves the contact equations at depth d for `contacts`, from the initial guess `x0`.
@@ -287,10 +300,7 @@ impl<'a> AreaSqueeze<'a> {
                 for (l, other) in contacts.iter().enumerate() {
                     for row in 0..2 {
                         for col in 0..2 {
-                            a[(row, 2 * l + col)] = self
-                                .solver
-                                .compliance(ct.node, row, other.node, col)
-                                .unwrap_or(0.0);
+                            a[(row, 2 * l + col)] = self.compliance(ct.node, row, other.node, col)?;
                         }
                     }
                 }
@@ -300,9 +310,9 @@ impl<'a> AreaSqueeze<'a> {
                         a[(row, 2 * c + m)] = nr[row][m];
                     }
                 }
-                a
+                Ok(a)
             })
-            .collect();
+            .collect::<Result<_, ContactError>>()?;
         let alpha = (self.rotation)(d);
         let mut x = x0.clone();
         let rscale = self.p.radius;
@@ -359,8 +369,20 @@ impl<'a> AreaSqueeze<'a> {
                     }
                 }
             }
+            // The equilibrium rows are forces (N), the others lengths over the tip radius:
+            // scale the forces by their size, so that stiff materials (kN forces) converge to
+            // the same relative accuracy as soft ones.
+            let fscale = (0..2 * c)
+                .map(|i| x[i].abs())
+                .fold(0.0, f64::max)
+                .max(f64::MIN_POSITIVE);
+            let scaled = (0..nx)
+                .map(|i| if i < 3 { r[i] / fscale } else { r[i] })
+                .map(|v| v * v)
+                .sum::<f64>()
+                .sqrt();
             let norm = r.norm();
-            if norm < 1e-12 {
+            if scaled < NEWTON_TOL || norm < 1e-12 {
                 return Ok(x);
             }
             let step = jac.lu().solve(&(-&r)).ok_or(ContactError::NoConvergence {
@@ -381,18 +403,18 @@ impl<'a> AreaSqueeze<'a> {
         })
     }
 
-    fn state(&self, contacts: &[Contact], d: f64, x: &DVector<f64>) -> ContactState {
+    fn state(&self, contacts: &[Contact], d: f64, x: &DVector<f64>) -> Result<ContactState, ContactError> {
         let v = self.solver.mesh().vertices();
         let c = contacts.len();
         let mut positions = Vec::with_capacity(c);
         let mut angles = Vec::with_capacity(c);
         for ct in contacts {
-            let p = v[ct.node] + self.displacement(contacts, x, ct.node);
+            let p = v[ct.node] + self.displacement(contacts, x, ct.node)?;
             let u = p - self.centre(ct.finger, d);
             positions.push(p);
             angles.push(u.y.atan2(u.x));
         }
-        ContactState {
+        Ok(ContactState {
             depth: d,
             contacts: contacts.to_vec(),
             forces: (0..c).map(|l| Vector2::new(x[2 * l], x[2 * l + 1])).collect(),
@@ -400,7 +422,7 @@ impl<'a> AreaSqueeze<'a> {
             angles,
             alpha: (self.rotation)(d),
             rigid: [x[2 * c], x[2 * c + 1], x[2 * c + 2]],
-        }
+        })
     }
 
     /// Whether any event has happened at state `s` (reached from `prev`).
@@ -409,8 +431,8 @@ impl<'a> AreaSqueeze<'a> {
         prev: &ContactState,
         s: &ContactState,
         x: &DVector<f64>,
-    ) -> Option<(usize, Finger, EventKind)> {
-        self.detect_all(prev, s, x).into_iter().next()
+    ) -> Result<Option<(usize, Finger, EventKind)>, ContactError> {
+        Ok(self.detect_all(prev, s, x)?.into_iter().next())
     }
 
     /// Every event that has happened at state `s` (reached from `prev` over one step): events
@@ -420,7 +442,7 @@ impl<'a> AreaSqueeze<'a> {
         prev: &ContactState,
         s: &ContactState,
         x: &DVector<f64>,
-    ) -> Vec<(usize, Finger, EventKind)> {
+    ) -> Result<Vec<(usize, Finger, EventKind)>, ContactError> {
         let mut out = Vec::new();
         let v = self.solver.mesh().vertices();
         let alpha = (self.rotation)(s.depth);
@@ -458,7 +480,7 @@ impl<'a> AreaSqueeze<'a> {
             if s.contacts.iter().any(|c| c.node == k) {
                 continue;
             }
-            let p = v[k] + self.displacement(&s.contacts, x, k);
+            let p = v[k] + self.displacement(&s.contacts, x, k)?;
             for f in [1u8, 2] {
                 if (p - self.centre(f, s.depth)).norm() < self.p.radius * (1.0 - 1e-12) {
                     out.push((k, f, EventKind::NewContact));
@@ -466,7 +488,7 @@ impl<'a> AreaSqueeze<'a> {
                 }
             }
         }
-        out
+        Ok(out)
     }
 
     /// Runs the squeeze from depth 0 to the target depth.
@@ -502,7 +524,7 @@ impl<'a> AreaSqueeze<'a> {
             },
         ];
         let mut x = DVector::zeros(2 * contacts.len() + 3);
-        let mut state = self.state(&contacts, 0.0, &x);
+        let mut state = self.state(&contacts, 0.0, &x)?;
         let mut events = Vec::new();
         let mut at_events = Vec::new();
         let mut work = 0.0;
@@ -518,10 +540,19 @@ impl<'a> AreaSqueeze<'a> {
                     residual: f64::NAN,
                 });
             }
-            let d1 = (d + h).min(self.p.depth);
-            let x1 = self.solve(&contacts, d1, &x)?;
-            let s1 = self.state(&contacts, d1, &x1);
-            let Some(_) = self.detect(&state, &s1, &x1) else {
+            // A Newton failure (a hard configuration right after an event, say) halves the step
+            // until it is below the location tolerance, then reports the failure.
+            let mut step = h;
+            let (d1, x1) = loop {
+                let d1 = (d + step).min(self.p.depth);
+                match self.solve(&contacts, d1, &x) {
+                    Ok(x1) => break (d1, x1),
+                    Err(ContactError::NoConvergence { .. }) if step > tol => step *= 0.5,
+                    Err(e) => return Err(e),
+                }
+            };
+            let s1 = self.state(&contacts, d1, &x1)?;
+            let Some(_) = self.detect(&state, &s1, &x1)? else {
                 work += 0.5
                     * (state.finger_force(2).dot(&self.dir) + s1.finger_force(2).dot(&self.dir))
                     * (d1 - d);
@@ -539,8 +570,8 @@ impl<'a> AreaSqueeze<'a> {
             while hi - lo > tol {
                 let mid = 0.5 * (lo + hi);
                 let xm = self.solve(&contacts, mid, &x_lo)?;
-                let sm = self.state(&contacts, mid, &xm);
-                if self.detect(&s_lo, &sm, &xm).is_some() {
+                let sm = self.state(&contacts, mid, &xm)?;
+                if self.detect(&s_lo, &sm, &xm)?.is_some() {
                     hi = mid;
                     x_hi = xm;
                     s_hi = sm;
@@ -550,7 +581,7 @@ impl<'a> AreaSqueeze<'a> {
                     s_lo = sm;
                 }
             }
-            let found = self.detect_all(&s_lo, &s_hi, &x_hi);
+            let found = self.detect_all(&s_lo, &s_hi, &x_hi)?;
             work +=
                 0.5 * (state.finger_force(2).dot(&self.dir) + s_hi.finger_force(2).dot(&self.dir)) * (hi - d);
             d = hi;
@@ -563,7 +594,7 @@ impl<'a> AreaSqueeze<'a> {
                 let idx = before.iter().position(|c| c.node == node);
                 match kind {
                     EventKind::NewContact => {
-                        let u = v[node] + self.displacement(&before, &x_hi, node) - self.centre(finger, d);
+                        let u = v[node] + self.displacement(&before, &x_hi, node)? - self.centre(finger, d);
                         let theta = u.y.atan2(u.x) - alpha[(finger - 1) as usize];
                         contacts.push(Contact {
                             node,
@@ -602,7 +633,7 @@ impl<'a> AreaSqueeze<'a> {
                 xs.drain(2 * i..2 * i + 2);
             }
             x = self.solve(&contacts, d, &DVector::from_vec(xs))?;
-            state = self.state(&contacts, d, &x);
+            state = self.state(&contacts, d, &x)?;
             history.push((d, state.finger_force(2).dot(&self.dir)));
             states.push(state.clone());
             for _ in 0..found.len() {
@@ -665,6 +696,10 @@ impl<'a> AreaSqueeze<'a> {
         self.p.radius
     }
 }
+
+/// Newton's tolerance on the contact residual, forces relative to the largest contact force
+/// and positions relative to the tip radius.
+const NEWTON_TOL: f64 = 1e-12;
 
 fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;

@@ -4,6 +4,10 @@
 /// message can name it; none of them is ever a panic.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MeshError {
+    /// Generating the mesh would exceed the memory budget.
+    #[error(transparent)]
+    Budget(#[from] crate::budget::BudgetError),
+
     /// The mesh has no vertices or no triangles.
     #[error("mesh is empty: it has {vertices} vertices and {triangles} triangles")]
     Empty { vertices: usize, triangles: usize },

@@ -79,10 +79,19 @@ impl Outline {
         let refs: Vec<&[Point2<f64>]> = clean.iter().map(|l| l.as_slice()).collect();
         ensure_no_crossing(&refs)?;
         // Simple loops now: orient the outer one counter-clockwise and the holes clockwise.
+        let mut reversed = false;
         for (li, pts) in clean.iter_mut().enumerate() {
             if (polygon_signed_area(pts) > 0.0) != (li == 0) {
                 pts.reverse();
+                reversed = true;
             }
+        }
+        if reversed {
+            // The crossing test decides near-touching segments by floating-point predicates
+            // whose rounding can depend on the segment order: check the loops as stored too, so
+            // that an accepted outline is accepted again (Outline::new is idempotent).
+            let refs: Vec<&[Point2<f64>]> = clean.iter().map(|l| l.as_slice()).collect();
+            ensure_no_crossing(&refs)?;
         }
         for h in 1..clean.len() {
             if !point_in_polygon(&clean[h][0], &clean[0]) {
@@ -178,13 +187,19 @@ pub fn mesh_outline(outline: &Outline, opts: &MeshOptions) -> Result<TriMesh2d, 
         });
     }
     let estimate = outline.area() / (3f64.sqrt() / 4.0 * size * size) + outline.perimeter() / bsize;
-    if estimate > 5.0e7 {
+    if estimate.is_nan() || estimate > 5.0e7 {
         return Err(MeshError::InvalidParameter {
             name: "size",
             value: size,
             why: "this size would make more than 50 million triangles",
         });
     }
+    // The triangulation, its refinement and the mesh take about BYTES_PER_TRIANGLE each.
+    crate::budget::check_bytes(
+        "the triangulation of this outline at this size",
+        estimate as u64,
+        (estimate * BYTES_PER_TRIANGLE).min(u64::MAX as f64) as u64,
+    )?;
 
     // Resample the loops so that no boundary segment is longer than `bsize`.
     let mut points: Vec<spade::Point2<f64>> = Vec::new();
@@ -252,9 +267,39 @@ pub fn mesh_outline(outline: &Outline, opts: &MeshOptions) -> Result<TriMesh2d, 
     TriMesh2d::from_raw(vertices, triangles)
 }
 
+/// Memory a triangle of a generated mesh takes while it is made (spade's half-edge structure,
+/// refinement queues, the mesh itself), a little above what was measured.
+const BYTES_PER_TRIANGLE: f64 = 400.0;
+
+/// Most points [`sample_closed_curve`] returns (a spacing of zero or far below the curve's
+/// length asks for more).
+pub const MAX_CURVE_POINTS: usize = 10_000_000;
+
 /// Samples a closed parametric curve `f(t)`, `t ∈ [0, 2π)`, at points equally spaced in arc
-/// length, with spacing at most `spacing` (and at least 8 points).
+/// length, with spacing at most `spacing` (and at least 8 points, at most
+/// [`MAX_CURVE_POINTS`]; a spacing that is not a positive number gives 8).
 pub fn sample_closed_curve(f: impl Fn(f64) -> Point2<f64>, spacing: f64) -> Vec<Point2<f64>> {
+    let (ts, _, cum) = arc_table(&f);
+    let total = cum[cum.len() - 1];
+    let want = (total / spacing).ceil();
+    let n = if want.is_nan() {
+        8
+    } else {
+        want.clamp(8.0, MAX_CURVE_POINTS as f64) as usize
+    };
+    sample_on_table(&f, &ts, &cum, n)
+}
+
+/// Exactly `n` points of the closed curve `f(t)`, `t ∈ [0, 2π)`, equally spaced in arc length
+/// (the first at t = 0); none for `n` = 0.
+pub fn sample_closed_curve_n(f: impl Fn(f64) -> Point2<f64>, n: usize) -> Vec<Point2<f64>> {
+    let (ts, _, cum) = arc_table(&f);
+    sample_on_table(&f, &ts, &cum, n)
+}
+
+/// Parameters, points and cumulative arc length of a fine polygon of the curve.
+#[allow(clippy::type_complexity)]
+fn arc_table(f: &impl Fn(f64) -> Point2<f64>) -> (Vec<f64>, Vec<Point2<f64>>, Vec<f64>) {
     let fine = 8192;
     let ts: Vec<f64> = (0..=fine).map(|i| 2.0 * PI * i as f64 / fine as f64).collect();
     let pts: Vec<Point2<f64>> = ts.iter().map(|&t| f(t)).collect();
@@ -262,8 +307,12 @@ pub fn sample_closed_curve(f: impl Fn(f64) -> Point2<f64>, spacing: f64) -> Vec<
     for i in 1..=fine {
         cum[i] = cum[i - 1] + (pts[i] - pts[i - 1]).norm();
     }
+    (ts, pts, cum)
+}
+
+fn sample_on_table(f: &impl Fn(f64) -> Point2<f64>, ts: &[f64], cum: &[f64], n: usize) -> Vec<Point2<f64>> {
+    let fine = ts.len() - 1;
     let total = cum[fine];
-    let n = ((total / spacing).ceil() as usize).max(8);
     let mut out = Vec::with_capacity(n);
     let mut j = 0;
     for k in 0..n {

@@ -18,7 +18,7 @@ mod tet_quality;
 mod tri_mesh;
 
 pub use error::MeshError;
-pub use generate::{MeshOptions, Outline, Shape, mesh_outline, sample_closed_curve};
+pub use generate::{MeshOptions, Outline, Shape, mesh_outline, sample_closed_curve, sample_closed_curve_n};
 pub use info::{LoopInfo, MeshInfo, SolidInfo};
 pub use picker::BoundaryPicker;
 pub use quality::{MeshQuality, TriangleQuality, triangle_quality};

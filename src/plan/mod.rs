@@ -68,6 +68,15 @@ pub enum PlanError {
     NotFound { iterations: usize },
     #[error("planning was cancelled")]
     Cancelled,
+    /// The area-contact squeeze that estimates the contacts stopped before its depth.
+    #[error(
+        "the squeeze to depth {depth:.4e} m failed at {reached:.4e} m ({reason}): no lift can be planned on its partial state"
+    )]
+    SqueezeFailed {
+        depth: f64,
+        reached: f64,
+        reason: String,
+    },
 }
 
 /// How the planner draws configurations.

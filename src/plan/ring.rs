@@ -95,9 +95,9 @@ impl RingLift {
     ) -> Result<Self, PlanError> {
         check_params(&params)?;
         let n = ring.len();
-        let pinv = SparsePseudoInverse::new(ring.stiffness(), &ring.nodes)?;
+        let pinv = SparsePseudoInverse::new(ring.stiffness(), ring.nodes())?;
         let g = ring.gravity_loads(gravity);
-        let setup = LiftSetup::new(&pinv, &ring.nodes, &g, nodes)?;
+        let setup = LiftSetup::new(&pinv, ring.nodes(), &g, nodes)?;
         let neighbours = [nodes[2], nodes[3]].map(|k| [(k + n - 1) % n, (k + 1) % n]);
         let (c1, c2, _) = setup.blocks();
         let r = [0, 1].map(|i| Matrix2x4::from_fn(|a, b| c1[(2 * i + a, b)]));
@@ -106,7 +106,7 @@ impl RingLift {
         let cols: Vec<Vec<f64>> = (0..4)
             .map(|k| setup.displacement(&Vector4::from_fn(|i, _| if i == k { 1.0 } else { 0.0 })))
             .collect();
-        let p = &ring.nodes;
+        let p = ring.nodes();
         let disp = |u: &[f64], k: usize| Vector2::new(u[2 * k], u[2 * k + 1]);
         let n0 = neighbours.map(|[a, b]| perp((p[b] + disp(&u0, b)) - (p[a] + disp(&u0, a))));
         let l = neighbours.map(|[a, b]| {
@@ -199,7 +199,7 @@ impl RingLift {
     /// (8.4)) rather than from the polynomial form: an independent check.
     pub fn direct_cone_ratios(&self, psi: &Vector4<f64>) -> [f64; 2] {
         let u = self.setup.displacement(psi);
-        let p = &self.ring.nodes;
+        let p = self.ring.nodes();
         let at = |k: usize| p[k] + Vector2::new(u[2 * k], u[2 * k + 1]);
         let f = self.finger_forces(psi);
         let half = self.half_angle();

@@ -243,6 +243,11 @@ pub struct SolidPlan {
     pub straight_failure_fraction: Option<f64>,
     pub trees: [Tree; 2],
     pub iterations: usize,
+    /// Whether the §8.3.3 contact estimates converged (the last round repeated the previous
+    /// round's contact set); `false` when the loop stopped at
+    /// [`SolidLiftParams::max_rounds`] or at a non-positive goal squeeze, and the plan rests on
+    /// the last estimate.
+    pub contacts_converged: bool,
 }
 
 /// The solid planning problem: the mesh, its stiffness and gravity, and the two engines.
@@ -324,6 +329,15 @@ impl SolidProblem {
             },
         )?;
         let r = sq.run()?;
+        if !r.success {
+            // The squeeze stopped early (the object escapes): its final state is partial, and
+            // no lift can be planned on it.
+            return Err(PlanError::SqueezeFailed {
+                depth,
+                reached: r.final_state.depth,
+                reason: r.reason.unwrap_or_else(|| "the squeeze failed".into()),
+            });
+        }
         Ok((sq, r.final_state))
     }
 
@@ -406,6 +420,7 @@ impl SolidProblem {
             })
         };
         let mut lift = self.estimate(depth)?;
+        let mut converged = false;
         loop {
             let goal = lift.goal()?;
             let contacts = sets(&lift);
@@ -415,7 +430,11 @@ impl SolidProblem {
                 contacts,
                 goal,
             });
-            if repeated || rounds.len() >= self.params.max_rounds.max(1) {
+            if repeated {
+                converged = true;
+                break;
+            }
+            if rounds.len() >= self.params.max_rounds.max(1) {
                 break;
             }
             // The goal squeezes by s: the fingers approach each other by √2 s.
@@ -450,6 +469,7 @@ impl SolidProblem {
             goal,
             rounds,
             lift,
+            contacts_converged: converged,
         })
     }
 

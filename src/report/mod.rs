@@ -401,7 +401,7 @@ pub fn plan_png(
     let shape = |psi: &Vector4<f64>| -> Vec<(f64, f64)> {
         let u = lift.setup.displacement(psi);
         let mut pts: Vec<(f64, f64)> = ring
-            .nodes
+            .nodes()
             .iter()
             .enumerate()
             .map(|(k, p)| (p.x + u[2 * k], p.y + u[2 * k + 1]))
@@ -411,8 +411,12 @@ pub fn plan_png(
     };
     let [_, _, p3, p4] = lift.setup.nodes;
     let rest = lift.setup.displacement(&Vector4::zeros());
-    let finger_rest =
-        [p3, p4].map(|k| Point2::new(ring.nodes[k].x + rest[2 * k], ring.nodes[k].y + rest[2 * k + 1]));
+    let finger_rest = [p3, p4].map(|k| {
+        Point2::new(
+            ring.nodes()[k].x + rest[2 * k],
+            ring.nodes()[k].y + rest[2 * k + 1],
+        )
+    });
     let finger_at = |psi: &Vector4<f64>, i: usize| -> (f64, f64) {
         (finger_rest[i].x + psi[2 * i], finger_rest[i].y + psi[2 * i + 1])
     };
@@ -440,7 +444,7 @@ pub fn plan_png(
         false,
     )
     .map_err(err)?;
-    let table_y = ring.nodes[lift.setup.nodes[0]].y;
+    let table_y = ring.nodes()[lift.setup.nodes[0]].y;
     chart
         .draw_series(LineSeries::new(
             vec![(cx - half, table_y), (cx + half, table_y)],
