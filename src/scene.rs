@@ -249,7 +249,13 @@ impl Scene {
             path: path.to_path_buf(),
             source,
         })?;
-        let raw: serde_json::Value = serde_json::from_str(&text).map_err(|e| SceneError::Format {
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates scene JSON `text` read from `path` (relative object paths become
+    /// relative to its folder; the object itself is not read).
+    pub fn parse(text: &str, path: &Path) -> Result<Self, SceneError> {
+        let raw: serde_json::Value = serde_json::from_str(text).map_err(|e| SceneError::Format {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;

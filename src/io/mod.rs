@@ -213,7 +213,12 @@ fn read_tetgen_pair(path: &Path) -> Result<TetMesh3d, IoError> {
 /// Reads an MSH file of either dimension: tetrahedra make a solid; triangles in a plane
 /// z = const a planar mesh; triangles in space a closed surface.
 pub fn read_msh(path: &Path) -> Result<AnyMeshSource, IoError> {
-    let raw = msh::read_raw(&read_bytes(path)?, true)?;
+    parse_any_msh(&read_bytes(path)?)
+}
+
+/// [`read_msh`] on the bytes of an MSH file (ASCII or binary, 2.2 or 4.1).
+pub fn parse_any_msh(data: &[u8]) -> Result<AnyMeshSource, IoError> {
+    let raw = msh::read_raw(data, true)?;
     if !raw.tets.is_empty() {
         return Ok(AnyMeshSource::Solid(SolidSource::Tets(raw.into_tets()?)));
     }
@@ -248,34 +253,60 @@ pub fn read_any(path: &Path) -> Result<AnyMeshSource, IoError> {
         path: path.to_path_buf(),
         expected: READ_FORMATS_ANY,
     })?;
+    match format {
+        Format::TetgenNode | Format::TetgenEle => {
+            Ok(AnyMeshSource::Solid(SolidSource::Tets(read_tetgen_pair(path)?)))
+        }
+        Format::Vtk | Format::Vtu => Err(IoError::UnknownFormat {
+            path: path.to_path_buf(),
+            expected: READ_FORMATS_ANY,
+        }),
+        _ => parse_any(format, &read_bytes(path)?),
+    }
+}
+
+/// What [`read_any`] reads from a file of `format`, on the file's bytes (TetGen, a pair of
+/// files, is read by [`parse_tetgen`]; VTK and VTU are written, not read).
+pub fn parse_any(format: Format, data: &[u8]) -> Result<AnyMeshSource, IoError> {
     let surface = |(v, t): Surface| -> Result<AnyMeshSource, IoError> {
         Ok(AnyMeshSource::Solid(SolidSource::Surface(ClosedSurface::new(
             &v, &t,
         )?)))
     };
+    let text = |format: &'static str| {
+        std::str::from_utf8(data).map_err(|e| IoError::Parse {
+            format,
+            line: 0,
+            message: format!("not UTF-8 text: {e}"),
+        })
+    };
     match format {
-        Format::Msh => read_msh(path),
+        Format::Msh => parse_any_msh(data),
         Format::Obj => {
-            let text = read_text(path)?;
-            let (v, t) = obj::parse_obj_raw(&text)?;
+            let text = text("OBJ")?;
+            let (v, t) = obj::parse_obj_raw(text)?;
             if obj::planar_z(&v, &t).0 {
-                Ok(AnyMeshSource::Planar(MeshSource::Mesh(parse_obj(&text)?)))
+                Ok(AnyMeshSource::Planar(MeshSource::Mesh(parse_obj(text)?)))
             } else {
-                surface(parse_obj_surface(&text)?)
+                surface(parse_obj_surface(text)?)
             }
         }
-        Format::Stl => surface(read_stl_surface(&read_bytes(path)?)?),
-        Format::Ply => surface(read_ply_surface(&read_bytes(path)?)?),
-        Format::Medit => Ok(AnyMeshSource::Solid(SolidSource::Tets(parse_medit(&read_text(
-            path,
+        Format::Stl => surface(read_stl_surface(data)?),
+        Format::Ply => surface(read_ply_surface(data)?),
+        Format::Medit => Ok(AnyMeshSource::Solid(SolidSource::Tets(parse_medit(text(
+            "MEDIT",
         )?)?))),
-        Format::TetgenNode | Format::TetgenEle => {
-            Ok(AnyMeshSource::Solid(SolidSource::Tets(read_tetgen_pair(path)?)))
-        }
-        Format::Svg | Format::Polyline => Ok(AnyMeshSource::Planar(read_file(path)?)),
-        Format::Vtk | Format::Vtu => Err(IoError::UnknownFormat {
-            path: path.to_path_buf(),
-            expected: READ_FORMATS_ANY,
+        Format::Svg => Ok(AnyMeshSource::Planar(MeshSource::Outline(parse_svg(
+            text("SVG")?,
+            &SvgOptions::default(),
+        )?))),
+        Format::Polyline => Ok(AnyMeshSource::Planar(MeshSource::Outline(parse_polyline(text(
+            "polyline",
+        )?)?))),
+        Format::TetgenNode | Format::TetgenEle | Format::Vtk | Format::Vtu => Err(IoError::Parse {
+            format: "mesh",
+            line: 0,
+            message: format!("{format:?} cannot be read from one buffer"),
         }),
     }
 }

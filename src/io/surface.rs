@@ -69,6 +69,7 @@ pub fn read_ply_surface(data: &[u8]) -> Result<Surface, IoError> {
         line: 0,
         message,
     };
+    check_ply_counts(data).map_err(err)?;
     let ply = Parser::<DefaultElement>::new()
         .read_ply(&mut Cursor::new(data))
         .map_err(|e| err(e.to_string()))?;
@@ -120,4 +121,67 @@ pub fn read_ply_surface(data: &[u8]) -> Result<Surface, IoError> {
         });
     }
     Ok((verts, tris))
+}
+
+/// Checks the element counts of a PLY header against the data after it, before the parser
+/// allocates and loops by them: each element takes at least one line (ASCII) or the bytes of
+/// its scalar properties and list counts (binary), so a count the data cannot hold is an
+/// error here instead of gigabytes of empty elements.
+fn check_ply_counts(data: &[u8]) -> Result<(), String> {
+    const END: &[u8] = b"end_header";
+    let Some(at) = data.windows(END.len()).position(|w| w == END) else {
+        return Err("no end_header line".into());
+    };
+    let header = String::from_utf8_lossy(&data[..at]);
+    let body = data.len().saturating_sub(at + END.len());
+    let mut ascii = true;
+    // (name, count, least bytes per element)
+    let mut elements: Vec<(String, u64, u64)> = Vec::new();
+    let size = |t: &str| -> Option<u64> {
+        Some(match t {
+            "char" | "int8" | "uchar" | "uint8" => 1,
+            "short" | "int16" | "ushort" | "uint16" => 2,
+            "int" | "int32" | "uint" | "uint32" | "float" | "float32" => 4,
+            "double" | "float64" => 8,
+            _ => return None,
+        })
+    };
+    for line in header.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        match w.as_slice() {
+            ["format", f, ..] => ascii = *f == "ascii",
+            ["element", name, count] => {
+                let count: u64 = count
+                    .parse()
+                    .map_err(|_| format!("element {name} has count {count:?}, not a number"))?;
+                elements.push((name.to_string(), count, 0));
+            }
+            ["property", "list", count_type, item_type, _] => {
+                let (c, _) = size(count_type)
+                    .zip(size(item_type))
+                    .ok_or_else(|| format!("unknown list property types in {line:?}"))?;
+                if let Some(e) = elements.last_mut() {
+                    e.2 += c;
+                }
+            }
+            ["property", t, _] => {
+                let b = size(t).ok_or_else(|| format!("unknown property type in {line:?}"))?;
+                if let Some(e) = elements.last_mut() {
+                    e.2 += b;
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut need = 0u64;
+    for (name, count, bytes) in &elements {
+        let least = if ascii { 1 } else { (*bytes).max(1) };
+        need = need.saturating_add(count.saturating_mul(least));
+        if need > body as u64 {
+            return Err(format!(
+                "element {name} has {count} entries, more than the {body} bytes after the header can hold"
+            ));
+        }
+    }
+    Ok(())
 }

@@ -37,12 +37,47 @@ fn parse_err(message: String) -> IoError {
     }
 }
 
+/// Largest coordinate (in SVG user units, after transforms) an outline may reach: far beyond
+/// any drawing, far below where squares and flattening overflow.
+pub const MAX_SVG_COORDINATE: f64 = 1e12;
+
+/// Most points the flattened outline may have (beyond it the drawing is refused, not meshed).
+pub const MAX_SVG_POINTS: usize = 1_000_000;
+
+fn finite(v: f64, what: &str) -> Result<f64, IoError> {
+    if v.is_finite() && v.abs() <= MAX_SVG_COORDINATE {
+        Ok(v)
+    } else {
+        Err(parse_err(format!(
+            "{what} = {v} is not a finite number of at most {MAX_SVG_COORDINATE:e} in magnitude"
+        )))
+    }
+}
+
+/// Every point of a path is finite and within [`MAX_SVG_COORDINATE`].
+fn check_path(p: &BezPath) -> Result<(), IoError> {
+    for el in p.elements() {
+        let pts: &[kurbo::Point] = match el {
+            PathEl::MoveTo(a) | PathEl::LineTo(a) => std::slice::from_ref(a),
+            PathEl::QuadTo(a, b) => &[*a, *b],
+            PathEl::CurveTo(a, b, c) => &[*a, *b, *c],
+            PathEl::ClosePath => &[],
+        };
+        for q in pts {
+            finite(q.x, "a path coordinate (after transforms)")?;
+            finite(q.y, "a path coordinate (after transforms)")?;
+        }
+    }
+    Ok(())
+}
+
 fn numbers(s: &str) -> Result<Vec<f64>, IoError> {
     s.split(|c: char| c == ',' || c.is_whitespace())
         .filter(|t| !t.is_empty())
         .map(|t| {
             t.parse::<f64>()
                 .map_err(|_| parse_err(format!("cannot read a number from {t:?}")))
+                .and_then(|v| finite(v, "a number"))
         })
         .collect()
 }
@@ -55,8 +90,9 @@ fn parse_transform(s: &str) -> Result<Affine, IoError> {
         let open = rest
             .find('(')
             .ok_or_else(|| parse_err(format!("malformed transform {s:?}")))?;
-        let close = rest
+        let close = rest[open..]
             .find(')')
+            .map(|c| open + c)
             .ok_or_else(|| parse_err(format!("malformed transform {s:?}")))?;
         let name = rest[..open].trim().trim_start_matches(',').trim();
         let v = numbers(&rest[open + 1..close])?;
@@ -90,6 +126,7 @@ fn attr_f(node: &roxmltree::Node<'_, '_>, name: &str) -> Result<f64, IoError> {
             let t = v.trim().trim_end_matches("px").trim_end_matches("mm");
             t.parse::<f64>()
                 .map_err(|_| parse_err(format!("attribute {name}={v:?} is not a number")))
+                .and_then(|x| finite(x, name))
         }
     }
 }
@@ -109,11 +146,26 @@ fn collect(node: roxmltree::Node<'_, '_>, parent: Affine, out: &mut Vec<BezPath>
     if let Some(tr) = node.attribute("transform") {
         t *= parse_transform(tr)?;
     }
-    let tol = 1e-6;
+    // Shapes become Bézier paths to a tolerance relative to their size (an absolute one makes
+    // the number of segments grow without bound with the radius).
+    let rel = |size: f64| (1e-6 * size.abs()).max(1e-9);
     let path = match tag {
         "path" => {
             let d = node.attribute("d").unwrap_or("");
-            Some(BezPath::from_svg(d).map_err(|e| parse_err(format!("path data: {e}")))?)
+            let p = BezPath::from_svg(d).map_err(|e| parse_err(format!("path data: {e}")))?;
+            // kurbo's segment iterators panic on a path that does not start with a moveto.
+            match p.elements().first() {
+                None => None,
+                Some(PathEl::MoveTo(_)) => {
+                    check_path(&p)?;
+                    Some(p)
+                }
+                Some(_) => {
+                    return Err(parse_err(format!(
+                        "path data {d:?} does not start with a moveto (M)"
+                    )));
+                }
+            }
         }
         "polygon" | "polyline" => {
             let v = numbers(node.attribute("points").unwrap_or(""))?;
@@ -121,6 +173,10 @@ fn collect(node: roxmltree::Node<'_, '_>, parent: Affine, out: &mut Vec<BezPath>
                 return Err(parse_err(format!(
                     "{tag} points has an odd number of coordinates"
                 )));
+            }
+            if v.is_empty() {
+                // No points: nothing is drawn (an empty path would start with a closepath).
+                return Ok(());
             }
             let mut p = BezPath::new();
             for (i, c) in v.chunks(2).enumerate() {
@@ -140,24 +196,24 @@ fn collect(node: roxmltree::Node<'_, '_>, parent: Affine, out: &mut Vec<BezPath>
                 attr_f(&node, "width")?,
                 attr_f(&node, "height")?,
             );
-            Some(kurbo::Rect::new(x, y, x + w, y + h).to_path(tol))
+            Some(kurbo::Rect::new(x, y, x + w, y + h).to_path(rel(w.abs().max(h.abs()))))
         }
-        "circle" => Some(
-            kurbo::Circle::new((attr_f(&node, "cx")?, attr_f(&node, "cy")?), attr_f(&node, "r")?)
-                .to_path(tol),
-        ),
-        "ellipse" => Some(
-            kurbo::Ellipse::new(
-                (attr_f(&node, "cx")?, attr_f(&node, "cy")?),
-                (attr_f(&node, "rx")?, attr_f(&node, "ry")?),
-                0.0,
+        "circle" => {
+            let r = attr_f(&node, "r")?;
+            Some(kurbo::Circle::new((attr_f(&node, "cx")?, attr_f(&node, "cy")?), r).to_path(rel(r)))
+        }
+        "ellipse" => {
+            let (rx, ry) = (attr_f(&node, "rx")?, attr_f(&node, "ry")?);
+            Some(
+                kurbo::Ellipse::new((attr_f(&node, "cx")?, attr_f(&node, "cy")?), (rx, ry), 0.0)
+                    .to_path(rel(rx.abs().max(ry.abs()))),
             )
-            .to_path(tol),
-        ),
+        }
         _ => None,
     };
     if let Some(mut p) = path {
         p.apply_affine(t);
+        check_path(&p)?;
         out.push(p);
     }
     for child in node.children() {
@@ -185,6 +241,11 @@ pub fn parse_svg(text: &str, opts: &SvgOptions) -> Result<Outline, IoError> {
             what: "no shapes",
         });
     };
+    // Transforms and path data can reach any magnitude: refuse drawings beyond the bound
+    // before flattening (whose work grows with the drawing's extent over the tolerance).
+    for v in [bbox.x0, bbox.y0, bbox.x1, bbox.y1] {
+        finite(v, "a coordinate of the drawing's bounding box (after transforms)")?;
+    }
     let diag = (bbox.width().powi(2) + bbox.height().powi(2)).sqrt();
     let tol = (opts.relative_tolerance * diag).max(1e-12);
     let mut loops: Vec<Vec<Point2<f64>>> = Vec::new();
@@ -207,6 +268,12 @@ pub fn parse_svg(text: &str, opts: &SvgOptions) -> Result<Outline, IoError> {
             _ => {}
         });
         finish(&mut cur);
+        let total = loops.iter().map(Vec::len).sum::<usize>();
+        if total > MAX_SVG_POINTS {
+            return Err(parse_err(format!(
+                "the drawing flattens to more than {MAX_SVG_POINTS} points (at least {total})"
+            )));
+        }
     }
     if loops.is_empty() {
         return Err(IoError::Nothing {
@@ -221,7 +288,7 @@ pub fn parse_svg(text: &str, opts: &SvgOptions) -> Result<Outline, IoError> {
                 .abs()
                 .total_cmp(&polygon_signed_area(&loops[b]).abs())
         })
-        .expect("non-empty");
+        .unwrap_or(0);
     loops.swap(0, outer);
     Ok(Outline::new(loops)?)
 }
