@@ -27,7 +27,8 @@
 //! - [`report`]: PNG plots (grasp maps);
 //! - [`scene`]: versioned workbench scenes (JSON);
 //! - [`bench`]: measured figures for the `softgrasp bench` command;
-//! - [`budget`]: the memory budget that refuses oversized dense matrices and meshes.
+//! - [`budget`]: the memory budget that refuses oversized dense matrices and meshes;
+//! - [`fuzz`]: mutation fuzzing of every loader (`softgrasp bench fuzz`, the in-test suite).
 //!
 //! `app` (feature `gui`) is the Bevy workbench; the command line lives in the `softgrasp`
 //! binary (`src/cli/`). Neither is used by the core.
@@ -38,6 +39,7 @@ pub mod budget;
 pub mod calibrate;
 pub mod contact;
 pub mod fem;
+pub mod fuzz;
 pub mod grasp;
 pub mod gravity;
 pub mod io;
