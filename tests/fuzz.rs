@@ -12,7 +12,7 @@ use proptest::prelude::*;
 use softgrasp::fuzz::{Outcome, case_input, check, format};
 
 /// Seed of the in-test cases (fixed: CI runs the same cases every time).
-const SEED: u64 = 0x5eed_17;
+const SEED: u64 = 0x005e_ed17;
 
 /// A case slower than this fails (the CLI's default limit is 5 s; a debug build is slower).
 const LIMIT: Duration = Duration::from_secs(if cfg!(debug_assertions) { 20 } else { 2 });
