@@ -49,11 +49,13 @@ impl Ordering {
 
     /// As [`Self::for_mesh`], with the DOFs `last` (free DOFs, each once) eliminated after all
     /// others in the given order, so that the trailing block of the factor is the Cholesky
-    /// factor of the Schur complement on them: METIS's nested dissection of the node graph
-    /// without the nodes of `last` (its geometric counterpart if METIS refuses the graph), then
-    /// `last`. In 2D too: with a boundary last, minimum degree on the interior fills far more
-    /// (on the 98k-vertex lobed solid: 23 M factor entries and 19 GFlop against 17 M and
-    /// 10 GFlop).
+    /// factor of the Schur complement on them: a nested dissection of the node graph without
+    /// the nodes of `last`, then `last`. In 3D METIS's (its geometric counterpart if METIS
+    /// refuses the graph); in 2D the geometric one ([`super::nested_dissection`]), which fills
+    /// somewhat more but orders ten times faster for the same factorization time (on the
+    /// 98k-vertex lobed solid with its boundary last: 27 M factor entries, 43 ms of ordering
+    /// and 0.91 s of factorization, against 21 M, 0.50 s and 0.98 s by METIS, CPU seconds);
+    /// minimum degree on the interior fills more (28 M).
     pub fn for_mesh_then_last<const D: usize>(
         vertices: &[nalgebra::Point<f64, D>],
         pattern: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
@@ -71,8 +73,12 @@ impl Ordering {
             is_last[d] = true;
         }
         let adjacency = super::node_adjacency(pattern, D);
-        let order = super::metis_nested_dissection(&adjacency, &last_nodes)
-            .unwrap_or_else(|| super::nested_dissection(vertices, &adjacency, &last_nodes));
+        let order = if D < 3 {
+            super::nested_dissection(vertices, &adjacency, &last_nodes)
+        } else {
+            super::metis_nested_dissection(&adjacency, &last_nodes)
+                .unwrap_or_else(|| super::nested_dissection(vertices, &adjacency, &last_nodes))
+        };
         let mut dofs: Vec<usize> = super::node_order_to_dofs(&order, D)
             .into_iter()
             .filter(|&d| !is_last[d])

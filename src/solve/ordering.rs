@@ -11,8 +11,13 @@
 
 use nalgebra::Point;
 
-/// Node sets at most this large are ordered as they come (their fill is small).
-const LEAF: usize = 64;
+/// Node sets at most this large are ordered as they come (their fill is small): 64 nodes in
+/// 3D; 8 in 2D, where the leaves' dense blocks would otherwise dominate the fill (on the
+/// 98k-vertex lobed solid with its boundary last: 27 M factor entries with 8, 28 M with 64,
+/// against 21 M by METIS, for the same numeric factorization time).
+const fn leaf_size(dim: usize) -> usize {
+    if dim < 3 { 8 } else { 64 }
+}
 
 /// A nested-dissection elimination order of the nodes of a mesh with `vertices` and the node
 /// adjacency `neighbours` (symmetric; self-loops ignored), with the `last` nodes (if any)
@@ -69,7 +74,7 @@ fn dissect<const D: usize>(
             }
             Task::Split(set) => set,
         };
-        if set.len() <= LEAF {
+        if set.len() <= leaf_size(D) {
             order.extend(set);
             continue;
         }
