@@ -223,13 +223,30 @@ pub fn fem3d_bench_mesh(mesh: &TetMesh3d, reps: usize) -> Result<Fem3dBenchRow, 
     })
 }
 
-/// One engine's whole-map timing on one mesh (seconds).
+/// Peak resident memory of this process so far (`VmHWM` of `/proc/self/status`, bytes);
+/// `None` where that file does not exist (not Linux).
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Resets the peak resident memory to the current one (writes `5` to `/proc/self/clear_refs`,
+/// Linux ≥ 4.0), so that [`peak_rss_bytes`] measures what follows; `false` where unsupported.
+pub fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// One engine's whole-map timing on one mesh (seconds), with its memory.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct MapTiming {
     pub nodes: usize,
     pub boundary: usize,
     /// Unordered placements tested (m(m−1)/2 for the loop).
     pub pairs: usize,
+    /// Whole runs (preprocessing and map) made; the times are those of the fastest.
+    pub reps: usize,
     /// Engine preprocessing (assembly, decomposition or factorization plus compliance).
     pub preprocess_s: f64,
     /// Testing all placements after preprocessing.
@@ -238,6 +255,16 @@ pub struct MapTiming {
     pub total_s: f64,
     /// Graspable ordered placements found.
     pub graspable: usize,
+    /// `compliance` engine: the sparse Cholesky factor (8 bytes per entry).
+    pub factor_bytes: Option<usize>,
+    /// `compliance` engine: the boundary compliance C kept for the map ((2m)² doubles).
+    pub compliance_bytes: Option<usize>,
+    /// `compliance` engine: the dense working memory of computing C, the figure checked
+    /// against the budget ([`crate::solve::NodeCompliance::dense_bytes`]).
+    pub dense_work_bytes: Option<usize>,
+    /// Peak resident memory of the process during these runs (Linux `VmHWM`, reset before
+    /// them; it includes the mesh and the process's baseline).
+    pub peak_rss_bytes: Option<u64>,
 }
 
 /// Times the whole grasp map of loop 0 with one engine; returns the timing and the map.
@@ -247,25 +274,450 @@ pub fn time_grasp_map(
     rho: f64,
     mu: f64,
 ) -> Result<(MapTiming, crate::grasp::GraspMap), crate::grasp::GraspError> {
-    let t0 = Instant::now();
-    let solver = crate::grasp::SqueezeSolver::new(mesh.clone(), &Material::foam(), kind)?;
-    let preprocess_s = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let map = solver.grasp_map(0, rho, mu, None)?;
-    let map_s = t1.elapsed().as_secs_f64();
+    time_grasp_map_with(mesh, kind, &crate::grasp::EngineOptions::default(), rho, mu, 1)
+}
+
+/// As [`time_grasp_map`] with engine options, `reps` whole runs (each from the assembly of K
+/// to the last placement; the fastest is kept) and the peak memory over them.
+pub fn time_grasp_map_with(
+    mesh: &std::sync::Arc<TriMesh2d>,
+    kind: crate::grasp::EngineKind,
+    options: &crate::grasp::EngineOptions,
+    rho: f64,
+    mu: f64,
+    reps: usize,
+) -> Result<(MapTiming, crate::grasp::GraspMap), crate::grasp::GraspError> {
+    let reset = reset_peak_rss();
+    let mut best: Option<(f64, f64)> = None;
+    let mut out = None;
+    for _ in 0..reps.max(1) {
+        let t0 = Instant::now();
+        let solver =
+            crate::grasp::SqueezeSolver::with_options(mesh.clone(), &Material::foam(), kind, options)?;
+        let preprocess_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let map = solver.grasp_map(0, rho, mu, None)?;
+        let map_s = t1.elapsed().as_secs_f64();
+        if best.is_none_or(|(p, m)| preprocess_s + map_s < p + m) {
+            best = Some((preprocess_s, map_s));
+        }
+        let memory = solver.node_compliance().map(|c| {
+            let ns = c.matrix().ncols();
+            (
+                8 * c.factor_nnz(),
+                8 * ns * ns,
+                crate::solve::NodeCompliance::<2>::dense_bytes(c.method(), ns, 2 * mesh.num_vertices()),
+            )
+        });
+        out = Some((map, memory));
+    }
+    let peak_rss_bytes = if reset { peak_rss_bytes() } else { None };
+    let ((preprocess_s, map_s), (map, memory)) = (best.unwrap_or_default(), out.expect("one run at least"));
     let m = map.len();
     Ok((
         MapTiming {
             nodes: mesh.num_vertices(),
             boundary: mesh.num_boundary_vertices(),
             pairs: m * (m - 1) / 2,
+            reps: reps.max(1),
             preprocess_s,
             map_s,
             total_s: preprocess_s + map_s,
             graspable: map.count(),
+            factor_bytes: memory.map(|m| m.0),
+            compliance_bytes: memory.map(|m| m.1),
+            dense_work_bytes: memory.map(|m| m.2),
+            peak_rss_bytes,
         },
         map,
     ))
+}
+
+/// The typed refusal of the `compliance` engine on `mesh` with a dense budget of
+/// `budget_bytes`: its message, or `None` if the engine accepted the mesh.
+pub fn compliance_refusal(
+    mesh: &std::sync::Arc<TriMesh2d>,
+    budget_bytes: usize,
+) -> Result<Option<String>, crate::grasp::GraspError> {
+    let options = crate::grasp::EngineOptions {
+        compliance: crate::solve::ComplianceOptions {
+            budget_bytes,
+            ..Default::default()
+        },
+    };
+    match crate::grasp::SqueezeSolver::with_options(
+        mesh.clone(),
+        &Material::foam(),
+        crate::grasp::EngineKind::Compliance,
+        &options,
+    ) {
+        Ok(_) => Ok(None),
+        Err(e @ crate::grasp::GraspError::Solve(SolveError::ComplianceTooLarge { .. })) => {
+            Ok(Some(e.to_string()))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// What one workbench frame computes on the CPU when a finger moves (times in µs).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FingerMoveRow {
+    pub nodes: usize,
+    pub boundary: usize,
+    pub engine: crate::grasp::EngineKind,
+    /// How whole displacement fields are computed ([`crate::grasp::FieldPath`]).
+    pub field_path: String,
+    /// Engine preprocessing (s).
+    pub setup_s: f64,
+    /// Building what whole fields need (the compliance columns), once, before the moves (s).
+    pub interior_s: f64,
+    /// Finger positions tried (every boundary node of loop 0 but the still finger's).
+    pub moves: usize,
+    /// State update per move: the squeeze solve and verdict at ρ, the whole field Δ, the
+    /// verdict and Δ at the current depth (what the workbench's `recompute_squeeze` does).
+    pub solve_mean_us: f64,
+    pub solve_median_us: f64,
+    pub solve_max_us: f64,
+    /// The same plus the rebuilt geometry: drawn points, colours by |δ|, the plate's vertex,
+    /// normal, colour and index arrays and the edge positions (what `app::view` builds per
+    /// frame, without Bevy's mesh wrapper and the GPU upload; the edge list itself is built
+    /// once per mesh, [`mesh_edges`]).
+    pub frame_mean_us: f64,
+    pub frame_median_us: f64,
+    pub frame_max_us: f64,
+    /// The frame budget at 60 Hz.
+    pub budget_us: f64,
+}
+
+/// The vertex arrays of the drawn plate (the extruded, deformed mesh): positions, normals,
+/// colours and triangle indices, as the workbench's plate mesh holds them.
+#[derive(Debug, Clone, Default)]
+pub struct PlateArrays {
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    pub colors: Vec<[f32; 4]>,
+    pub indices: Vec<u32>,
+}
+
+/// The plate of `mesh` drawn at the points `pts` with `colors` per vertex and half-thickness
+/// `half`: both faces and the side walls of every boundary loop.
+pub fn plate_arrays(
+    mesh: &TriMesh2d,
+    pts: &[nalgebra::Point2<f64>],
+    colors: &[[f32; 4]],
+    half: f32,
+) -> PlateArrays {
+    let n = pts.len() as u32;
+    let mut a = PlateArrays {
+        positions: Vec::with_capacity(2 * pts.len()),
+        normals: Vec::with_capacity(2 * pts.len()),
+        colors: Vec::with_capacity(2 * pts.len()),
+        indices: Vec::with_capacity(6 * mesh.num_triangles()),
+    };
+    for z in [half, -half] {
+        for (p, c) in pts.iter().zip(colors) {
+            a.positions.push([p.x as f32, p.y as f32, z]);
+            a.normals.push([0.0, 0.0, z.signum()]);
+            a.colors.push(*c);
+        }
+    }
+    for t in mesh.triangles() {
+        a.indices.extend([t[0] as u32, t[1] as u32, t[2] as u32]);
+        a.indices
+            .extend([n + t[0] as u32, n + t[2] as u32, n + t[1] as u32]);
+    }
+    for l in mesh.loops() {
+        for i in 0..l.len() {
+            let (ia, ib) = (l.nodes[i], l.nodes[(i + 1) % l.len()]);
+            let (p, q) = (pts[ia], pts[ib]);
+            let d = q - p;
+            let len = (d.norm() as f32).max(f32::MIN_POSITIVE);
+            let out = [d.y as f32 / len, -d.x as f32 / len, 0.0];
+            let base = a.positions.len() as u32;
+            for (r, z, c) in [(p, half, ia), (q, half, ib), (q, -half, ib), (p, -half, ia)] {
+                a.positions.push([r.x as f32, r.y as f32, z]);
+                a.normals.push(out);
+                a.colors.push(colors[c]);
+            }
+            a.indices
+                .extend([base, base + 3, base + 2, base, base + 2, base + 1]);
+        }
+    }
+    a
+}
+
+/// The edges of `mesh` (each once, as (low, high) vertex pairs, sorted): they do not change
+/// when the mesh deforms, so a frame needs only [`edge_arrays`].
+pub fn mesh_edges(mesh: &TriMesh2d) -> Vec<(usize, usize)> {
+    let mut edges: Vec<(usize, usize)> = mesh
+        .triangles()
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .map(|(a, b)| (a.min(b), a.max(b)))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    edges
+}
+
+/// The `edges` drawn at the points `pts` at height `z`: two positions per edge.
+pub fn edge_arrays(edges: &[(usize, usize)], pts: &[nalgebra::Point2<f64>], z: f32) -> Vec<[f32; 3]> {
+    edges
+        .iter()
+        .flat_map(|&(a, b)| {
+            [
+                [pts[a].x as f32, pts[a].y as f32, z],
+                [pts[b].x as f32, pts[b].y as f32, z],
+            ]
+        })
+        .collect()
+}
+
+/// A colour ramp for t in [0, 1] (dark blue to yellow), as the workbench colours |δ|.
+fn ramp(t: f64) -> [f32; 4] {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.27, 0.00, 0.33],
+        [0.23, 0.32, 0.55],
+        [0.13, 0.57, 0.55],
+        [0.37, 0.79, 0.38],
+        [0.99, 0.91, 0.15],
+    ];
+    let t = t.clamp(0.0, 1.0) as f32 * 4.0;
+    let i = (t.floor() as usize).min(3);
+    let w = t - i as f32;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    [
+        a[0] + w * (b[0] - a[0]),
+        a[1] + w * (b[1] - a[1]),
+        a[2] + w * (b[2] - a[2]),
+        1.0,
+    ]
+}
+
+/// Moves the moving finger over every boundary node of loop 0 of `mesh` (the still finger on
+/// node 0 of the loop) and times what a workbench frame does on the CPU for each move: the
+/// state update (squeeze at ρ, verdict, whole field Δ, state at the drawn depth), then the drawn
+/// geometry (displaced points, colours by |δ|, plate and edge arrays). Placements the squeeze
+/// refuses (a finger next to the other) are timed as well, as the workbench spends that time too.
+/// `depth` is the drawn depth as a fraction of ρ (1: the full squeeze).
+pub fn finger_move_bench(
+    mesh: std::sync::Arc<TriMesh2d>,
+    kind: crate::grasp::EngineKind,
+    rho: f64,
+    mu: f64,
+    depth: f64,
+) -> Result<FingerMoveRow, crate::grasp::GraspError> {
+    let t0 = Instant::now();
+    let solver = crate::grasp::SqueezeSolver::new(mesh.clone(), &Material::foam(), kind)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    solver.prepare_interior();
+    let interior_s = t1.elapsed().as_secs_f64();
+    let (lo, hi) = mesh.bounding_box();
+    let size = (hi - lo).norm() as f32;
+    let (half, z_edges) = (0.02 * size, 0.022 * size);
+    let nodes = mesh
+        .loops()
+        .first()
+        .map(|l| l.nodes.clone())
+        .ok_or(crate::grasp::GraspError::NoSuchLoop { index: 0, loops: 0 })?;
+    let still = nodes[0];
+    let edges = mesh_edges(&mesh);
+    let (mut solve, mut frame) = (Vec::new(), Vec::new());
+    let mut displacement: Vec<f64> = Vec::new();
+    for &node in nodes.iter().skip(1) {
+        let t0 = Instant::now();
+        let state = solver.grasp_test(still, node, rho, mu).map(|t| {
+            let full = solver.displacement(&t.squeeze);
+            let current = solver.test_squeeze(t.squeeze.scaled(depth), t.half_angle);
+            displacement.clear();
+            displacement.extend(full.iter().map(|u| u * depth));
+            current
+        });
+        if state.is_err() {
+            displacement.clear();
+        }
+        std::hint::black_box(&state);
+        let t1 = Instant::now();
+        let pts = if displacement.len() == 2 * mesh.num_vertices() {
+            mesh.displaced_vertices(&displacement, 1.0)
+        } else {
+            mesh.vertices().to_vec()
+        };
+        let field: Vec<f64> = displacement.chunks(2).map(|c| c[0].hypot(c[1])).collect();
+        let colors: Vec<[f32; 4]> = if field.is_empty() {
+            vec![ramp(0.0); mesh.num_vertices()]
+        } else {
+            let lo = field.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = field.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let span = (hi - lo).max(f64::MIN_POSITIVE);
+            field.iter().map(|x| ramp((x - lo) / span)).collect()
+        };
+        let plate = plate_arrays(&mesh, &pts, &colors, half);
+        let lines = edge_arrays(&edges, &pts, z_edges);
+        std::hint::black_box((plate, lines));
+        let t2 = Instant::now();
+        solve.push((t1 - t0).as_secs_f64() * 1e6);
+        frame.push((t2 - t0).as_secs_f64() * 1e6);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    Ok(FingerMoveRow {
+        nodes: mesh.num_vertices(),
+        boundary: mesh.num_boundary_vertices(),
+        engine: kind,
+        field_path: solver.field_path().to_string(),
+        setup_s,
+        interior_s,
+        moves: solve.len(),
+        solve_mean_us: mean(&solve),
+        solve_median_us: median(&solve),
+        solve_max_us: max(&solve),
+        frame_mean_us: mean(&frame),
+        frame_median_us: median(&frame),
+        frame_max_us: max(&frame),
+        budget_us: 1e6 / 60.0,
+    })
+}
+
+/// The contact candidates of a solid for the pick-up (Ch. 6), by the rule of the pick-up
+/// driver: the surface nodes within a tenth of the bounding-box diagonal of
+/// two fingertips (the surface nodes nearest the centres of the x-min and x-max sides), and,
+/// when `table` is set, every surface node within 5 % of the height above the lowest point.
+pub fn contact_candidates(mesh: &TetMesh3d, table: bool) -> Vec<usize> {
+    let v = mesh.vertices();
+    let surface = mesh.surface_nodes();
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in v {
+        for c in 0..3 {
+            lo[c] = lo[c].min(p[c]);
+            hi[c] = hi[c].max(p[c]);
+        }
+    }
+    let mid = |c: usize| 0.5 * (lo[c] + hi[c]);
+    let diag = ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
+    let tips: Vec<usize> = [lo[0], hi[0]]
+        .iter()
+        .filter_map(|&x| {
+            let target = nalgebra::Point3::new(x, mid(1), mid(2));
+            surface
+                .iter()
+                .copied()
+                .min_by(|&a, &b| (v[a] - target).norm().total_cmp(&(v[b] - target).norm()))
+        })
+        .collect();
+    let (reach, band) = (0.1 * diag, lo[2] + 0.05 * (hi[2] - lo[2]));
+    surface
+        .iter()
+        .copied()
+        .filter(|&k| (table && v[k].z <= band) || tips.iter().any(|&f| (v[k] - v[f]).norm() <= reach))
+        .collect()
+}
+
+/// The node-set compliance of one candidate set of a solid (3D, [`crate::solve::NodeCompliance`]).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CandidateComplianceRow {
+    /// `fingers` (near the two fingertips) or `fingers+table` (also the table band).
+    pub set: String,
+    pub vertices: usize,
+    pub candidates: usize,
+    /// 3 × candidates.
+    pub dofs: usize,
+    /// Assembly of K, the ordering with the set last, the factorization and C (s); `None`
+    /// when refused.
+    pub schur_s: Option<f64>,
+    /// Entries of the Cholesky factor with the set last.
+    pub factor_nnz: Option<usize>,
+    /// The dense working memory checked against the budget, and the budget.
+    pub dense_work_bytes: usize,
+    pub budget_bytes: usize,
+    /// C itself (dofs² doubles).
+    pub compliance_bytes: usize,
+    /// Peak resident memory during the computation (Linux `VmHWM`, reset before it).
+    pub peak_rss_bytes: Option<u64>,
+    /// The same C by one solve per DOF (the checked fallback), where that is affordable
+    /// (DOFs × factor entries ≤ 2·10⁹), and the largest difference relative to max |C|.
+    pub solves_s: Option<f64>,
+    pub solves_rel_diff: Option<f64>,
+    /// The typed error when the budget refused the set.
+    pub refused: Option<String>,
+}
+
+/// Computes the compliance of the contact candidates of `mesh` ([`contact_candidates`]) by
+/// the Schur complement, within `budget_bytes` of dense memory.
+pub fn candidate_compliance_bench(
+    mesh: &TetMesh3d,
+    table: bool,
+    budget_bytes: usize,
+) -> Result<CandidateComplianceRow, BenchError> {
+    use crate::solve::{ComplianceMethod, ComplianceOptions, NodeCompliance};
+    let nodes = contact_candidates(mesh, table);
+    let dofs = 3 * nodes.len();
+    let material = SolidMaterial::foam();
+    let options = ComplianceOptions {
+        budget_bytes,
+        ..Default::default()
+    };
+    let reset = reset_peak_rss();
+    let t = Instant::now();
+    let k = StiffnessAssembler::new(mesh)?.assemble(mesh, &material)?;
+    let result = NodeCompliance::<3>::new(k.clone(), mesh.vertices(), &nodes, &options);
+    let schur_s = t.elapsed().as_secs_f64();
+    let peak = if reset { peak_rss_bytes() } else { None };
+    let mut row = CandidateComplianceRow {
+        set: if table { "fingers+table" } else { "fingers" }.to_string(),
+        vertices: mesh.num_vertices(),
+        candidates: nodes.len(),
+        dofs,
+        schur_s: None,
+        factor_nnz: None,
+        dense_work_bytes: NodeCompliance::<3>::dense_bytes(ComplianceMethod::Schur, dofs, k.nrows()),
+        budget_bytes,
+        compliance_bytes: 8 * dofs * dofs,
+        peak_rss_bytes: peak,
+        solves_s: None,
+        solves_rel_diff: None,
+        refused: None,
+    };
+    let block = match result {
+        Ok(b) => b,
+        Err(e @ SolveError::ComplianceTooLarge { .. }) => {
+            row.refused = Some(e.to_string());
+            return Ok(row);
+        }
+        Err(e) => return Err(e.into()),
+    };
+    row.schur_s = Some(schur_s);
+    row.factor_nnz = Some(block.factor_nnz());
+    if (dofs as f64) * (block.factor_nnz() as f64) <= 2e9 {
+        let t = Instant::now();
+        let solves = NodeCompliance::<3>::new(
+            k,
+            mesh.vertices(),
+            &nodes,
+            &ComplianceOptions {
+                method: ComplianceMethod::Solves,
+                columns_budget_bytes: 0,
+                ..options
+            },
+        )?;
+        row.solves_s = Some(t.elapsed().as_secs_f64());
+        let (a, b) = (block.matrix(), solves.matrix());
+        let (mut diff, mut top) = (0.0f64, 0.0f64);
+        for j in 0..dofs {
+            for i in 0..dofs {
+                diff = diff.max((a[(i, j)] - b[(i, j)]).abs());
+                top = top.max(b[(i, j)].abs());
+            }
+        }
+        row.solves_rel_diff = Some(diff / top.max(f64::MIN_POSITIVE));
+    }
+    Ok(row)
 }
 
 /// Planning statistics over many seeds (one sampling mode).

@@ -5,10 +5,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use softgrasp::bench::{
-    Fem3dBenchRow, FemBenchRow, MapTiming, cube_with_vertices, fem_bench_mesh, fem3d_bench_mesh,
-    fitted_exponent, square_with_vertices, time_grasp_map,
+    CandidateComplianceRow, Fem3dBenchRow, FemBenchRow, MapTiming, candidate_compliance_bench,
+    compliance_refusal, cube_with_vertices, fem_bench_mesh, fem3d_bench_mesh, finger_move_bench,
+    fitted_exponent, square_with_vertices, time_grasp_map, time_grasp_map_with,
 };
-use softgrasp::grasp::EngineKind;
+use softgrasp::grasp::{EngineKind, EngineOptions};
+use softgrasp::solve::ComplianceOptions;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -58,9 +60,12 @@ pub enum BenchKind {
         #[arg(long)]
         json: bool,
     },
-    /// Workbench update time when a finger moves on the ~3,100-vertex solid (CPU side of a frame).
-    #[cfg(feature = "gui")]
+    /// Workbench update time when a finger moves (CPU side of a frame: the state update, then
+    /// the deformed plate and edge arrays), over every boundary node of a lobed solid.
     FingerMove {
+        /// Vertex count of the lobed solid (3111: the reference mesh, else a refined one).
+        #[arg(long, default_value_t = 3_111)]
+        vertices: usize,
         /// Engine: compliance (default), spectral or bem.
         #[arg(long, default_value = "compliance")]
         engine: EngineKind,
@@ -95,7 +100,7 @@ pub enum BenchKind {
         #[arg(long)]
         mesh: Option<std::path::PathBuf>,
         /// Vertex counts of refined lobed solids for the compliance engine's growth (0 to skip).
-        #[arg(long, value_delimiter = ',', default_values_t = vec![10_000usize, 100_000])]
+        #[arg(long, value_delimiter = ',', default_values_t = vec![10_000usize, 30_000, 100_000])]
         sizes: Vec<usize>,
         /// Relative squeeze depth.
         #[arg(long, default_value_t = 0.1)]
@@ -103,6 +108,17 @@ pub enum BenchKind {
         /// Friction coefficient.
         #[arg(long, default_value_t = 0.5)]
         mu: f64,
+        /// Whole runs of the compliance engine per mesh (the fastest is reported; the spectral
+        /// engine runs once).
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        /// Dense memory budget of the compliance engine (MiB).
+        #[arg(long, default_value_t = 1024)]
+        budget_mib: usize,
+        /// Budget (MiB) of a second run on the largest mesh that shows the typed refusal (0 to
+        /// skip).
+        #[arg(long, default_value_t = 64)]
+        refusal_budget_mib: usize,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -125,6 +141,18 @@ struct GraspBenchReport {
     scaling: Vec<MapTiming>,
     /// Fitted exponent of the compliance engine's whole-map time against vertices.
     exponent: Option<f64>,
+    /// The compliance engine's dense budget (bytes).
+    budget_bytes: usize,
+    /// The largest mesh again with a smaller budget: the typed refusal.
+    refusal: Option<Refusal>,
+}
+
+#[derive(Debug, Serialize)]
+struct Refusal {
+    nodes: usize,
+    budget_bytes: usize,
+    /// The error's message (`None`: accepted, the budget was large enough).
+    error: Option<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -211,8 +239,11 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             json,
         } => fem3d_bench(sizes, mesh.as_deref(), *reps, *json),
         BenchKind::Restore { large, plot, json } => restore_bench(*large, plot.as_deref(), *json),
-        #[cfg(feature = "gui")]
-        BenchKind::FingerMove { engine, json } => finger_move(*engine, *json),
+        BenchKind::FingerMove {
+            vertices,
+            engine,
+            json,
+        } => finger_move(*vertices, *engine, *json),
         BenchKind::Bem { sizes, json } => bem_bench(sizes, *json),
         BenchKind::Plan {
             seeds,
@@ -224,24 +255,51 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             sizes,
             rho,
             mu,
+            reps,
+            budget_mib,
+            refusal_budget_mib,
             json,
         } => {
             let mesh = std::sync::Arc::new(match mesh {
                 Some(p) => softgrasp::io::load_mesh(p, None)?,
                 None => softgrasp::mesh::reference::lobed_solid(),
             });
+            let budget_bytes = budget_mib.saturating_mul(1 << 20);
+            let options = EngineOptions {
+                compliance: ComplianceOptions {
+                    budget_bytes,
+                    ..Default::default()
+                },
+            };
             let spinner = ProgressBar::new_spinner();
             spinner.enable_steady_tick(std::time::Duration::from_millis(120));
             spinner.set_message("compliance engine");
-            let (compliance, cmap) = time_grasp_map(&mesh, EngineKind::Compliance, *rho, *mu)?;
+            let (compliance, cmap) =
+                time_grasp_map_with(&mesh, EngineKind::Compliance, &options, *rho, *mu, *reps)?;
             spinner.set_message("spectral engine (dense decomposition, O(n³))");
             let (spectral, smap) = time_grasp_map(&mesh, EngineKind::Spectral, *rho, *mu)?;
             let mut scaling = vec![compliance.clone()];
+            let mut largest = None;
             for &s in sizes.iter().filter(|&&s| s > 0) {
                 spinner.set_message(format!("compliance engine, ~{s} vertices"));
                 let refined = std::sync::Arc::new(softgrasp::mesh::reference::lobed_solid_with_vertices(s));
-                scaling.push(time_grasp_map(&refined, EngineKind::Compliance, *rho, *mu)?.0);
+                scaling.push(
+                    time_grasp_map_with(&refined, EngineKind::Compliance, &options, *rho, *mu, *reps)?.0,
+                );
+                largest = Some(refined);
             }
+            let refusal = match (*refusal_budget_mib, largest.or_else(|| Some(mesh.clone()))) {
+                (0, _) | (_, None) => None,
+                (mib, Some(m)) => {
+                    spinner.set_message(format!("compliance engine with a {mib} MiB budget"));
+                    let budget_bytes = mib.saturating_mul(1 << 20);
+                    Some(Refusal {
+                        nodes: m.num_vertices(),
+                        budget_bytes,
+                        error: compliance_refusal(&m, budget_bytes)?,
+                    })
+                }
+            };
             spinner.finish_and_clear();
             let exponent = (scaling.len() >= 2).then(|| {
                 let n: Vec<f64> = scaling.iter().map(|r| r.nodes as f64).collect();
@@ -260,6 +318,8 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                 compliance,
                 scaling,
                 exponent,
+                budget_bytes,
+                refusal,
             };
             if *json {
                 outln!("{}", serde_json::to_string_pretty(&report)?);
@@ -274,18 +334,33 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                     report.per_test_us,
                     report.maps_agree
                 );
+                let mb = |b: Option<usize>| b.map_or(f64::NAN, |b| b as f64 / 1e6);
                 for r in &report.scaling {
                     outln!(
-                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.3} s, map {:.3} s",
+                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.4} s, map {:.4} s, total {:.4} s (best of {}); factor {:.1} MB, C {:.1} MB, dense work {:.1} MB, peak RSS {:.1} MB",
                         r.nodes,
                         r.boundary,
                         r.pairs,
                         r.preprocess_s,
-                        r.map_s
+                        r.map_s,
+                        r.total_s,
+                        r.reps,
+                        mb(r.factor_bytes),
+                        mb(r.compliance_bytes),
+                        mb(r.dense_work_bytes),
+                        mb(r.peak_rss_bytes.map(|b| b as usize))
                     );
                 }
                 if let Some(k) = report.exponent {
                     outln!("  whole-map time ∝ n^{k:.2}");
+                }
+                if let Some(r) = &report.refusal {
+                    outln!(
+                        "  {} vertices with a dense budget of {} bytes: {}",
+                        r.nodes,
+                        r.budget_bytes,
+                        r.error.as_deref().unwrap_or("accepted")
+                    );
                 }
             }
             Ok(())
@@ -293,77 +368,36 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     }
 }
 
-#[cfg(feature = "gui")]
-#[derive(Debug, Serialize)]
-struct FingerMoveReport {
-    nodes: usize,
-    /// Finger positions tried (every boundary node).
-    moves: usize,
-    /// Mean and worst time of the state update (squeeze solve, verdict, Δ) per move (µs).
-    solve_mean_us: f64,
-    solve_max_us: f64,
-    /// Mean and worst time of the whole CPU update incl. the deformed plate and edge meshes (µs).
-    frame_mean_us: f64,
-    frame_max_us: f64,
-    /// The frame budget at 60 Hz (µs).
-    budget_us: f64,
-}
-
-/// Moves the moving finger over every boundary node of the default scene and times what one
-/// frame does on the CPU: the state update and the rebuilt plate geometry (GPU upload excluded).
-#[cfg(feature = "gui")]
-fn finger_move(engine: EngineKind, json: bool) -> anyhow::Result<()> {
-    use softgrasp::app::state::WorkbenchCommand;
-    use softgrasp::app::view;
-    use std::time::Instant;
-    let mut bench = softgrasp::app::Workbench::default_scene();
-    bench.apply(&WorkbenchCommand::SetEngine(engine));
-    let start = Instant::now();
-    while !bench.is_idle() {
-        bench.step();
-        std::thread::sleep(std::time::Duration::from_millis(2));
-        anyhow::ensure!(start.elapsed().as_secs() < 120, "the engine did not finish");
+/// Moves the moving finger over every boundary node of a lobed solid and times what one
+/// workbench frame does on the CPU ([`softgrasp::bench::finger_move_bench`]).
+fn finger_move(vertices: usize, engine: EngineKind, json: bool) -> anyhow::Result<()> {
+    if vertices < 100 {
+        anyhow::bail!("give at least 100 vertices");
     }
-    let nodes = bench.mesh.loops()[0].nodes.clone();
-    let still = bench.placement().map(|p| p[0]).unwrap_or(nodes[0]);
-    let (mut solve, mut frame) = (Vec::new(), Vec::new());
-    for &node in nodes.iter().filter(|&&n| n != still) {
-        let t0 = Instant::now();
-        bench.apply(&WorkbenchCommand::SetFinger { which: 1, node });
-        bench.step();
-        let t1 = Instant::now();
-        let pts = view::drawn_points(&bench);
-        let (colors, _) = view::vertex_colors(&bench);
-        let plate = view::plate_mesh(&bench.mesh, &pts, &colors);
-        let edges = view::edge_mesh(&bench.mesh, &pts);
-        std::hint::black_box((plate, edges));
-        let t2 = Instant::now();
-        solve.push((t1 - t0).as_secs_f64() * 1e6);
-        frame.push((t2 - t0).as_secs_f64() * 1e6);
-    }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
-    let r = FingerMoveReport {
-        nodes: bench.mesh.num_vertices(),
-        moves: solve.len(),
-        solve_mean_us: mean(&solve),
-        solve_max_us: max(&solve),
-        frame_mean_us: mean(&frame),
-        frame_max_us: max(&frame),
-        budget_us: 1e6 / 60.0,
-    };
+    let mesh = std::sync::Arc::new(if vertices == 3_111 {
+        softgrasp::mesh::reference::lobed_solid()
+    } else {
+        softgrasp::mesh::reference::lobed_solid_with_vertices(vertices)
+    });
+    let r = finger_move_bench(mesh, engine, 0.1, 0.5, 1.0)?;
     if json {
         outln!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         outln!(
-            "{} vertices, {} finger moves: state update {:.0} µs mean / {:.0} µs worst; with the plate and edge meshes {:.0} µs mean / {:.0} µs worst (60 Hz frame: {:.0} µs)",
+            "{} vertices, {} finger moves ({:?} engine, fields: {}): state update {:.0} µs mean / {:.0} µs median / {:.0} µs worst; with the plate and edge arrays {:.0} µs mean / {:.0} µs median / {:.0} µs worst (60 Hz frame: {:.0} µs); set-up {:.3} s, field columns {:.3} s",
             r.nodes,
             r.moves,
+            r.engine,
+            r.field_path,
             r.solve_mean_us,
+            r.solve_median_us,
             r.solve_max_us,
             r.frame_mean_us,
+            r.frame_median_us,
             r.frame_max_us,
-            r.budget_us
+            r.budget_us,
+            r.setup_s,
+            r.interior_s
         );
     }
     Ok(())
@@ -469,6 +503,9 @@ struct Fem3dBenchReport {
     rows: Vec<Fem3dBenchRow>,
     /// Fitted growth exponents t ∝ n^k over the rows (absent for a single mesh).
     exponents: Option<Exponents>,
+    /// The compliance of each mesh's contact candidates (near the fingertips; also the table
+    /// band) from one factorization with the set ordered last.
+    compliance: Vec<CandidateComplianceRow>,
 }
 
 fn fem3d_bench(
@@ -485,6 +522,8 @@ fn fem3d_bench(
     let bar = ProgressBar::new(meshes.len() as u64);
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} meshes {msg}")?);
     let mut rows = Vec::new();
+    let mut compliance = Vec::new();
+    let budget_bytes = softgrasp::solve::DEFAULT_COMPLIANCE_BUDGET;
     for &target in &meshes {
         let m = match &given {
             Some(m) => m.clone(),
@@ -492,6 +531,9 @@ fn fem3d_bench(
         };
         bar.set_message(format!("{} vertices", m.num_vertices()));
         rows.push(fem3d_bench_mesh(&m, reps)?);
+        for table in [false, true] {
+            compliance.push(candidate_compliance_bench(&m, table, budget_bytes)?);
+        }
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -505,7 +547,11 @@ fn fem3d_bench(
             solve: fit(|r| r.solve_s),
         }
     });
-    let report = Fem3dBenchReport { rows, exponents };
+    let report = Fem3dBenchReport {
+        rows,
+        exponents,
+        compliance,
+    };
     if json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
@@ -546,6 +592,35 @@ fn fem3d_bench(
             e.numeric,
             e.solve
         );
+    }
+    outln!("compliance of the contact candidates (one factorization, the set ordered last):");
+    for c in &report.compliance {
+        match (&c.refused, c.schur_s) {
+            (Some(e), _) => outln!(
+                "  {:>9} vertices, {:<13} {:>5} nodes ({} DOFs): refused: {e}",
+                c.vertices,
+                c.set,
+                c.candidates,
+                c.dofs
+            ),
+            (None, Some(t)) => outln!(
+                "  {:>9} vertices, {:<13} {:>5} nodes ({} DOFs): {:.3} s (assembly, ordering, factor {} entries, C {:.1} MB); peak RSS {:.0} MB{}",
+                c.vertices,
+                c.set,
+                c.candidates,
+                c.dofs,
+                t,
+                c.factor_nnz.unwrap_or(0),
+                c.compliance_bytes as f64 / 1e6,
+                c.peak_rss_bytes.map_or(f64::NAN, |b| b as f64 / 1e6),
+                match (c.solves_s, c.solves_rel_diff) {
+                    (Some(s), Some(d)) =>
+                        format!("; one solve per DOF {s:.3} s, max difference {d:.1e} of max |C|"),
+                    _ => String::new(),
+                }
+            ),
+            (None, None) => {}
+        }
     }
     Ok(())
 }
