@@ -9,8 +9,11 @@
 //!   generic assembler, gravity loads and strain-energy densities;
 //! - [`solve`]: rigid null space (3 or 6 modes), sparse Cholesky solves, K⁺ and the spectral
 //!   reference;
+//! - [`calibrate`]: calibration against measurements: point-set matching (Appendix A), E and ν
+//!   from pressed cuboids (Appendix B), and fitting ν (and E) to a measured deformation;
 //! - [`bem`]: the 2D boundary-element method of §3.3 (Kelvin solution, linear elements);
 //! - [`gravity`]: the sag of an object under its weight on fixed supports (2D and 3D);
+//! - [`pickup`]: picking a solid off a table with two round fingertips (Chapter 6, Algorithm 2);
 //! - [`restore`]: the gravity-free shape of an object observed under gravity (Chapter 7);
 //! - [`grasp`]: squeeze grasps with point contacts (Chapter 4): two engines, ρ-squeeze
 //!   test, grasp maps, independent segments;
@@ -30,6 +33,7 @@
 
 pub mod bem;
 pub mod bench;
+pub mod calibrate;
 pub mod contact;
 pub mod fem;
 pub mod grasp;
@@ -38,6 +42,7 @@ pub mod io;
 pub mod kinematics;
 pub mod lift;
 pub mod mesh;
+pub mod pickup;
 pub mod plan;
 pub mod report;
 pub mod restore;

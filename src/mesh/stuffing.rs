@@ -12,18 +12,26 @@
 //!    α·|edge| (α = 0.24999 on black edges, 0.41189 on red ones) moves onto the nearest such
 //!    cut point and becomes a surface vertex (f = 0); the cut points of its edges are
 //!    dropped. Warping removes the slivers that cutting close to a vertex would create.
-//! 4. Stencils: each lattice tetrahedron keeps the part where (the piecewise-linear) f ≤ 0,
-//!    split into tetrahedra. A quadrilateral that a cut leaves on a lattice face is split by
-//!    a rule that looks only at that face, so the two tetrahedra sharing it agree; the rule
-//!    (the "parity rule" where the face is symmetric) is the one of the paper's stencils.
+//! 4. Stencils: each lattice tetrahedron with at least one inside vertex keeps the part where
+//!    (the piecewise-linear) f ≤ 0, split into at most three tetrahedra; one with no inside
+//!    vertex is dropped (also when all four lie on the surface: it would be a sliver along
+//!    it). A quadrilateral that a cut leaves on a lattice face is split by a rule that looks
+//!    only at that face, so the two tetrahedra sharing it agree: by the colour of the face's
+//!    edges, and where the face is symmetric (its inside edge black) by a parity rule, the
+//!    diagonal leaving the inside vertex with even lattice coordinate along that edge. The
+//!    quadrilateral a cut leaves inside a tetrahedron takes the better-shaped diagonal.
 //!
-//! With these α the paper proves every output dihedral angle lies between about 10.7° and
-//! 164.8° when the surface is smooth at the scale of h; the tests check these bounds on the
-//! built-in curved solids and on read surfaces.
+//! With these α Labelle and Shewchuk prove the dihedral angles of their stencils lie between
+//! 10.78° and 164.74°. Our face rules are our own consistent choice (the paper's figures were
+//! not at hand), so the bound is checked, not inherited: the tests sweep the built-in curved
+//! solids over every size they accept and 40 random spheres and ellipsoids, and the measured
+//! angles stay within about 16.6°–152.6°. On a lattice too coarse for the surface (a sphere
+//! of radius 2 h) angles down to 9.8° were seen; see
+//! [`SolidShape::max_quality_size`](super::SolidShape::max_quality_size).
 
 use std::collections::HashMap;
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
 use rayon::prelude::*;
 
 use super::TetMesh3d;
@@ -36,7 +44,7 @@ pub const ALPHA_LONG: f64 = 0.24999;
 /// Warping threshold on red (short, length √3 h / 2) lattice edges.
 pub const ALPHA_SHORT: f64 = 0.41189;
 /// The dihedral-angle bounds (degrees) isosurface stuffing guarantees with
-/// [`ALPHA_LONG`] and [`ALPHA_SHORT`] (Labelle & Shewchuk 2007, Table 1).
+/// [`ALPHA_LONG`] and [`ALPHA_SHORT`] (Labelle & Shewchuk 2007); checked by the tests.
 pub const STUFFING_DIHEDRAL_BOUNDS_DEG: (f64, f64) = (10.7829, 164.7397);
 
 /// Largest number of BCC lattice vertices the mesher evaluates f at.
@@ -468,7 +476,7 @@ pub(crate) fn stuff(
                 };
                 let b1 = corner(ring[m]);
                 let b2 = corner(ring[(m + 1) % 4]);
-                stencil(&mut st, [v, w, b1, b2], f);
+                stencil(&mut st, [v, w, b1, b2]);
             }
         }
     }
@@ -483,7 +491,7 @@ pub(crate) fn stuff(
 }
 
 /// Fills one lattice tetrahedron `t` with the stencil of its vertex signs.
-fn stencil(st: &mut Stuffer<'_>, t: [usize; 4], f: &(dyn Fn(&Point3<f64>) -> f64 + Sync)) {
+fn stencil(st: &mut Stuffer<'_>, t: [usize; 4]) {
     let mut neg = Vec::with_capacity(4);
     let mut zero = Vec::with_capacity(4);
     let mut pos = Vec::with_capacity(4);
@@ -495,16 +503,8 @@ fn stencil(st: &mut Stuffer<'_>, t: [usize; 4], f: &(dyn Fn(&Point3<f64>) -> f64
         }
     }
     match (neg.len(), zero.len(), pos.len()) {
-        (0, 4, 0) => {
-            // All four on the surface: keep it if its centre is inside.
-            let c = t
-                .iter()
-                .fold(Vector3::zeros(), |acc, &v| acc + st.positions[v].coords)
-                / 4.0;
-            if f(&Point3::from(c)) < 0.0 {
-                st.emit(t);
-            }
-        }
+        // No inside vertex (all on the surface included: such a tetrahedron would be a
+        // sliver lying along the surface): outside.
         (0, _, _) => {}
         (_, _, 0) => st.emit(t),
         (1, 0, 3) => {
@@ -576,6 +576,7 @@ fn stencil(st: &mut Stuffer<'_>, t: [usize; 4], f: &(dyn Fn(&Point3<f64>) -> f64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     #[test]
     fn root_finder_converges_on_a_kinked_function() {
