@@ -424,3 +424,70 @@ fn node_set_compliance_of_a_solid_matches_the_dense_pseudo_inverse() {
     let u0 = c0.field(&forces).unwrap();
     assert!(diff_norm(&u0, &u) < 1e-10 * norm(&u));
 }
+
+// The benchmark routines of issue 15 on small meshes: they measure real work, so check that
+// the work is right (the figures themselves are not asserted).
+
+#[test]
+fn bench_candidate_compliance_matches_the_solves_and_refuses_over_budget() {
+    let cube = softgrasp::bench::cube_with_vertices(300).unwrap();
+    let fingers = softgrasp::bench::contact_candidates(&cube, false);
+    let all = softgrasp::bench::contact_candidates(&cube, true);
+    assert!(!fingers.is_empty() && fingers.len() < all.len());
+    assert!(all.iter().all(|v| cube.surface_nodes().binary_search(v).is_ok()));
+    let row = softgrasp::bench::candidate_compliance_bench(&cube, true, 1 << 30).unwrap();
+    assert_eq!(row.dofs, 3 * all.len());
+    assert!(row.refused.is_none() && row.schur_s.is_some());
+    assert!(row.solves_rel_diff.unwrap() < 1e-10, "{row:?}");
+    let tight = softgrasp::bench::candidate_compliance_bench(&cube, true, row.dense_work_bytes - 1).unwrap();
+    assert!(tight.schur_s.is_none());
+    assert!(tight.refused.unwrap().contains("over the budget"));
+}
+
+#[test]
+fn bench_grasp_map_reports_memory_and_the_refusal() {
+    let mesh = std::sync::Arc::new(softgrasp::mesh::reference::lobed_solid_with_vertices(800));
+    let (t, map) = softgrasp::bench::time_grasp_map_with(
+        &mesh,
+        EngineKind::Compliance,
+        &EngineOptions::default(),
+        0.1,
+        0.5,
+        2,
+    )
+    .unwrap();
+    let m = mesh.num_boundary_vertices();
+    assert_eq!(t.reps, 2);
+    assert_eq!(map.len(), m);
+    assert_eq!(t.compliance_bytes, Some(8 * 4 * m * m));
+    assert!(t.factor_bytes.unwrap() > 0 && t.dense_work_bytes.unwrap() > t.compliance_bytes.unwrap());
+    if cfg!(target_os = "linux") {
+        assert!(t.peak_rss_bytes.unwrap() > 0);
+    }
+    assert!(
+        softgrasp::bench::compliance_refusal(&mesh, 1 << 30)
+            .unwrap()
+            .is_none()
+    );
+    let refused = softgrasp::bench::compliance_refusal(&mesh, 1024)
+        .unwrap()
+        .unwrap();
+    assert!(refused.contains("over the budget of 1024 bytes"), "{refused}");
+}
+
+#[test]
+fn bench_finger_move_visits_every_boundary_node() {
+    let mesh = std::sync::Arc::new(softgrasp::mesh::reference::lobed_solid_with_vertices(800));
+    let row =
+        softgrasp::bench::finger_move_bench(mesh.clone(), EngineKind::Compliance, 0.1, 0.5, 1.0).unwrap();
+    assert_eq!(row.moves, mesh.loops()[0].len() - 1);
+    assert!(
+        row.field_path.contains("stored compliance columns"),
+        "{}",
+        row.field_path
+    );
+    assert!(row.solve_median_us <= row.solve_max_us && row.frame_median_us <= row.frame_max_us);
+    let edges = softgrasp::bench::mesh_edges(&mesh);
+    // Euler: E = V + T − 1 for a triangulated disk (one loop).
+    assert_eq!(edges.len(), mesh.num_vertices() + mesh.num_triangles() - 1);
+}
