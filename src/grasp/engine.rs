@@ -780,19 +780,12 @@ fn pair_response(
 /// The squeeze's deformation (rigid part aside) from all-node columns of unit loads.
 fn columns_field(full: MatRef<'_, f64>, bindex: &[usize], sq: &Squeeze) -> Vec<f64> {
     let (bi, bj) = (bindex[sq.still], bindex[sq.moving]);
-    let mut u = vec![0.0; full.nrows()];
-    for (col, wt) in [
-        (2 * bi, sq.r.x),
-        (2 * bi + 1, sq.r.y),
-        (2 * bj, -sq.r.x),
-        (2 * bj + 1, -sq.r.y),
-    ] {
-        let column = full.col(col);
-        for (i, ui) in u.iter_mut().enumerate() {
-            *ui += sq.f * wt * column[i];
-        }
-    }
-    u
+    // One pass over the four columns (the same sums, in the same order, as one pass each).
+    let [c0, c1, c2, c3] = [2 * bi, 2 * bi + 1, 2 * bj, 2 * bj + 1].map(|j| full.col(j));
+    let [w0, w1, w2, w3] = [sq.r.x, sq.r.y, -sq.r.x, -sq.r.y].map(|w| sq.f * w);
+    (0..full.nrows())
+        .map(|i| w0 * c0[i] + w1 * c1[i] + w2 * c2[i] + w3 * c3[i])
+        .collect()
 }
 
 /// The nodal load of a squeeze (2n entries): the two finger forces.
