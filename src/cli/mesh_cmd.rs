@@ -60,7 +60,7 @@ impl ShapeKind {
 }
 
 /// Three comma-separated numbers `X,Y,Z`.
-fn triple(s: &str) -> Result<[f64; 3], String> {
+pub(crate) fn triple(s: &str) -> Result<[f64; 3], String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|t| {

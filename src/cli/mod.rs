@@ -29,6 +29,7 @@ mod calib_cmd;
 mod grasp_cmd;
 mod info;
 mod mesh_cmd;
+mod pickup_cmd;
 mod plan_cmd;
 mod solid_cmd;
 
@@ -70,6 +71,9 @@ pub enum Command {
     Gravity(solid_cmd::GravityArgs),
     /// Restore the gravity-free shape of a solid observed under gravity (Ch. 7).
     Restore(solid_cmd::RestoreArgs),
+    /// Pick a solid off the table with two round fingertips: rest, squeeze, liftability, lift
+    /// (Ch. 6, Algorithm 2).
+    Pickup(pickup_cmd::PickupArgs),
     /// Least-squares similarity between two matched point sets, p ≈ s R q + t (Appendix A).
     Match(calib_cmd::MatchArgs),
     /// Young's modulus and Poisson's ratio from pressed cuboids (Appendix B).
@@ -108,6 +112,7 @@ where
         Some(Command::BemCheck(a)) => bem_cmd::run(&a),
         Some(Command::Gravity(a)) => solid_cmd::gravity(&a),
         Some(Command::Restore(a)) => solid_cmd::restore(&a),
+        Some(Command::Pickup(a)) => pickup_cmd::pickup(&a),
         Some(Command::Match(a)) => calib_cmd::match_points(&a),
         Some(Command::Calibrate(a)) => calib_cmd::calibrate(&a),
         Some(Command::FitMaterial(a)) => calib_cmd::fit_material(&a),

@@ -247,6 +247,12 @@ impl LuCache {
     }
 }
 
+/// The forcing term of the inexact Newton steps: the relative accuracy of the linear solve at
+/// a relative residual `r` (loose far from the solution, tight near it for a quadratic rate).
+fn forcing(r: f64) -> f64 {
+    (0.1 * r).clamp(1e-13, 1e-2)
+}
+
 /// A dense LU of an earlier Newton matrix used as a preconditioner for the current one:
 /// `map[i]` is the old position of the current unknown i (pairs matched by (node, body), the
 /// six rigid unknowns last), `usize::MAX` for unknowns the old matrix did not have.
@@ -290,9 +296,10 @@ impl StaleLu {
         })
     }
 
-    /// Solves J x = rhs by BiCGSTAB with this preconditioner; `None` if it does not converge
-    /// within a few iterations (then a fresh factorization is cheaper).
-    fn solve(&self, j: faer::MatRef<'_, f64>, rhs: faer::MatRef<'_, f64>) -> Option<Mat<f64>> {
+    /// Solves J x = rhs by BiCGSTAB with this preconditioner to the relative tolerance `eta`
+    /// (an inexact Newton step); `None` if it does not converge within a few iterations (then a
+    /// fresh factorization is cheaper).
+    fn solve(&self, j: faer::MatRef<'_, f64>, rhs: faer::MatRef<'_, f64>, eta: f64) -> Option<Mat<f64>> {
         use faer::dyn_stack::{MemBuffer, MemStack};
         use faer::matrix_free::{IdentityPrecond, bicgstab::BicgParams};
         let dim = j.nrows();
@@ -301,8 +308,8 @@ impl StaleLu {
         let params = BicgParams {
             // (With `Zero`, faer 0.24's BiCGSTAB leaves its first residual unset.)
             initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero,
-            rel_tolerance: 1e-13,
-            max_iters: 25,
+            rel_tolerance: eta,
+            max_iters: 10,
             ..Default::default()
         };
         let req = faer::matrix_free::bicgstab::bicgstab_scratch(IdentityPrecond { dim }, right, j, 1, par);
@@ -640,8 +647,15 @@ impl ContactModel {
         let np = pairs.len();
         let dim = 3 * np + 6;
         SOLVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        // The force scale of the tolerance: the weight carried, the forces already there, and
+        // the force r·|Δc| that moving a fingertip by Δc from the last state calls for (a
+        // weightless object pressed by a finger must converge too).
+        let motion = (0..2)
+            .filter_map(|i| Some((bodies.fingers[i]? - prev.bodies.fingers[i]?).norm()))
+            .fold(0.0, f64::max);
         let scale = (gamma.abs() * self.weight)
             .max(pairs.iter().map(|p| p.3.norm()).fold(0.0, f64::max))
+            .max(self.r * motion)
             .max(1e-12);
         let eq_scale = (self.reference.len() as f64).sqrt();
         let nodes: Vec<usize> = pairs.iter().map(|p| p.0).collect();
@@ -924,7 +938,7 @@ impl ContactModel {
             let rhs = Mat::<f64>::from_fn(dim, 1, |i, _| -res[i]);
             let mut step = precond
                 .as_ref()
-                .and_then(|pc| pc.solve(jac.as_ref(), rhs.as_ref()));
+                .and_then(|pc| pc.solve(jac.as_ref(), rhs.as_ref(), forcing(norm_inf(&res) / scale)));
             if step.is_none() {
                 FACTORIZATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let lu = jac.partial_piv_lu();
@@ -1138,6 +1152,8 @@ impl ContactModel {
         gap_tol: f64,
     ) -> Result<(), Violation> {
         let c = self.modes.center();
+        let prev_nodes: Vec<usize> = prev.pairs.iter().map(|p| self.index[p.node]).collect();
+        let prev_forces: Vec<Vector3<f64>> = prev.pairs.iter().map(|p| p.force).collect();
         let mut force = Vector3::new(0.0, 0.0, -state.gamma * self.weight);
         let mut moment = Vector3::zeros();
         for (k, p) in self.reference.iter().enumerate() {
@@ -1222,7 +1238,15 @@ impl ContactModel {
                 .find(|q| q.node == p.node && q.body == p.body)
                 .map(|q| q.relative)
                 .unwrap_or_else(|| {
-                    let xp = self.reference[p.node];
+                    // A new pair: where the node was in the previous state (as `solve` takes it).
+                    let xp = self.reference[p.node]
+                        + self.candidate_u(
+                            self.index[p.node],
+                            &prev_nodes,
+                            &prev_forces,
+                            prev.gamma,
+                            &prev.rigid,
+                        );
                     prev_bodies_rel(&prev.bodies, &state.bodies, p.body, &xp)
                 });
             let ds = rel - prev_rel;
@@ -1245,13 +1269,15 @@ impl ContactModel {
                             why: format!("|f_T| = {:e}, μ f_N = {:e}", f_t.norm(), mu * f_n),
                         });
                     }
-                    if ds_t.norm() > 1e-15 && f_t.norm() > ftol {
+                    // The direction is checked where the slip is resolved: beyond `gap_tol`
+                    // (slips of 1e-14 m are round-off and have no direction).
+                    if ds_t.norm() > gap_tol && f_t.norm() > ftol {
                         let cos = f_t.dot(&ds_t) / (f_t.norm() * ds_t.norm());
                         if cos > -1.0 + 1e-6 {
                             return Err(Violation::SlipLaw {
                                 node: p.node,
                                 body: p.body,
-                                why: format!("force and slip at cos = {cos:.9}"),
+                                why: format!("force and slip at cos = {cos:.9}, slip {:.3e} m", ds_t.norm()),
                             });
                         }
                     }

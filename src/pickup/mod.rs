@@ -62,6 +62,16 @@ pub enum PickupError {
     /// The given resting triangle does not exist.
     #[error("surface triangle {index} does not exist (the surface has {count})")]
     NoSuchTriangle { index: usize, count: usize },
+    /// A fingertip sphere would cut through the table (its centre lower than its radius).
+    #[error(
+        "fingertip {index} would go through the table: its centre is {centre_z:.4e} m above it at squeeze depth {depth:.4e} m, less than the radius {radius:.4e} m (place the finger higher or use a smaller tip)"
+    )]
+    FingerThroughTable {
+        index: usize,
+        centre_z: f64,
+        depth: f64,
+        radius: f64,
+    },
     /// A finger direction is zero or not finite.
     #[error("finger direction {index} must be a finite non-zero vector")]
     BadDirection { index: usize },
@@ -375,12 +385,16 @@ fn level_on(mesh: &TetMesh3d, tri: usize) -> Result<(TetMesh3d, Isometry3<f64>),
 }
 
 /// The default resting triangle: the lowest surface triangle whose vertical projection
-/// contains that of the centre of mass.
+/// contains that of the centre of mass, when the object can rest on it (it is a facet of the
+/// convex hull with the centre of mass above it). Curved meshes often have no such triangle
+/// exactly below the centre of mass (a node a few µm lower beside it); then the object rests
+/// on the hull facet that faces most downward among those with the centre of mass above them.
 fn default_resting_triangle(mesh: &TetMesh3d) -> Result<usize, PickupError> {
     let c = mesh.centroid();
     let v = mesh.vertices();
+    let tris = mesh.surface_triangles();
     let mut best: Option<(f64, usize)> = None;
-    for (i, t) in mesh.surface_triangles().iter().enumerate() {
+    for (i, t) in tris.iter().enumerate() {
         let [a, b, d] = t.map(|k| v[k]);
         let det = (b.x - a.x) * (d.y - a.y) - (d.x - a.x) * (b.y - a.y);
         if det.abs() < 1e-300 {
@@ -396,9 +410,55 @@ fn default_resting_triangle(mesh: &TetMesh3d) -> Result<usize, PickupError> {
             }
         }
     }
-    best.map(|b| b.1).ok_or_else(|| {
-        PickupError::NoRestingTriangle("no surface triangle lies under the centre of mass".into())
-    })
+    if let Some((_, i)) = best
+        && can_rest_on(mesh, i)
+    {
+        return Ok(i);
+    }
+    // The hull facets with the centre of mass above them, the most downward-facing first.
+    let mut order: Vec<(f64, usize)> = tris
+        .iter()
+        .enumerate()
+        .filter_map(|(i, t)| {
+            let n = (v[t[1]] - v[t[0]]).cross(&(v[t[2]] - v[t[0]]));
+            let len = n.norm();
+            (len > 0.0).then(|| (-n.z / len, i))
+        })
+        .collect();
+    order.sort_by(|x, y| y.0.total_cmp(&x.0));
+    order
+        .into_iter()
+        .map(|(_, i)| i)
+        .find(|&i| can_rest_on(mesh, i))
+        .ok_or_else(|| {
+            PickupError::NoRestingTriangle(
+                "no surface triangle is a facet of the convex hull with the centre of mass above it".into(),
+            )
+        })
+}
+
+/// Whether the object can rest on surface triangle `tri`: every node on the inner side of its
+/// plane (to a relative 1e-9 of the object's size) and the centre of mass projecting inside it.
+fn can_rest_on(mesh: &TetMesh3d, tri: usize) -> bool {
+    let v = mesh.vertices();
+    let t = mesh.surface_triangles()[tri];
+    let [a, b, d] = t.map(|k| v[k]);
+    let n = (b - a).cross(&(d - a));
+    let area2 = n.norm();
+    if area2.is_nan() || area2 <= 0.0 {
+        return false;
+    }
+    let n = n / area2;
+    let (lo, hi) = mesh.bounding_box();
+    let tol = 1e-9 * (hi - lo).norm();
+    if v.iter().any(|p| (p - a).dot(&n) > tol) {
+        return false;
+    }
+    // The centre of mass projected on the plane, in barycentric coordinates.
+    let c = mesh.centroid();
+    let q = c - n * (c - a).dot(&n);
+    let inside = |p: Point3<f64>, r: Point3<f64>| (r - p).cross(&(q - p)).dot(&n) >= -1e-12 * area2;
+    inside(a, b) && inside(b, d) && inside(d, a)
 }
 
 /// Pair statuses as a map for comparing states.
@@ -544,12 +604,26 @@ impl Driver<'_> {
         let (mut base, mut hit, mut hit_u) = (prev.clone(), s1, u1);
         while hi - lo > tol {
             let mid = 0.5 * (lo + hi);
-            let (sm, um) = self.solve(&base, at(mid), prev.gamma)?;
+            // Locating an event is a refinement: a solve that does not converge ends it with
+            // the event located as far as it got.
+            let (sm, um) = match self.solve(&base, at(mid), prev.gamma) {
+                Ok(x) => x,
+                Err(PickupError::Contact(ContactError::NoConvergence { .. })) => break,
+                Err(e) => return Err(e),
+            };
             if changes(&base, &sm).is_empty() {
                 // No event yet: go on from the state at mid.
                 lo = mid;
                 base = sm;
-                let (sh, uh) = self.solve(&base, at(hi), prev.gamma)?;
+                let (sh, uh) = match self.solve(&base, at(hi), prev.gamma) {
+                    Ok(x) => x,
+                    Err(PickupError::Contact(ContactError::NoConvergence { .. })) => {
+                        // Accept the event-free state at mid; the march goes on from there.
+                        let u_mid = self.model.field(&base)?;
+                        return Ok((base.clone(), base, u_mid, mid, Vec::new()));
+                    }
+                    Err(e) => return Err(e),
+                };
                 if changes(&base, &sh).is_empty() {
                     // The event vanished on the finer path: accept hi without it.
                     return Ok((base, sh, uh, hi, Vec::new()));
@@ -719,8 +793,26 @@ pub fn pickup(
         radius: params.radius,
     };
     let mut zero = driver.model.initial_state(rest_bodies);
-    zero.gamma = 1.0;
-    let (rest, rest_u) = driver.solve(&zero, rest_bodies, 1.0)?;
+    zero.gamma = 0.0;
+    // The weight at once; if Newton cannot settle the table contacts that way (nodes exactly
+    // at the kink g = f_N = 0), the weight applied gradually in 4, 16, 64 steps.
+    let mut settled = driver.solve(&zero, rest_bodies, 1.0);
+    for n in [4, 16, 64] {
+        if !matches!(
+            settled,
+            Err(PickupError::Contact(ContactError::NoConvergence { .. }))
+        ) {
+            break;
+        }
+        let mut s = (zero.clone(), Vec::new());
+        settled = (1..=n)
+            .try_for_each(|k| {
+                s = driver.solve(&s.0, rest_bodies, k as f64 / n as f64)?;
+                Ok::<(), PickupError>(())
+            })
+            .map(|()| s);
+    }
+    let (rest, rest_u) = settled?;
     driver.check(&zero, &rest, &rest_u, 0, Phase::Rest)?;
     let triangle_nodes = posed.surface_triangles()[tri];
     let mut events: Vec<Event> = changes(&driver.model.initial_state(rest_bodies), &rest)
@@ -768,6 +860,19 @@ pub fn pickup(
             [d, -d * params.s]
         }
     };
+    for (index, (c, d)) in finger_start.iter().zip(&directions).enumerate() {
+        for depth in [0.0, params.max_depth] {
+            let centre_z = c.z + d.z * depth;
+            if centre_z < params.radius * (1.0 - 1e-9) {
+                return Err(PickupError::FingerThroughTable {
+                    index: index + 1,
+                    centre_z,
+                    depth,
+                    radius: params.radius,
+                });
+            }
+        }
+    }
     // Step 1: force closure on the rigid (resting) shape.
     let tri_centre = Point3::from(
         (x_rest[triangle_nodes[0]].coords

@@ -797,3 +797,130 @@ pub fn restore_convergence_png(
     root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
+
+/// One curve of a pick-up profile: points (x, y) with a label.
+#[derive(Debug, Clone)]
+pub struct ProfileCurve<'a> {
+    pub label: &'a str,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// The pick-up profile (Chapter 6): left, the liftable weight w(ρ) against the squeeze depth
+/// with the weight m g as a line; right, the finger forces against the squeeze depth (and the
+/// lift, drawn after the deepest squeeze on the same axis as depth + lift height).
+pub fn pickup_profile_png(
+    liftable: &[(f64, f64)],
+    weight: f64,
+    forces: &[ProfileCurve<'_>],
+    lift_from: Option<f64>,
+    path: &Path,
+) -> Result<(), ReportError> {
+    ensure_font();
+    let err = |e: String| ReportError::Draw {
+        path: path.to_path_buf(),
+        message: e,
+    };
+    let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let root = BitMapBackend::new(path, (1400, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (left, right) = root.split_horizontally(700);
+    let mm = |x: f64| x * 1e3;
+    let x_hi = liftable
+        .iter()
+        .filter(finite)
+        .map(|p| mm(p.0))
+        .fold(0.1f64, f64::max);
+    let y_hi = liftable
+        .iter()
+        .filter(finite)
+        .map(|p| p.1)
+        .fold(weight, f64::max)
+        .max(1e-12)
+        * 1.15;
+    let mut chart = axes(
+        &left,
+        "liftable weight w(ρ) (§6.6)",
+        0.0..x_hi * 1.05,
+        0.0..y_hi,
+        ("squeeze depth ρ (mm)", "weight (N)"),
+        true,
+    )
+    .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            [(0.0, weight), (x_hi * 1.05, weight)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|e| err(e.to_string()))?
+        .label(format!("weight m g = {weight:.4} N"))
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK));
+    let pts: Vec<(f64, f64)> = liftable.iter().filter(finite).map(|p| (mm(p.0), p.1)).collect();
+    chart
+        .draw_series(LineSeries::new(pts.clone(), BLUE_C.stroke_width(2)))
+        .map_err(|e| err(e.to_string()))?
+        .label("w(ρ)")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLUE_C.stroke_width(2)));
+    chart
+        .draw_series(pts.iter().map(|&q| Circle::new(q, 3, BLUE_C.filled())))
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    // Right: the finger forces.
+    let all = forces.iter().flat_map(|c| c.points.iter()).filter(finite);
+    let (x1, y0, y1) = all.fold((0.1f64, 0.0f64, 1e-12f64), |(a, b, c), p| {
+        (a.max(mm(p.0)), b.min(p.1), c.max(p.1))
+    });
+    let pad = 0.08 * (y1 - y0);
+    let mut chart = axes(
+        &right,
+        "finger forces on the object",
+        0.0..x1 * 1.05,
+        (y0 - pad)..(y1 + pad),
+        ("squeeze depth ρ, then ρ + lift height (mm)", "force (N)"),
+        true,
+    )
+    .map_err(err)?;
+    if let Some(l) = lift_from {
+        chart
+            .draw_series(LineSeries::new(
+                [(mm(l), y0 - pad), (mm(l), y1 + pad)],
+                BLACK.mix(0.5).stroke_width(1),
+            ))
+            .map_err(|e| err(e.to_string()))?
+            .label("lift starts")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK.mix(0.5)));
+    }
+    let colors = [
+        BLUE_C,
+        RED_C,
+        SEG_A,
+        SEG_B,
+        RGBColor(120, 60, 170),
+        RGBColor(90, 90, 90),
+    ];
+    for (k, c) in forces.iter().enumerate() {
+        let col = colors[k % colors.len()];
+        let pts: Vec<(f64, f64)> = c.points.iter().filter(finite).map(|p| (mm(p.0), p.1)).collect();
+        chart
+            .draw_series(LineSeries::new(pts, col.stroke_width(2)))
+            .map_err(|e| err(e.to_string()))?
+            .label(c.label.to_string())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
