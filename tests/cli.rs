@@ -1273,3 +1273,142 @@ fn fit_material_json_has_the_documented_keys() {
     assert!(err.contains("force = -3"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn pickup_json_has_the_documented_keys_for_a_lift_and_a_failure() {
+    let dir = std::env::temp_dir().join(format!("softgrasp-pickup-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("profile.png");
+    let cube = meshes("foam_cube_tet4_1331.msh");
+    let common = [
+        "--radius",
+        "0.01",
+        "--mu-table",
+        "0.5",
+        "--young",
+        "5e4",
+        "--poisson",
+        "0.3",
+        "--density",
+        "30",
+        "--step",
+        "5e-4",
+        "--json",
+    ];
+    let mut args = vec![
+        "pickup",
+        cube.as_str(),
+        "--at",
+        "-0.025,0,0.02",
+        "--at",
+        "0.025,0,0.02",
+        "--mu-finger",
+        "0.8",
+        "--verify",
+        "-o",
+        png.to_str().unwrap(),
+    ];
+    args.extend(common);
+    let v = json_of(&softgrasp(&args));
+    for key in [
+        "success",
+        "reason",
+        "force_closure",
+        "weight",
+        "rest",
+        "events",
+        "liftable_weight",
+        "lift_depth",
+        "lifted_height",
+        "final",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(v["success"], true);
+    assert_eq!(v["reason"], "");
+    assert_eq!(v["force_closure"], true);
+    assert!(v["weight"].as_f64().unwrap() > 0.0);
+    assert!(v["rest"]["table_contacts"].as_u64().unwrap() > 0);
+    assert!(v["rest"]["max_displacement"].as_f64().unwrap() > 0.0);
+    let events = v["events"].as_array().unwrap();
+    assert!(!events.is_empty());
+    for e in events {
+        for key in ["depth", "node", "body", "kind", "phase"] {
+            assert!(e.get(key).is_some(), "event without {key}");
+        }
+        assert!(["finger1", "finger2", "table"].contains(&e["body"].as_str().unwrap()));
+        assert!(
+            ["new_contact", "break", "stick_to_slip", "slip_to_stick"].contains(&e["kind"].as_str().unwrap())
+        );
+        assert!(["rest", "squeeze", "lift"].contains(&e["phase"].as_str().unwrap()));
+    }
+    for l in v["liftable_weight"].as_array().unwrap() {
+        assert!(l["depth"].is_f64() && l["w"].is_f64());
+    }
+    assert!(v["lift_depth"].as_f64().unwrap() > 0.0);
+    assert!(v["lifted_height"].as_f64().unwrap() > 0.0);
+    let fin = &v["final"];
+    assert_eq!(fin["force_finger1"].as_array().unwrap().len(), 3);
+    assert_eq!(fin["force_finger2"].as_array().unwrap().len(), 3);
+    let fz = fin["force_finger1"][2].as_f64().unwrap() + fin["force_finger2"][2].as_f64().unwrap();
+    assert!((fz - v["weight"].as_f64().unwrap()).abs() < 1e-6);
+    for c in fin["contacts"].as_array().unwrap() {
+        assert!(["stick", "slip"].contains(&c["state"].as_str().unwrap()));
+        assert_ne!(c["body"], "table", "hanging free");
+        assert_eq!(c["force"].as_array().unwrap().len(), 3);
+        assert!(c["node"].is_u64());
+    }
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    // A failure still prints the whole report: both fingers on one face.
+    let mut args = vec![
+        "pickup",
+        cube.as_str(),
+        "--at",
+        "0.025,-0.01,0.02",
+        "--at",
+        "0.025,0.01,0.03",
+        "--dir",
+        "-1,0,0",
+        "--dir",
+        "-1,0,0",
+        "--mu-finger",
+        "0.8",
+    ];
+    args.extend(common);
+    let v = json_of(&softgrasp(&args));
+    assert_eq!(v["success"], false);
+    assert_eq!(v["force_closure"], false);
+    assert!(v["reason"].as_str().unwrap().contains("force closure"));
+    assert!(v["lift_depth"].is_null());
+    // Bad input is a one-line error without a report.
+    let mut args = vec![
+        "pickup",
+        cube.as_str(),
+        "--at",
+        "-0.025,0,0.02",
+        "--at",
+        "-0.025,0,0.02",
+        "--mu-finger",
+        "0.8",
+    ];
+    args.extend(common);
+    let out = softgrasp(&args);
+    assert!(!out.status.success());
+    assert!(out.stdout.is_empty());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("both fingers"));
+    let mut args = vec![
+        "pickup",
+        cube.as_str(),
+        "--at",
+        "-0.025,0,0.02",
+        "--at",
+        "0.025,0,0.02",
+        "--mu-finger",
+        "-1",
+    ];
+    args.extend(common);
+    let out = softgrasp(&args);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("mu_finger"));
+    std::fs::remove_dir_all(&dir).ok();
+}

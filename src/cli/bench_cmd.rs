@@ -58,6 +58,16 @@ pub enum BenchKind {
         #[arg(long)]
         json: bool,
     },
+    /// Pick-up (Ch. 6): the whole jelly pick-up (~1,100 vertices) and a sphere of about
+    /// `large` vertices, with the solver's work counts.
+    Pickup {
+        /// Vertex count of the large sphere (0 to skip).
+        #[arg(long, default_value_t = 10_000)]
+        large: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Workbench update time when a finger moves on the ~3,100-vertex solid (CPU side of a frame).
     #[cfg(feature = "gui")]
     FingerMove {
@@ -211,6 +221,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             json,
         } => fem3d_bench(sizes, mesh.as_deref(), *reps, *json),
         BenchKind::Restore { large, plot, json } => restore_bench(*large, plot.as_deref(), *json),
+        BenchKind::Pickup { large, json } => pickup_bench(*large, *json),
         #[cfg(feature = "gui")]
         BenchKind::FingerMove { engine, json } => finger_move(*engine, *json),
         BenchKind::Bem { sizes, json } => bem_bench(sizes, *json),
@@ -691,6 +702,113 @@ fn restore_bench(large: usize, plot: Option<&std::path::Path>, json: bool) -> an
             l.per_iteration_s,
             f.pattern_s + f.assembly_s + f.symbolic_s + f.numeric_s + f.solve_s,
             r
+        );
+    }
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct PickupBenchRow {
+    object: String,
+    vertices: usize,
+    success: bool,
+    reason: String,
+    /// The whole pick-up: K assembled and factorised once, candidate compliance, rest,
+    /// squeeze with the liftability test, lift.
+    seconds: f64,
+    states: usize,
+    events: usize,
+    /// Factorizations of K (one: every step reuses it and the candidate compliance).
+    stiffness_factorizations: usize,
+    /// Contact solves, Newton iterations and dense LU factorizations of Newton matrices.
+    contact_solves: usize,
+    newton_iterations: usize,
+    newton_factorizations: usize,
+}
+
+fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
+    use nalgebra::Point3;
+    use softgrasp::fem::SolidMaterial;
+    use softgrasp::mesh::{SolidShape, TetMesh3d};
+    use softgrasp::pickup::contact::{FACTORIZATIONS, ITERATIONS, SOLVES};
+    use softgrasp::pickup::{PickupParams, pickup};
+    use std::sync::atomic::Ordering::Relaxed;
+    let run = |object: &str, mesh: &TetMesh3d, material: &SolidMaterial, p: &PickupParams| {
+        for c in [&SOLVES, &FACTORIZATIONS, &ITERATIONS] {
+            c.store(0, Relaxed);
+        }
+        let t = std::time::Instant::now();
+        let r = pickup(mesh, material, p, None)?;
+        let seconds = t.elapsed().as_secs_f64();
+        anyhow::Ok(PickupBenchRow {
+            object: object.into(),
+            vertices: mesh.num_vertices(),
+            success: r.success,
+            reason: r.reason.clone(),
+            seconds,
+            states: r.states.len(),
+            events: r.events.len(),
+            stiffness_factorizations: 1,
+            contact_solves: SOLVES.load(Relaxed),
+            newton_iterations: ITERATIONS.load(Relaxed),
+            newton_factorizations: FACTORIZATIONS.load(Relaxed),
+        })
+    };
+    let spinner = ProgressBar::new_spinner();
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    spinner.set_message("jelly");
+    // The jelly case of the README: fingers low on the frustum, R = 11 mm, μ_F = 1.
+    let jelly = SolidShape::Frustum {
+        bottom_radius: 0.031,
+        top_radius: 0.025,
+        height: 0.031,
+    }
+    .mesh(0.0055)?;
+    let x = 0.031 - 0.006 * 0.011 / 0.031 - 0.0002;
+    let mut p = PickupParams::new([Point3::new(-x, 0.0, 0.011), Point3::new(x, 0.0, 0.011)], 0.011);
+    p.mu_finger = 1.0;
+    p.mu_table = 0.5;
+    p.step = 5e-4;
+    p.max_depth = 0.015;
+    p.lift = 0.025;
+    let mut rows = vec![run("jelly", &jelly, &SolidMaterial::jelly(), &p)?];
+    if large > 0 {
+        spinner.set_message(format!("sphere of ~{large} vertices"));
+        // 7,815 vertices at 5.48 mm; the count grows as size⁻³.
+        let size = 0.00548 * (7815.0 / large as f64).cbrt();
+        let sphere = SolidShape::Sphere { radius: 0.05 }.mesh(size)?;
+        // The README's sphere case: R = 20 mm fingertips on the equator.
+        let mut p = PickupParams::new(
+            [Point3::new(-0.05, 0.0, 0.05), Point3::new(0.05, 0.0, 0.05)],
+            0.02,
+        );
+        p.step = 5e-4;
+        p.lift = 0.01;
+        rows.push(run("sphere", &sphere, &SolidMaterial::sphere(), &p)?);
+    }
+    spinner.finish_and_clear();
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    for r in &rows {
+        outln!(
+            "{} ({} vertices): {} in {:.3} s; {} states, {} events; K factorised {}×, {} contact solves, {} Newton iterations, {} dense LUs{}",
+            r.object,
+            r.vertices,
+            if r.success { "lifted" } else { "not lifted" },
+            r.seconds,
+            r.states,
+            r.events,
+            r.stiffness_factorizations,
+            r.contact_solves,
+            r.newton_iterations,
+            r.newton_factorizations,
+            if r.reason.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", r.reason)
+            }
         );
     }
     Ok(())

@@ -461,6 +461,13 @@ fn can_rest_on(mesh: &TetMesh3d, tri: usize) -> bool {
     inside(a, b) && inside(b, d) && inside(d, a)
 }
 
+/// The failure reason when the contacts cannot hold the object in place.
+fn not_held(pairs: usize, what: &str, at: f64) -> String {
+    format!(
+        "at {what} {at:.4e} m the {pairs} contacts no longer hold the object in place: it can turn freely (two point-like finger contacts give no resistance to turning about the line through them)"
+    )
+}
+
 /// Pair statuses as a map for comparing states.
 fn statuses(s: &ContactState) -> Vec<((usize, Body), Status)> {
     let mut v: Vec<((usize, Body), Status)> = s.pairs.iter().map(|p| ((p.node, p.body), p.status)).collect();
@@ -973,7 +980,13 @@ pub fn pickup(
             break;
         }
         let target = (rho + step).min(params.max_depth);
-        let (from, s, su, t, ev) = driver.advance(&state, rho, target, &squeeze_at)?;
+        let (from, s, su, t, ev) = match driver.advance(&state, rho, target, &squeeze_at) {
+            Err(PickupError::Contact(ContactError::NotHeld { pairs })) => {
+                report.reason = not_held(pairs, "squeeze depth", target);
+                break;
+            }
+            x => x?,
+        };
         driver.check(&from, &s, &su, states.len(), Phase::Squeeze)?;
         for (node, body, kind) in ev {
             report.events.push(Event {
@@ -1036,7 +1049,13 @@ pub fn pickup(
     let mut free_at: Option<f64> = None;
     while l < params.lift - 1e-12 * params.lift.max(1e-300) {
         let target = (l + step).min(params.lift);
-        let (from, s, su, t, ev) = driver.advance(&state, l, target, &lift_at)?;
+        let (from, s, su, t, ev) = match driver.advance(&state, l, target, &lift_at) {
+            Err(PickupError::Contact(ContactError::NotHeld { pairs })) => {
+                report.reason = not_held(pairs, "lift height", target);
+                break;
+            }
+            x => x?,
+        };
         driver.check(&from, &s, &su, states.len(), Phase::Lift)?;
         for (node, body, kind) in ev {
             report.events.push(Event {
