@@ -86,6 +86,7 @@ fn every_number_in_every_subcommands_json_is_finite() {
         text += &format!("{},{}\n", 0.98 * x, 1.01 * y);
     }
     std::fs::write(&outline, text).unwrap();
+    let cube = meshes("foam_cube_tet4_1331.msh");
     let (square, lobed, sphere, jelly) = (
         meshes("square_tri3_751.msh"),
         meshes("lobed_tri3_3111.msh"),
@@ -237,6 +238,32 @@ fn every_number_in_every_subcommands_json_is_finite() {
                 "0.1",
                 "--measured",
                 &outline,
+                "--json",
+            ],
+        ),
+        (
+            "pickup",
+            vec![
+                "pickup",
+                &cube,
+                "--at",
+                "-0.025,0,0.02",
+                "--at",
+                "0.025,0,0.02",
+                "--mu-finger",
+                "0.8",
+                "--radius",
+                "0.01",
+                "--mu-table",
+                "0.5",
+                "--young",
+                "5e4",
+                "--poisson",
+                "0.3",
+                "--density",
+                "30",
+                "--step",
+                "5e-4",
                 "--json",
             ],
         ),
