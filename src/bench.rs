@@ -238,6 +238,18 @@ pub fn reset_peak_rss() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
+/// CPU time (s) spent so far by the live threads of this process (the sum of the first field
+/// of `/proc/self/task/*/schedstat`, in ns); `None` where that does not exist (not Linux).
+/// Unlike the wall time it does not grow when other processes compete for the cores.
+pub fn process_cpu_s() -> Option<f64> {
+    let mut ns: u64 = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()?.flatten() {
+        let stat = std::fs::read_to_string(task.path().join("schedstat")).ok()?;
+        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(ns as f64 * 1e-9)
+}
+
 /// One engine's whole-map timing on one mesh (seconds), with its memory.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct MapTiming {
@@ -253,6 +265,9 @@ pub struct MapTiming {
     pub map_s: f64,
     /// Preprocessing plus map.
     pub total_s: f64,
+    /// CPU time of all threads during the fastest run ([`process_cpu_s`]; with two threads it
+    /// can exceed the wall time).
+    pub cpu_s: Option<f64>,
     /// Graspable ordered placements found.
     pub graspable: usize,
     /// `compliance` engine: the sparse Cholesky factor (8 bytes per entry).
@@ -289,8 +304,10 @@ pub fn time_grasp_map_with(
 ) -> Result<(MapTiming, crate::grasp::GraspMap), crate::grasp::GraspError> {
     let reset = reset_peak_rss();
     let mut best: Option<(f64, f64)> = None;
+    let mut cpu_s = None;
     let mut out = None;
     for _ in 0..reps.max(1) {
+        let c0 = process_cpu_s();
         let t0 = Instant::now();
         let solver =
             crate::grasp::SqueezeSolver::with_options(mesh.clone(), &Material::foam(), kind, options)?;
@@ -300,6 +317,7 @@ pub fn time_grasp_map_with(
         let map_s = t1.elapsed().as_secs_f64();
         if best.is_none_or(|(p, m)| preprocess_s + map_s < p + m) {
             best = Some((preprocess_s, map_s));
+            cpu_s = c0.zip(process_cpu_s()).map(|(a, b)| b - a);
         }
         let memory = solver.node_compliance().map(|c| {
             let ns = c.matrix().ncols();
@@ -323,6 +341,7 @@ pub fn time_grasp_map_with(
             preprocess_s,
             map_s,
             total_s: preprocess_s + map_s,
+            cpu_s,
             graspable: map.count(),
             factor_bytes: memory.map(|m| m.0),
             compliance_bytes: memory.map(|m| m.1),

@@ -337,7 +337,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                 let mb = |b: Option<usize>| b.map_or(f64::NAN, |b| b as f64 / 1e6);
                 for r in &report.scaling {
                     outln!(
-                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.4} s, map {:.4} s, total {:.4} s (best of {}); factor {:.1} MB, C {:.1} MB, dense work {:.1} MB, peak RSS {:.1} MB",
+                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.4} s, map {:.4} s, total {:.4} s (best of {}, CPU {:.4} s); factor {:.1} MB, C {:.1} MB, dense work {:.1} MB, peak RSS {:.1} MB",
                         r.nodes,
                         r.boundary,
                         r.pairs,
@@ -345,6 +345,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                         r.map_s,
                         r.total_s,
                         r.reps,
+                        r.cpu_s.unwrap_or(f64::NAN),
                         mb(r.factor_bytes),
                         mb(r.compliance_bytes),
                         mb(r.dense_work_bytes),
