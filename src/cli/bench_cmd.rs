@@ -724,17 +724,19 @@ struct PickupBenchRow {
     contact_solves: usize,
     newton_iterations: usize,
     newton_factorizations: usize,
+    /// BiCGSTAB iterations (the Newton steps solved with a stale LU as preconditioner).
+    krylov_iterations: usize,
 }
 
 fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
     use nalgebra::Point3;
     use softgrasp::fem::SolidMaterial;
     use softgrasp::mesh::{SolidShape, TetMesh3d};
-    use softgrasp::pickup::contact::{FACTORIZATIONS, ITERATIONS, SOLVES};
+    use softgrasp::pickup::contact::{FACTORIZATIONS, ITERATIONS, KRYLOV, SOLVES};
     use softgrasp::pickup::{PickupParams, pickup};
     use std::sync::atomic::Ordering::Relaxed;
     let run = |object: &str, mesh: &TetMesh3d, material: &SolidMaterial, p: &PickupParams| {
-        for c in [&SOLVES, &FACTORIZATIONS, &ITERATIONS] {
+        for c in [&SOLVES, &FACTORIZATIONS, &ITERATIONS, &KRYLOV] {
             c.store(0, Relaxed);
         }
         let t = std::time::Instant::now();
@@ -752,6 +754,7 @@ fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
             contact_solves: SOLVES.load(Relaxed),
             newton_iterations: ITERATIONS.load(Relaxed),
             newton_factorizations: FACTORIZATIONS.load(Relaxed),
+            krylov_iterations: KRYLOV.load(Relaxed),
         })
     };
     let spinner = ProgressBar::new_spinner();
@@ -793,7 +796,7 @@ fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
     }
     for r in &rows {
         outln!(
-            "{} ({} vertices): {} in {:.3} s; {} states, {} events; K factorised {}×, {} contact solves, {} Newton iterations, {} dense LUs{}",
+            "{} ({} vertices): {} in {:.3} s; {} states, {} events; K factorised {}×, {} contact solves, {} Newton iterations, {} dense LUs, {} Krylov iterations{}",
             r.object,
             r.vertices,
             if r.success { "lifted" } else { "not lifted" },
@@ -804,6 +807,7 @@ fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
             r.contact_solves,
             r.newton_iterations,
             r.newton_factorizations,
+            r.krylov_iterations,
             if r.reason.is_empty() {
                 String::new()
             } else {

@@ -327,8 +327,14 @@ impl StaleLu {
             MemStack::new(&mut mem),
         );
         match out {
-            Ok(_) if (0..dim).all(|i| x[(i, 0)].is_finite()) => Some(x),
-            _ => None,
+            Ok(info) if (0..dim).all(|i| x[(i, 0)].is_finite()) => {
+                KRYLOV.fetch_add(info.iter_count, std::sync::atomic::Ordering::Relaxed);
+                Some(x)
+            }
+            _ => {
+                KRYLOV.fetch_add(10, std::sync::atomic::Ordering::Relaxed);
+                None
+            }
         }
     }
 
@@ -399,6 +405,8 @@ impl std::fmt::Debug for LuCache {
 pub static SOLVES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 pub static FACTORIZATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 pub static ITERATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+/// BiCGSTAB iterations of the Newton steps.
+pub static KRYLOV: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// Relative tolerance of the Newton solve (on forces, relative to the weight).
 const NEWTON_TOL: f64 = 1e-10;
