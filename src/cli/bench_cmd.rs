@@ -385,7 +385,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                 let mb = |b: Option<usize>| b.map_or(f64::NAN, |b| b as f64 / 1e6);
                 for r in &report.scaling {
                     outln!(
-                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.4} s, map {:.4} s, total {:.4} s (best of {}); factor {:.1} MB, C {:.1} MB, dense work {:.1} MB, peak RSS {:.1} MB",
+                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.4} s, map {:.4} s, total {:.4} s (best of {}, CPU {:.4} s); factor {:.1} MB, C {:.1} MB, dense work {:.1} MB, peak RSS {:.1} MB",
                         r.nodes,
                         r.boundary,
                         r.pairs,
@@ -393,6 +393,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                         r.map_s,
                         r.total_s,
                         r.reps,
+                        r.cpu_s.unwrap_or(f64::NAN),
                         mb(r.factor_bytes),
                         mb(r.compliance_bytes),
                         mb(r.dense_work_bytes),
@@ -932,17 +933,19 @@ struct PickupBenchRow {
     contact_solves: usize,
     newton_iterations: usize,
     newton_factorizations: usize,
+    /// BiCGSTAB iterations (the Newton steps solved with a stale LU as preconditioner).
+    krylov_iterations: usize,
 }
 
 fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
     use nalgebra::Point3;
     use softgrasp::fem::SolidMaterial;
     use softgrasp::mesh::{SolidShape, TetMesh3d};
-    use softgrasp::pickup::contact::{FACTORIZATIONS, ITERATIONS, SOLVES};
+    use softgrasp::pickup::contact::{FACTORIZATIONS, ITERATIONS, KRYLOV, SOLVES};
     use softgrasp::pickup::{PickupParams, pickup};
     use std::sync::atomic::Ordering::Relaxed;
     let run = |object: &str, mesh: &TetMesh3d, material: &SolidMaterial, p: &PickupParams| {
-        for c in [&SOLVES, &FACTORIZATIONS, &ITERATIONS] {
+        for c in [&SOLVES, &FACTORIZATIONS, &ITERATIONS, &KRYLOV] {
             c.store(0, Relaxed);
         }
         let t = std::time::Instant::now();
@@ -960,6 +963,7 @@ fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
             contact_solves: SOLVES.load(Relaxed),
             newton_iterations: ITERATIONS.load(Relaxed),
             newton_factorizations: FACTORIZATIONS.load(Relaxed),
+            krylov_iterations: KRYLOV.load(Relaxed),
         })
     };
     let spinner = ProgressBar::new_spinner();
@@ -1001,7 +1005,7 @@ fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
     }
     for r in &rows {
         outln!(
-            "{} ({} vertices): {} in {:.3} s; {} states, {} events; K factorised {}×, {} contact solves, {} Newton iterations, {} dense LUs{}",
+            "{} ({} vertices): {} in {:.3} s; {} states, {} events; K factorised {}×, {} contact solves, {} Newton iterations, {} dense LUs, {} Krylov iterations{}",
             r.object,
             r.vertices,
             if r.success { "lifted" } else { "not lifted" },
@@ -1012,6 +1016,7 @@ fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
             r.contact_solves,
             r.newton_iterations,
             r.newton_factorizations,
+            r.krylov_iterations,
             if r.reason.is_empty() {
                 String::new()
             } else {
