@@ -5,10 +5,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use softgrasp::bench::{
-    Fem3dBenchRow, FemBenchRow, MapTiming, cube_with_vertices, fem_bench_mesh, fem3d_bench_mesh,
-    fitted_exponent, square_with_vertices, time_grasp_map,
+    CandidateComplianceRow, Fem3dBenchRow, FemBenchRow, MapTiming, candidate_compliance_bench,
+    compliance_refusal, cube_with_vertices, fem_bench_mesh, fem3d_bench_mesh, finger_move_bench,
+    fitted_exponent, square_with_vertices, time_grasp_map, time_grasp_map_with,
 };
-use softgrasp::grasp::EngineKind;
+use softgrasp::grasp::{EngineKind, EngineOptions};
+use softgrasp::solve::ComplianceOptions;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -18,6 +20,28 @@ pub struct BenchArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum BenchKind {
+    /// Mutation fuzzing of every loader and parser (issue 17): cases, panics, hangs, clean
+    /// errors and accepted inputs per format.
+    Fuzz {
+        /// Cases per format.
+        #[arg(long, default_value_t = 10_000)]
+        cases: u64,
+        /// Only these formats (default: all; see softgrasp::fuzz::FORMATS).
+        #[arg(long, value_delimiter = ',')]
+        formats: Vec<String>,
+        /// Seed of the mutations (the same seed gives the same cases).
+        #[arg(long, default_value_t = 17)]
+        seed: u64,
+        /// Time limit of one case (s); a case over it counts as a hang.
+        #[arg(long, default_value_t = 5.0)]
+        time_limit: f64,
+        /// Write the inputs of the (first five) failing cases of each format to this folder.
+        #[arg(long)]
+        save_failures: Option<std::path::PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Assembly and factorization of K on unit-square meshes of growing size.
     Fem {
         /// Target vertex counts.
@@ -58,9 +82,22 @@ pub enum BenchKind {
         #[arg(long)]
         json: bool,
     },
-    /// Workbench update time when a finger moves on the ~3,100-vertex solid (CPU side of a frame).
-    #[cfg(feature = "gui")]
+    /// Pick-up (Ch. 6): the whole jelly pick-up (~1,100 vertices) and a sphere of about
+    /// `large` vertices, with the solver's work counts.
+    Pickup {
+        /// Vertex count of the large sphere (0 to skip).
+        #[arg(long, default_value_t = 10_000)]
+        large: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Workbench update time when a finger moves (CPU side of a frame: the state update, then
+    /// the deformed plate and edge arrays), over every boundary node of a lobed solid.
     FingerMove {
+        /// Vertex count of the lobed solid (3111: the reference mesh, else a refined one).
+        #[arg(long, default_value_t = 3_111)]
+        vertices: usize,
         /// Engine: compliance (default), spectral or bem.
         #[arg(long, default_value = "compliance")]
         engine: EngineKind,
@@ -109,7 +146,7 @@ pub enum BenchKind {
         #[arg(long)]
         mesh: Option<std::path::PathBuf>,
         /// Vertex counts of refined lobed solids for the compliance engine's growth (0 to skip).
-        #[arg(long, value_delimiter = ',', default_values_t = vec![10_000usize, 100_000])]
+        #[arg(long, value_delimiter = ',', default_values_t = vec![10_000usize, 30_000, 100_000])]
         sizes: Vec<usize>,
         /// Relative squeeze depth.
         #[arg(long, default_value_t = 0.1)]
@@ -117,6 +154,17 @@ pub enum BenchKind {
         /// Friction coefficient.
         #[arg(long, default_value_t = 0.5)]
         mu: f64,
+        /// Whole runs of the compliance engine per mesh (the fastest is reported; the spectral
+        /// engine runs once).
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        /// Dense memory budget of the compliance engine (MiB).
+        #[arg(long, default_value_t = 1024)]
+        budget_mib: usize,
+        /// Budget (MiB) of a second run on the largest mesh that shows the typed refusal (0 to
+        /// skip).
+        #[arg(long, default_value_t = 64)]
+        refusal_budget_mib: usize,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -139,6 +187,18 @@ struct GraspBenchReport {
     scaling: Vec<MapTiming>,
     /// Fitted exponent of the compliance engine's whole-map time against vertices.
     exponent: Option<f64>,
+    /// The compliance engine's dense budget (bytes).
+    budget_bytes: usize,
+    /// The largest mesh again with a smaller budget: the typed refusal.
+    refusal: Option<Refusal>,
+}
+
+#[derive(Debug, Serialize)]
+struct Refusal {
+    nodes: usize,
+    budget_bytes: usize,
+    /// The error's message (`None`: accepted, the budget was large enough).
+    error: Option<String>,
 }
 
 #[derive(Debug, Serialize)]
@@ -158,6 +218,21 @@ struct Exponents {
 
 pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     match &a.which {
+        BenchKind::Fuzz {
+            cases,
+            formats,
+            seed,
+            time_limit,
+            save_failures,
+            json,
+        } => fuzz_bench(
+            *cases,
+            formats,
+            *seed,
+            *time_limit,
+            save_failures.as_deref(),
+            *json,
+        ),
         BenchKind::Fem { sizes, reps, json } => {
             if sizes.len() < 2 || sizes.iter().any(|&s| s < 10) {
                 anyhow::bail!("give at least two sizes of at least 10 vertices");
@@ -225,8 +300,12 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             json,
         } => fem3d_bench(sizes, mesh.as_deref(), *reps, *json),
         BenchKind::Restore { large, plot, json } => restore_bench(*large, plot.as_deref(), *json),
-        #[cfg(feature = "gui")]
-        BenchKind::FingerMove { engine, json } => finger_move(*engine, *json),
+        BenchKind::Pickup { large, json } => pickup_bench(*large, *json),
+        BenchKind::FingerMove {
+            vertices,
+            engine,
+            json,
+        } => finger_move(*vertices, *engine, *json),
         #[cfg(feature = "gui")]
         BenchKind::View { cells, frames, json } => view_bench(*cells, *frames, *json),
         BenchKind::Bem { sizes, json } => bem_bench(sizes, *json),
@@ -240,24 +319,51 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             sizes,
             rho,
             mu,
+            reps,
+            budget_mib,
+            refusal_budget_mib,
             json,
         } => {
             let mesh = std::sync::Arc::new(match mesh {
                 Some(p) => softgrasp::io::load_mesh(p, None)?,
                 None => softgrasp::mesh::reference::lobed_solid(),
             });
+            let budget_bytes = budget_mib.saturating_mul(1 << 20);
+            let options = EngineOptions {
+                compliance: ComplianceOptions {
+                    budget_bytes,
+                    ..Default::default()
+                },
+            };
             let spinner = ProgressBar::new_spinner();
             spinner.enable_steady_tick(std::time::Duration::from_millis(120));
             spinner.set_message("compliance engine");
-            let (compliance, cmap) = time_grasp_map(&mesh, EngineKind::Compliance, *rho, *mu)?;
+            let (compliance, cmap) =
+                time_grasp_map_with(&mesh, EngineKind::Compliance, &options, *rho, *mu, *reps)?;
             spinner.set_message("spectral engine (dense decomposition, O(n³))");
             let (spectral, smap) = time_grasp_map(&mesh, EngineKind::Spectral, *rho, *mu)?;
             let mut scaling = vec![compliance.clone()];
+            let mut largest = None;
             for &s in sizes.iter().filter(|&&s| s > 0) {
                 spinner.set_message(format!("compliance engine, ~{s} vertices"));
                 let refined = std::sync::Arc::new(softgrasp::mesh::reference::lobed_solid_with_vertices(s));
-                scaling.push(time_grasp_map(&refined, EngineKind::Compliance, *rho, *mu)?.0);
+                scaling.push(
+                    time_grasp_map_with(&refined, EngineKind::Compliance, &options, *rho, *mu, *reps)?.0,
+                );
+                largest = Some(refined);
             }
+            let refusal = match (*refusal_budget_mib, largest.or_else(|| Some(mesh.clone()))) {
+                (0, _) | (_, None) => None,
+                (mib, Some(m)) => {
+                    spinner.set_message(format!("compliance engine with a {mib} MiB budget"));
+                    let budget_bytes = mib.saturating_mul(1 << 20);
+                    Some(Refusal {
+                        nodes: m.num_vertices(),
+                        budget_bytes,
+                        error: compliance_refusal(&m, budget_bytes)?,
+                    })
+                }
+            };
             spinner.finish_and_clear();
             let exponent = (scaling.len() >= 2).then(|| {
                 let n: Vec<f64> = scaling.iter().map(|r| r.nodes as f64).collect();
@@ -276,6 +382,8 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                 compliance,
                 scaling,
                 exponent,
+                budget_bytes,
+                refusal,
             };
             if *json {
                 outln!("{}", serde_json::to_string_pretty(&report)?);
@@ -290,18 +398,34 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                     report.per_test_us,
                     report.maps_agree
                 );
+                let mb = |b: Option<usize>| b.map_or(f64::NAN, |b| b as f64 / 1e6);
                 for r in &report.scaling {
                     outln!(
-                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.3} s, map {:.3} s",
+                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.4} s, map {:.4} s, total {:.4} s (best of {}, CPU {:.4} s); factor {:.1} MB, C {:.1} MB, dense work {:.1} MB, peak RSS {:.1} MB",
                         r.nodes,
                         r.boundary,
                         r.pairs,
                         r.preprocess_s,
-                        r.map_s
+                        r.map_s,
+                        r.total_s,
+                        r.reps,
+                        r.cpu_s.unwrap_or(f64::NAN),
+                        mb(r.factor_bytes),
+                        mb(r.compliance_bytes),
+                        mb(r.dense_work_bytes),
+                        mb(r.peak_rss_bytes.map(|b| b as usize))
                     );
                 }
                 if let Some(k) = report.exponent {
                     outln!("  whole-map time ∝ n^{k:.2}");
+                }
+                if let Some(r) = &report.refusal {
+                    outln!(
+                        "  {} vertices with a dense budget of {} bytes: {}",
+                        r.nodes,
+                        r.budget_bytes,
+                        r.error.as_deref().unwrap_or("accepted")
+                    );
                 }
             }
             Ok(())
@@ -309,77 +433,36 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     }
 }
 
-#[cfg(feature = "gui")]
-#[derive(Debug, Serialize)]
-struct FingerMoveReport {
-    nodes: usize,
-    /// Finger positions tried (every boundary node).
-    moves: usize,
-    /// Mean and worst time of the state update (squeeze solve, verdict, Δ) per move (µs).
-    solve_mean_us: f64,
-    solve_max_us: f64,
-    /// Mean and worst time of the whole CPU update incl. the deformed plate and edge meshes (µs).
-    frame_mean_us: f64,
-    frame_max_us: f64,
-    /// The frame budget at 60 Hz (µs).
-    budget_us: f64,
-}
-
-/// Moves the moving finger over every boundary node of the default scene and times what one
-/// frame does on the CPU: the state update and the rebuilt plate geometry (GPU upload excluded).
-#[cfg(feature = "gui")]
-fn finger_move(engine: EngineKind, json: bool) -> anyhow::Result<()> {
-    use softgrasp::app::state::WorkbenchCommand;
-    use softgrasp::app::view;
-    use std::time::Instant;
-    let mut bench = softgrasp::app::Workbench::default_scene();
-    bench.apply(&WorkbenchCommand::SetEngine(engine));
-    let start = Instant::now();
-    while !bench.is_idle() {
-        bench.step();
-        std::thread::sleep(std::time::Duration::from_millis(2));
-        anyhow::ensure!(start.elapsed().as_secs() < 120, "the engine did not finish");
+/// Moves the moving finger over every boundary node of a lobed solid and times what one
+/// workbench frame does on the CPU ([`softgrasp::bench::finger_move_bench`]).
+fn finger_move(vertices: usize, engine: EngineKind, json: bool) -> anyhow::Result<()> {
+    if vertices < 100 {
+        anyhow::bail!("give at least 100 vertices");
     }
-    let nodes = bench.mesh.loops()[0].nodes.clone();
-    let still = bench.placement().map(|p| p[0]).unwrap_or(nodes[0]);
-    let (mut solve, mut frame) = (Vec::new(), Vec::new());
-    for &node in nodes.iter().filter(|&&n| n != still) {
-        let t0 = Instant::now();
-        bench.apply(&WorkbenchCommand::SetFinger { which: 1, node });
-        bench.step();
-        let t1 = Instant::now();
-        let pts = view::drawn_points(&bench);
-        let (colors, _) = view::vertex_colors(&bench);
-        let plate = view::plate_mesh(&bench.mesh, &pts, &colors);
-        let edges = view::edge_mesh(&bench.mesh, &pts);
-        std::hint::black_box((plate, edges));
-        let t2 = Instant::now();
-        solve.push((t1 - t0).as_secs_f64() * 1e6);
-        frame.push((t2 - t0).as_secs_f64() * 1e6);
-    }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
-    let r = FingerMoveReport {
-        nodes: bench.mesh.num_vertices(),
-        moves: solve.len(),
-        solve_mean_us: mean(&solve),
-        solve_max_us: max(&solve),
-        frame_mean_us: mean(&frame),
-        frame_max_us: max(&frame),
-        budget_us: 1e6 / 60.0,
-    };
+    let mesh = std::sync::Arc::new(if vertices == 3_111 {
+        softgrasp::mesh::reference::lobed_solid()
+    } else {
+        softgrasp::mesh::reference::lobed_solid_with_vertices(vertices)
+    });
+    let r = finger_move_bench(mesh, engine, 0.1, 0.5, 1.0)?;
     if json {
         outln!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         outln!(
-            "{} vertices, {} finger moves: state update {:.0} µs mean / {:.0} µs worst; with the plate and edge meshes {:.0} µs mean / {:.0} µs worst (60 Hz frame: {:.0} µs)",
+            "{} vertices, {} finger moves ({:?} engine, fields: {}): state update {:.0} µs mean / {:.0} µs median / {:.0} µs worst; with the plate and edge arrays {:.0} µs mean / {:.0} µs median / {:.0} µs worst (60 Hz frame: {:.0} µs); set-up {:.3} s, field columns {:.3} s",
             r.nodes,
             r.moves,
+            r.engine,
+            r.field_path,
             r.solve_mean_us,
+            r.solve_median_us,
             r.solve_max_us,
             r.frame_mean_us,
+            r.frame_median_us,
             r.frame_max_us,
-            r.budget_us
+            r.budget_us,
+            r.setup_s,
+            r.interior_s
         );
     }
     Ok(())
@@ -568,6 +651,9 @@ struct Fem3dBenchReport {
     rows: Vec<Fem3dBenchRow>,
     /// Fitted growth exponents t ∝ n^k over the rows (absent for a single mesh).
     exponents: Option<Exponents>,
+    /// The compliance of each mesh's contact candidates (near the fingertips; also the table
+    /// band) from one factorization with the set ordered last.
+    compliance: Vec<CandidateComplianceRow>,
 }
 
 fn fem3d_bench(
@@ -584,6 +670,8 @@ fn fem3d_bench(
     let bar = ProgressBar::new(meshes.len() as u64);
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} meshes {msg}")?);
     let mut rows = Vec::new();
+    let mut compliance = Vec::new();
+    let budget_bytes = softgrasp::solve::DEFAULT_COMPLIANCE_BUDGET;
     for &target in &meshes {
         let m = match &given {
             Some(m) => m.clone(),
@@ -591,6 +679,9 @@ fn fem3d_bench(
         };
         bar.set_message(format!("{} vertices", m.num_vertices()));
         rows.push(fem3d_bench_mesh(&m, reps)?);
+        for table in [false, true] {
+            compliance.push(candidate_compliance_bench(&m, table, budget_bytes)?);
+        }
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -604,7 +695,11 @@ fn fem3d_bench(
             solve: fit(|r| r.solve_s),
         }
     });
-    let report = Fem3dBenchReport { rows, exponents };
+    let report = Fem3dBenchReport {
+        rows,
+        exponents,
+        compliance,
+    };
     if json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
@@ -645,6 +740,35 @@ fn fem3d_bench(
             e.numeric,
             e.solve
         );
+    }
+    outln!("compliance of the contact candidates (one factorization, the set ordered last):");
+    for c in &report.compliance {
+        match (&c.refused, c.schur_s) {
+            (Some(e), _) => outln!(
+                "  {:>9} vertices, {:<13} {:>5} nodes ({} DOFs): refused: {e}",
+                c.vertices,
+                c.set,
+                c.candidates,
+                c.dofs
+            ),
+            (None, Some(t)) => outln!(
+                "  {:>9} vertices, {:<13} {:>5} nodes ({} DOFs): {:.3} s (assembly, ordering, factor {} entries, C {:.1} MB); peak RSS {:.0} MB{}",
+                c.vertices,
+                c.set,
+                c.candidates,
+                c.dofs,
+                t,
+                c.factor_nnz.unwrap_or(0),
+                c.compliance_bytes as f64 / 1e6,
+                c.peak_rss_bytes.map_or(f64::NAN, |b| b as f64 / 1e6),
+                match (c.solves_s, c.solves_rel_diff) {
+                    (Some(s), Some(d)) =>
+                        format!("; one solve per DOF {s:.3} s, max difference {d:.1e} of max |C|"),
+                    _ => String::new(),
+                }
+            ),
+            (None, None) => {}
+        }
     }
     Ok(())
 }
@@ -790,6 +914,213 @@ fn restore_bench(large: usize, plot: Option<&std::path::Path>, json: bool) -> an
             l.per_iteration_s,
             f.pattern_s + f.assembly_s + f.symbolic_s + f.numeric_s + f.solve_s,
             r
+        );
+    }
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct FuzzBenchReport {
+    seed: u64,
+    time_limit_s: f64,
+    formats: Vec<softgrasp::fuzz::FuzzReport>,
+}
+
+fn fuzz_bench(
+    cases: u64,
+    names: &[String],
+    seed: u64,
+    time_limit: f64,
+    save: Option<&std::path::Path>,
+    json: bool,
+) -> anyhow::Result<()> {
+    use softgrasp::fuzz::{FORMATS, format, fuzz_format, quiet_panics};
+    if !(time_limit.is_finite() && time_limit > 0.0) {
+        anyhow::bail!("--time-limit {time_limit} must be a positive number of seconds");
+    }
+    let selected: Vec<&'static softgrasp::fuzz::FuzzFormat> = if names.is_empty() {
+        FORMATS.iter().collect()
+    } else {
+        names
+            .iter()
+            .map(|n| {
+                format(n).ok_or_else(|| {
+                    let all: Vec<&str> = FORMATS.iter().map(|f| f.name).collect();
+                    anyhow::anyhow!("unknown fuzz format {n:?}; the formats are {}", all.join(", "))
+                })
+            })
+            .collect::<anyhow::Result<_>>()?
+    };
+    let limit = std::time::Duration::from_secs_f64(time_limit);
+    let mut reports = Vec::new();
+    {
+        let _quiet = quiet_panics();
+        for f in selected {
+            if !json {
+                eprintln!("fuzzing {} ({}), {cases} cases …", f.name, f.what);
+            }
+            let r = fuzz_format(f, cases, seed, limit);
+            if let Some(dir) = save {
+                std::fs::create_dir_all(dir)?;
+                for (case, _) in &r.failures {
+                    let path = dir.join(format!("{}_{case}.bin", f.name));
+                    std::fs::write(&path, softgrasp::fuzz::case_input(f, seed, *case))?;
+                }
+            }
+            reports.push(r);
+        }
+    }
+    if json {
+        let out = FuzzBenchReport {
+            seed,
+            time_limit_s: time_limit,
+            formats: reports.clone(),
+        };
+        outln!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        outln!(
+            "{:<14} {:>9} {:>7} {:>6} {:>13} {:>9} {:>8} {:>9} {:>11}",
+            "format",
+            "cases",
+            "panics",
+            "hangs",
+            "clean_errors",
+            "accepted",
+            "invalid",
+            "time (s)",
+            "slowest (s)"
+        );
+        for r in &reports {
+            outln!(
+                "{:<14} {:>9} {:>7} {:>6} {:>13} {:>9} {:>8} {:>9.1} {:>11.3}",
+                r.format,
+                r.cases,
+                r.panics,
+                r.hangs,
+                r.clean_errors,
+                r.accepted,
+                r.invalid,
+                r.seconds,
+                r.slowest_case
+            );
+            for (case, what) in &r.failures {
+                outln!("    case {case}: {what}");
+            }
+        }
+    }
+    let bad: u64 = reports.iter().map(|r| r.panics + r.hangs + r.invalid).sum();
+    if bad > 0 {
+        anyhow::bail!("{bad} failing fuzz cases (panics, hangs or invalid accepted inputs)");
+    }
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct PickupBenchRow {
+    object: String,
+    vertices: usize,
+    success: bool,
+    reason: String,
+    /// The whole pick-up: K assembled and factorised once, candidate compliance, rest,
+    /// squeeze with the liftability test, lift.
+    seconds: f64,
+    states: usize,
+    events: usize,
+    /// Factorizations of K (one: every step reuses it and the candidate compliance).
+    stiffness_factorizations: usize,
+    /// Contact solves, Newton iterations and dense LU factorizations of Newton matrices.
+    contact_solves: usize,
+    newton_iterations: usize,
+    newton_factorizations: usize,
+    /// BiCGSTAB iterations (the Newton steps solved with a stale LU as preconditioner).
+    krylov_iterations: usize,
+}
+
+fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
+    use nalgebra::Point3;
+    use softgrasp::fem::SolidMaterial;
+    use softgrasp::mesh::{SolidShape, TetMesh3d};
+    use softgrasp::pickup::contact::{FACTORIZATIONS, ITERATIONS, KRYLOV, SOLVES};
+    use softgrasp::pickup::{PickupParams, pickup};
+    use std::sync::atomic::Ordering::Relaxed;
+    let run = |object: &str, mesh: &TetMesh3d, material: &SolidMaterial, p: &PickupParams| {
+        for c in [&SOLVES, &FACTORIZATIONS, &ITERATIONS, &KRYLOV] {
+            c.store(0, Relaxed);
+        }
+        let t = std::time::Instant::now();
+        let r = pickup(mesh, material, p, None)?;
+        let seconds = t.elapsed().as_secs_f64();
+        anyhow::Ok(PickupBenchRow {
+            object: object.into(),
+            vertices: mesh.num_vertices(),
+            success: r.success,
+            reason: r.reason.clone(),
+            seconds,
+            states: r.states.len(),
+            events: r.events.len(),
+            stiffness_factorizations: 1,
+            contact_solves: SOLVES.load(Relaxed),
+            newton_iterations: ITERATIONS.load(Relaxed),
+            newton_factorizations: FACTORIZATIONS.load(Relaxed),
+            krylov_iterations: KRYLOV.load(Relaxed),
+        })
+    };
+    let spinner = ProgressBar::new_spinner();
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    spinner.set_message("jelly");
+    // The jelly case of the README: fingers low on the frustum, R = 11 mm, μ_F = 1.
+    let jelly = SolidShape::Frustum {
+        bottom_radius: 0.031,
+        top_radius: 0.025,
+        height: 0.031,
+    }
+    .mesh(0.0055)?;
+    let x = 0.031 - 0.006 * 0.011 / 0.031 - 0.0002;
+    let mut p = PickupParams::new([Point3::new(-x, 0.0, 0.011), Point3::new(x, 0.0, 0.011)], 0.011);
+    p.mu_finger = 1.0;
+    p.mu_table = 0.5;
+    p.step = 5e-4;
+    p.max_depth = 0.015;
+    p.lift = 0.025;
+    let mut rows = vec![run("jelly", &jelly, &SolidMaterial::jelly(), &p)?];
+    if large > 0 {
+        spinner.set_message(format!("sphere of ~{large} vertices"));
+        // 7,815 vertices at 5.48 mm; the count grows as size⁻³.
+        let size = 0.00548 * (7815.0 / large as f64).cbrt();
+        let sphere = SolidShape::Sphere { radius: 0.05 }.mesh(size)?;
+        // The README's sphere case: R = 20 mm fingertips on the equator.
+        let mut p = PickupParams::new(
+            [Point3::new(-0.05, 0.0, 0.05), Point3::new(0.05, 0.0, 0.05)],
+            0.02,
+        );
+        p.step = 5e-4;
+        p.lift = 0.01;
+        rows.push(run("sphere", &sphere, &SolidMaterial::sphere(), &p)?);
+    }
+    spinner.finish_and_clear();
+    if json {
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    for r in &rows {
+        outln!(
+            "{} ({} vertices): {} in {:.3} s; {} states, {} events; K factorised {}×, {} contact solves, {} Newton iterations, {} dense LUs, {} Krylov iterations{}",
+            r.object,
+            r.vertices,
+            if r.success { "lifted" } else { "not lifted" },
+            r.seconds,
+            r.states,
+            r.events,
+            r.stiffness_factorizations,
+            r.contact_solves,
+            r.newton_iterations,
+            r.newton_factorizations,
+            r.krylov_iterations,
+            if r.reason.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", r.reason)
+            }
         );
     }
     Ok(())

@@ -80,16 +80,130 @@ impl GraspTest {
 /// Tolerance on cone angles (rad): a segment exactly on a cone edge does not slip (§4.3).
 const ANGLE_TOL: f64 = 1e-12;
 
-/// Angle between the direction from `contact` to `other` and the inward normal at `contact`,
-/// whose tangent runs from `prev` to `next` (the object lies on the left of that direction).
-pub fn cone_angle(contact: Point2<f64>, other: Point2<f64>, prev: Point2<f64>, next: Point2<f64>) -> f64 {
-    let t = (next - prev).normalize();
+/// The cosine (clamped to [−1, 1]) of the angle between the direction from `contact` to
+/// `other` and the inward normal at `contact`, whose tangent runs from `prev` to `next` (the
+/// object lies on the left of that direction); the cone angle is its arc cosine. `Err` with
+/// the tangent and segment vectors when either has no direction (zero length, or not
+/// finite): the angle is then not a number and no verdict can be drawn from it.
+fn cone_cosine(
+    contact: Point2<f64>,
+    other: Point2<f64>,
+    prev: Point2<f64>,
+    next: Point2<f64>,
+) -> Result<f64, ([f64; 2], [f64; 2])> {
+    let (tangent, segment) = (next - prev, other - contact);
+    let unit = |v: Vector2<f64>| {
+        let n = v.norm();
+        (n.is_finite() && n > 0.0).then(|| v / n)
+    };
+    let (Some(t), Some(dir)) = (unit(tangent), unit(segment)) else {
+        return Err(([tangent.x, tangent.y], [segment.x, segment.y]));
+    };
     let inward = Vector2::new(-t.y, t.x);
-    let dir = (other - contact).normalize();
-    dir.dot(&inward).clamp(-1.0, 1.0).acos()
+    Ok(dir.dot(&inward).clamp(-1.0, 1.0))
 }
 
+/// Checks a friction-cone half-angle φ = atan μ: finite, in [0, π/2).
+pub fn check_half_angle(half_angle: f64) -> Result<f64, GraspError> {
+    if half_angle.is_finite() && (0.0..std::f64::consts::FRAC_PI_2).contains(&half_angle) {
+        Ok(half_angle)
+    } else {
+        Err(GraspError::InvalidHalfAngle(half_angle))
+    }
+}
+
+/// Whether a cone angle acos(`cosine`) exceeds `limit` (half-angle plus [`ANGLE_TOL`]), given
+/// `cos_limit` = cos(limit): decided on the cosines when they differ by more than 10⁻¹² (acos
+/// is monotone with slope ≤ −1, so the comparison of the angles cannot differ there), by the
+/// angles otherwise — the same verdict as comparing `cosine.acos()` with `limit`.
+fn exceeds(cosine: f64, limit: f64, cos_limit: f64) -> bool {
+    if cosine < cos_limit - COS_MARGIN {
+        true
+    } else if cosine > cos_limit + COS_MARGIN {
+        false
+    } else {
+        cosine.acos() > limit
+    }
+}
+
+/// Whether acos(`cosine`) ≤ `limit`, decided as in [`exceeds`] (false for a NaN cosine, as the
+/// comparison of angles).
+fn within(cosine: f64, limit: f64, cos_limit: f64) -> bool {
+    if cosine > cos_limit + COS_MARGIN {
+        true
+    } else if cosine < cos_limit - COS_MARGIN {
+        false
+    } else {
+        cosine.acos() <= limit
+    }
+}
+
+/// Cosines this far apart decide a comparison of cone angles without the arc cosine.
+const COS_MARGIN: f64 = 1e-12;
+
 impl SqueezeSolver {
+    /// The cosines of the four cone angles of Algorithm 1 for a solved squeeze, [still before,
+    /// moving before, still after, moving after], given the loop neighbours of the still (`ps`)
+    /// and moving (`pm`) nodes: `cone_angle` without its final acos.
+    fn cone_cosines(
+        &self,
+        sq: &Squeeze,
+        ps: (usize, usize),
+        pm: (usize, usize),
+    ) -> Result<[f64; 4], GraspError> {
+        use ContactRole::{Moving, Still};
+        use Stage::{After, Before};
+        let v = self.mesh().vertices();
+        let moved = |k: usize| v[k] + self.displacement_at_checked(sq, k);
+        let (s, m) = (moved(sq.still), moved(sq.moving));
+        let cosine = |contact, stage, c: Result<f64, ([f64; 2], [f64; 2])>| {
+            c.map_err(|(tangent, segment)| GraspError::NoVerdict {
+                contact,
+                stage,
+                tangent,
+                segment,
+            })
+        };
+        Ok([
+            cosine(
+                Still,
+                Before,
+                cone_cosine(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]),
+            )?,
+            cosine(
+                Moving,
+                Before,
+                cone_cosine(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]),
+            )?,
+            cosine(Still, After, cone_cosine(s, m, moved(ps.0), moved(ps.1)))?,
+            cosine(Moving, After, cone_cosine(m, s, moved(pm.0), moved(pm.1)))?,
+        ])
+    }
+
+    /// The map cell of a pure squeeze (bit 0: ρ-squeeze grasp, bit 1: rigid grasp) with the
+    /// still finger at loop position `i` and the moving one at `j` of loop `l`: the verdicts of
+    /// [`Self::grasp_test`] (same arithmetic, same comparisons) without its per-call checks,
+    /// boundary look-ups and, away from a cone edge, its arc cosines.
+    pub(super) fn map_cell(
+        &self,
+        l: &crate::mesh::BoundaryLoop,
+        (i, j): (usize, usize),
+        rho: f64,
+        half_angle: f64,
+    ) -> Result<u8, GraspError> {
+        let v = self.mesh().vertices();
+        let (still, moving) = (l.nodes[i], l.nodes[j]);
+        let sq = self.squeeze_checked(still, moving, (v[still] - v[moving]) * rho)?;
+        let cos = self.cone_cosines(&sq, l.neighbours(i), l.neighbours(j))?;
+        let limit = half_angle + ANGLE_TOL;
+        let cos_limit = limit.cos();
+        // As GraspTest: a grasp when no angle exceeds the limit, a rigid grasp when both angles
+        // before the squeeze are within it.
+        let grasp = !cos.iter().any(|&c| exceeds(c, limit, cos_limit));
+        let rigid = cos[..2].iter().all(|&c| within(c, limit, cos_limit));
+        Ok(u8::from(grasp) | (u8::from(rigid) << 1))
+    }
+
     /// Algorithm 1: tests the placement (still on `still`, moving on `moving`) for a ρ-squeeze
     /// grasp with friction coefficient μ. All four cone angles are computed even when the
     /// test fails early, so callers can show them.
@@ -102,33 +216,62 @@ impl SqueezeSolver {
     ) -> Result<GraspTest, GraspError> {
         let mu = check_mu(mu)?;
         let sq = self.pure_squeeze(still, moving, rho)?;
-        Ok(self.test_squeeze(sq, mu.atan()))
+        self.try_test_squeeze(sq, mu.atan())
     }
 
-    /// Cone checks for a solved squeeze with half-angle φ.
+    /// Cone checks for a solved squeeze with half-angle φ. A squeeze or half-angle that gives
+    /// no verdict (a non-finite value, see [`Self::try_test_squeeze`]) never counts as a
+    /// grasp: the result then has `grasp == false` and a failure whose angle is NaN. Prefer
+    /// [`Self::try_test_squeeze`], which reports such inputs as an error.
     pub fn test_squeeze(&self, sq: Squeeze, half_angle: f64) -> GraspTest {
+        match self.try_test_squeeze(sq.clone(), half_angle) {
+            Ok(t) => t,
+            Err(e) => {
+                let (contact, stage) = match e {
+                    GraspError::NoVerdict { contact, stage, .. } => (contact, stage),
+                    _ => (ContactRole::Still, Stage::Before),
+                };
+                GraspTest {
+                    squeeze: sq,
+                    half_angle,
+                    before: [f64::NAN; 2],
+                    after: [f64::NAN; 2],
+                    grasp: false,
+                    failure: Some(ConeFailure {
+                        contact,
+                        stage,
+                        angle: f64::NAN,
+                        excess: f64::NAN,
+                    }),
+                }
+            }
+        }
+    }
+
+    /// Cone checks for a solved squeeze with half-angle φ. Errors (instead of a verdict) when
+    /// φ is not in [0, π/2), the squeeze is not finite or not on two boundary nodes, or a cone
+    /// angle is not a number (a zero-length tangent or contact segment).
+    pub fn try_test_squeeze(&self, sq: Squeeze, half_angle: f64) -> Result<GraspTest, GraspError> {
+        let half_angle = check_half_angle(half_angle)?;
+        self.check_squeeze(&sq)?;
         let mesh = self.mesh();
-        let v = mesh.vertices();
         let nb = |k: usize| {
-            let pos = mesh.boundary_position(k).expect("fingers are on the boundary");
-            mesh.loops()[pos.loop_index].neighbours(pos.position)
+            let pos = mesh
+                .boundary_position(k)
+                .ok_or(GraspError::NotOnBoundary { node: k })?;
+            Ok::<_, GraspError>(mesh.loops()[pos.loop_index].neighbours(pos.position))
         };
-        let (ps, pm) = (nb(sq.still), nb(sq.moving));
-        let before = [
-            cone_angle(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]),
-            cone_angle(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]),
-        ];
-        let moved = |k: usize| v[k] + self.displacement_at(&sq, k);
-        let (s, m) = (moved(sq.still), moved(sq.moving));
-        let after = [
-            cone_angle(s, m, moved(ps.0), moved(ps.1)),
-            cone_angle(m, s, moved(pm.0), moved(pm.1)),
-        ];
+        let (ps, pm) = (nb(sq.still)?, nb(sq.moving)?);
+        let [b0, b1, a0, a1] = self.cone_cosines(&sq, ps, pm)?;
+        let before = [b0.acos(), b1.acos()];
+        let after = [a0.acos(), a1.acos()];
+        use ContactRole::{Moving, Still};
+        use Stage::{After, Before};
         let checks = [
-            (ContactRole::Still, Stage::Before, before[0]),
-            (ContactRole::Moving, Stage::Before, before[1]),
-            (ContactRole::Still, Stage::After, after[0]),
-            (ContactRole::Moving, Stage::After, after[1]),
+            (Still, Before, before[0]),
+            (Moving, Before, before[1]),
+            (Still, After, after[0]),
+            (Moving, After, after[1]),
         ];
         let failure = checks
             .iter()
@@ -139,13 +282,13 @@ impl SqueezeSolver {
                 angle,
                 excess: angle - half_angle,
             });
-        GraspTest {
+        Ok(GraspTest {
             squeeze: sq,
             half_angle,
             before,
             after,
             grasp: failure.is_none(),
             failure,
-        }
+        })
     }
 }

@@ -11,8 +11,13 @@
 
 use nalgebra::Point;
 
-/// Node sets at most this large are ordered as they come (their fill is small).
-const LEAF: usize = 64;
+/// Node sets at most this large are ordered as they come (their fill is small): 64 nodes in
+/// 3D; 8 in 2D, where the leaves' dense blocks would otherwise dominate the fill (on the
+/// 98k-vertex lobed solid with its boundary last: 27 M factor entries with 8, 28 M with 64,
+/// against 21 M by METIS, for the same numeric factorization time).
+const fn leaf_size(dim: usize) -> usize {
+    if dim < 3 { 8 } else { 64 }
+}
 
 /// A nested-dissection elimination order of the nodes of a mesh with `vertices` and the node
 /// adjacency `neighbours` (symmetric; self-loops ignored), with the `last` nodes (if any)
@@ -69,7 +74,7 @@ fn dissect<const D: usize>(
             }
             Task::Split(set) => set,
         };
-        if set.len() <= LEAF {
+        if set.len() <= leaf_size(D) {
             order.extend(set);
             continue;
         }
@@ -138,6 +143,11 @@ fn dissect<const D: usize>(
 /// the graph `neighbours` (symmetric, self-loops ignored), with the `last` nodes eliminated
 /// after all others. `None` when the graph is too large for METIS's 32-bit indices or METIS
 /// reports an error (the caller falls back to [`nested_dissection`]).
+///
+/// Calls are serialised: METIS keeps its random-number state in a process-wide variable
+/// (GKlib's `random.c`), so concurrent calls would race on it and give orderings that depend
+/// on the timing of other threads. One at a time, each call reseeds and the order is
+/// reproducible.
 pub fn metis_nested_dissection(neighbours: &[Vec<usize>], last: &[usize]) -> Option<Vec<usize>> {
     use metis_sys::idx_t;
     let n = neighbours.len();
@@ -170,6 +180,8 @@ pub fn metis_nested_dissection(neighbours: &[Vec<usize>], last: &[usize]) -> Opt
         let mut perm: Vec<idx_t> = vec![0; head.len()];
         let mut iperm: Vec<idx_t> = vec![0; head.len()];
         let mut options = [0 as idx_t; metis_sys::METIS_NOPTIONS as usize];
+        static METIS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _one_at_a_time = METIS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         // SAFETY: `options` has METIS_NOPTIONS entries; xadj (nvtxs + 1 entries, non-decreasing
         // from 0 to adjncy.len()), adjncy (every entry in 0..nvtxs, no self-loops) and
         // perm/iperm (nvtxs entries each) are valid for the duration of the calls, which keep
