@@ -660,3 +660,73 @@ pub fn flip_vertices(vertices: &[Point3<f64>]) -> Option<Vec<Point3<f64>>> {
     let lo = turned.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
     Some(turned.iter().map(|p| Point3::new(p.x, p.y, p.z - lo)).collect())
 }
+
+/// The flipped-object prediction of Table 7.1: the shape `vertices` of `mesh` turned upside
+/// down ([`flip_vertices`]), settled under its own weight with its old top face (`top` nodes,
+/// now the contact face) fixed, and measured with the faces swapped (the old bottom face is on
+/// top). Made from the observed mesh this predicts the flipped object as the thesis's naive
+/// model would; made from the restored gravity-free mesh, as it should.
+pub fn flipped_prediction(
+    mesh: &TetMesh3d,
+    vertices: &[Point3<f64>],
+    material: &crate::fem::SolidMaterial,
+    top: &[usize],
+    bottom: &[usize],
+) -> Result<ShapeMeasures, RestoreError> {
+    if vertices.len() != mesh.num_vertices() {
+        return Err(RestoreError::DeltaLength {
+            expected: 3 * mesh.num_vertices(),
+            got: 3 * vertices.len(),
+        });
+    }
+    let turned = TetMesh3d::new(
+        flip_vertices(vertices).ok_or(TetMeshError::Empty {
+            vertices: 0,
+            elements: mesh.tets().len(),
+        })?,
+        mesh.tets().to_vec(),
+    )?;
+    let sag = crate::gravity::sag(&turned, material, &crate::gravity::Support::Nodes(top.to_vec()))?;
+    let settled = moved_vertices(turned.vertices(), &sag.displacement, 1.0);
+    Ok(ShapeMeasures::of(mesh, &settled, bottom, top))
+}
+
+/// Table 7.1 for one restoration: the measures of the observed and of the restored shape, and
+/// the flipped predictions from each (`Err` with the reason where a prediction could not be
+/// made, e.g. a ball whose top "face" is a single node cannot stand on it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlipTable {
+    /// Height, diameters and volume of the observed shape P̃.
+    pub observed: ShapeMeasures,
+    /// The same for the restored shape P.
+    pub restored: ShapeMeasures,
+    /// The flipped object predicted from P̃.
+    pub flipped_from_observed: Result<ShapeMeasures, RestoreError>,
+    /// The flipped object predicted from P.
+    pub flipped_from_restored: Result<ShapeMeasures, RestoreError>,
+}
+
+impl FlipTable {
+    /// The table for `observed` (its vertices are P̃) and the restored vertices `restored`
+    /// under `material`; the faces are those of the observed shape ([`face_nodes`]). Refuses
+    /// a `restored` of the wrong length.
+    pub fn new(
+        observed: &TetMesh3d,
+        restored: &[Point3<f64>],
+        material: &crate::fem::SolidMaterial,
+    ) -> Result<Self, RestoreError> {
+        if restored.len() != observed.num_vertices() {
+            return Err(RestoreError::DeltaLength {
+                expected: 3 * observed.num_vertices(),
+                got: 3 * restored.len(),
+            });
+        }
+        let (top, bottom) = face_nodes(observed.vertices());
+        Ok(Self {
+            observed: ShapeMeasures::of(observed, observed.vertices(), &top, &bottom),
+            restored: ShapeMeasures::of(observed, restored, &top, &bottom),
+            flipped_from_observed: flipped_prediction(observed, observed.vertices(), material, &top, &bottom),
+            flipped_from_restored: flipped_prediction(observed, restored, material, &top, &bottom),
+        })
+    }
+}

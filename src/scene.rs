@@ -110,6 +110,69 @@ pub struct Scene {
     /// and its sag under gravity; the 2D fields above are kept but not used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solid: Option<SolidScene>,
+    /// Open the solid in the restoration mode (Chapter 7) with these settings: the solid's
+    /// rest mesh is the observed shape P̃, its support the fixed nodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restoration: Option<RestorationScene>,
+}
+
+/// Settings of the restoration mode saved with a 3D scene (see [`crate::restore`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct RestorationScene {
+    /// Damping r of (7.2), 0 < r ≤ 1 (default 1).
+    pub r: f64,
+    /// Anderson window m; 0 = off, the plain iteration (7.2) (default 0).
+    pub anderson: usize,
+    /// Stop when ‖Δ⁽ˡ⁺¹⁾ − Δ⁽ˡ⁾‖₂ < tol (m; default 10⁻⁶).
+    pub tol: f64,
+    /// Iteration limit (default 100).
+    pub max_iter: usize,
+    /// The shape shown, as a fraction of the iterations in [0, 1]: 0 the observed shape, 1 the
+    /// last iterate (the restored shape), in between Δ interpolated between iterates
+    /// (default 1).
+    pub shown: f64,
+}
+
+impl Default for RestorationScene {
+    fn default() -> Self {
+        let o = crate::restore::RestoreOptions::default();
+        Self {
+            r: o.r,
+            anderson: 0,
+            tol: o.tol,
+            max_iter: o.max_iter,
+            shown: 1.0,
+        }
+    }
+}
+
+impl RestorationScene {
+    /// The core's options for these settings (the iterates kept, for the morph).
+    pub fn options(&self) -> crate::restore::RestoreOptions {
+        crate::restore::RestoreOptions {
+            r: self.r,
+            anderson: (self.anderson > 0).then_some(self.anderson),
+            tol: self.tol,
+            max_iter: self.max_iter,
+            keep_iterates: true,
+            ..Default::default()
+        }
+    }
+
+    /// Checks r, tol, the iteration limit and the shown fraction.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        self.options()
+            .validate()
+            .map_err(|e| SceneError::Invalid(e.to_string()))?;
+        if !(0.0..=1.0).contains(&self.shown) {
+            return Err(SceneError::Invalid(format!(
+                "restoration: the shown fraction {} must be in [0, 1]",
+                self.shown
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// How a solid is held on the table.
@@ -278,6 +341,7 @@ impl Default for Scene {
             radius: default_radius(),
             planning: None,
             solid: None,
+            restoration: None,
         }
     }
 }
@@ -344,6 +408,14 @@ impl Scene {
         }
         if let Some(solid) = &self.solid {
             solid.validate()?;
+        }
+        if let Some(r) = &self.restoration {
+            if self.solid.is_none() {
+                return Err(SceneError::Invalid(
+                    "restoration: the scene has no solid to restore".into(),
+                ));
+            }
+            r.validate()?;
         }
         if !(self.view.deformation_scale.is_finite() && self.view.deformation_scale > 0.0) {
             return Err(SceneError::Invalid(format!(

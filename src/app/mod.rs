@@ -6,6 +6,7 @@ pub mod input;
 pub mod picking;
 pub mod planning;
 pub mod record;
+pub mod restore_mode;
 pub mod screenshot;
 pub mod solid;
 pub mod solid_view;
@@ -31,6 +32,7 @@ pub fn plugin(app: &mut App) {
     use bevy_egui::EguiPostUpdateSet;
     app.add_plugins(bevy_egui::EguiPlugin::default())
         .add_plugins((state::plugin, view::plugin, ui::plugin, record::plugin))
+        .add_plugins(restore_mode::view_plugin)
         // bevy_egui applies egui's texture updates (new glyphs in the font atlas) to the image
         // assets in `PostProcessOutput`, unordered with the flush of asset events: when the flush
         // ran first, the GPU copy of the atlas was updated one frame late and text drawn with

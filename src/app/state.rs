@@ -63,6 +63,9 @@ pub struct Workbench {
     /// The 3D object (a scene with [`Scene::solid`]): while it is set, the view and the panels
     /// show the solid and its sag, and the 2D fields above are idle.
     pub solid: Option<SolidBench>,
+    /// The restoration mode (Chapter 7) on the solid, when active (see
+    /// [`super::restore_mode`]).
+    pub restoration: Option<super::restore_mode::RestoreMode>,
     /// The last error, shown in the UI until dismissed.
     pub error: Option<String>,
     /// Recently opened files, newest first.
@@ -136,6 +139,7 @@ impl Workbench {
             next_finger: 0,
             planning: None,
             solid: None,
+            restoration: None,
             error: None,
             recent: Vec::new(),
             revision: 0,
@@ -220,13 +224,14 @@ impl Workbench {
         if let Some(s) = self.solid.as_ref().and_then(|s| s.task()) {
             t.push(s);
         }
+        t.extend(super::restore_mode::tasks(self));
         t
     }
 
     /// True when no background work is pending and the displayed state is up to date.
     pub fn is_idle(&self) -> bool {
         if let Some(s) = &self.solid {
-            return s.is_idle();
+            return s.is_idle() && super::restore_mode::is_idle(self);
         }
         self.solver_task.is_none()
             && self.map_task.is_none()
@@ -283,6 +288,7 @@ impl Workbench {
         if let Some(mut s) = self.solid.take() {
             s.cancel();
         }
+        self.restoration = None;
         self.info = MeshInfo::of(&mesh);
         self.picker = BoundaryPicker::new(&mesh);
         self.mesh = Arc::new(mesh);
@@ -335,6 +341,7 @@ impl Workbench {
         self.scene.planning = None;
         self.source = source;
         self.solid = Some(solid);
+        super::restore_mode::on_solid_changed(self);
         // The 2D engine and its results are dropped; opening a 2D object prepares them again.
         self.solver = None;
         self.full = None;
@@ -639,6 +646,9 @@ impl Workbench {
                 if let Some(s) = self.solid.as_mut() {
                     s.cancel();
                 }
+                if let Some(r) = self.restoration.as_mut() {
+                    r.cancel();
+                }
                 if let Some(t) = self.map_task.take() {
                     t.cancel();
                 }
@@ -669,6 +679,7 @@ impl Workbench {
                     }
                 })
             }
+            WorkbenchCommand::Restore(c) => super::restore_mode::apply(self, c),
             WorkbenchCommand::PickSolidNode(node) => {
                 if let Some(solid) = self.solid.as_mut()
                     && let Err(e) = solid.pick(*node)
@@ -686,6 +697,7 @@ impl Workbench {
         {
             self.error = Some(format!("gravity solve failed: {e}"));
         }
+        super::restore_mode::step(self);
         if let Some(p) = self.planning.as_mut() {
             match p.poll() {
                 Ok(true) => self.sync_planning(),
@@ -857,6 +869,7 @@ impl Workbench {
 
     /// Advances the depth animation by `dt` seconds.
     pub fn advance(&mut self, dt: f64) {
+        super::restore_mode::advance(self, dt);
         if self.planning.as_mut().is_some_and(|p| p.advance(dt)) {
             self.sync_planning();
         }
@@ -957,6 +970,8 @@ pub enum WorkbenchCommand {
     SetExaggeration(f64),
     /// Pick a surface node of the solid (a click on its drawn surface).
     PickSolidNode(usize),
+    /// The restoration mode of the solid (Chapter 7).
+    Restore(super::restore_mode::RestoreCommand),
 }
 
 fn apply_commands(mut commands: MessageReader<WorkbenchCommand>, mut bench: ResMut<Workbench>) {

@@ -276,7 +276,10 @@ fn panels(
             ui.separator();
             ui.label(egui::RichText::new(&bench.source).strong());
             if bench.solid.is_some() {
-                solid_panel(ui, &bench, &legend, &mut out);
+                if !super::restore_mode::panel(ui, &bench, &mut out) {
+                    solid_panel(ui, &bench, &legend, &mut out);
+                    super::restore_mode::entry(ui, &bench, &mut out);
+                }
                 ui.separator();
                 record_panel(ui, &bench, &mut st, &mut layout, to_logical, start_dir.as_deref());
                 tasks_and_error(ui, &bench, &mut out);

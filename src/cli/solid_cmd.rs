@@ -278,26 +278,6 @@ struct RestoreReport {
     safeguard_fallbacks: usize,
 }
 
-/// The shape of `mesh` (at `vertices`) turned upside down and settled under its weight on its
-/// old top face (`top` nodes, now the contact face), measured on the flipped faces.
-fn flipped_sag(
-    mesh: &TetMesh3d,
-    vertices: &[Point3<f64>],
-    material: &SolidMaterial,
-    top: &[usize],
-    bottom: &[usize],
-) -> anyhow::Result<Measures> {
-    let turned = TetMesh3d::new(
-        restore::flip_vertices(vertices).context("empty mesh")?,
-        mesh.tets().to_vec(),
-    )
-    .context("the flipped shape is not a valid mesh")?;
-    let sag = gravity::sag(&turned, material, &Support::Nodes(top.to_vec()))?;
-    let settled = gravity::moved_vertices(turned.vertices(), &sag.displacement, 1.0);
-    // Turned over, the old bottom face is on top and the old top face at the bottom.
-    Ok(ShapeMeasures::of(mesh, &settled, bottom, top).into())
-}
-
 pub fn restore(a: &RestoreArgs) -> anyhow::Result<()> {
     let material = a.material.material()?;
     let mesh = load(&a.mesh, a.size)?;
@@ -330,9 +310,12 @@ pub fn restore(a: &RestoreArgs) -> anyhow::Result<()> {
     let after = ShapeMeasures::of(&mesh, &res.restored, &top, &bottom);
     let flipped = if a.flip {
         Some(Flipped {
-            from_observed: flipped_sag(&mesh, mesh.vertices(), &material, &top, &bottom)?,
-            from_restored: flipped_sag(&mesh, &res.restored, &material, &top, &bottom)
-                .context("predicting the flipped shape from the restored mesh")?,
+            from_observed: restore::flipped_prediction(&mesh, mesh.vertices(), &material, &top, &bottom)
+                .context("predicting the flipped shape from the observed mesh")?
+                .into(),
+            from_restored: restore::flipped_prediction(&mesh, &res.restored, &material, &top, &bottom)
+                .context("predicting the flipped shape from the restored mesh")?
+                .into(),
         })
     } else {
         None
