@@ -27,6 +27,8 @@ pairs=(
   "assets/scenes/sphere.json screenshots/workbench_sphere.png"
   "assets/scenes/jelly.json screenshots/workbench_jelly.png"
   "assets/scenes/foam_cube.json screenshots/workbench_foam_cube.png"
+  "assets/scenes/restore_sphere.json screenshots/workbench_restore_sphere.png"
+  "assets/scenes/restore_jelly.json screenshots/workbench_restore_jelly.png"
 )
 
 # Every committed scene has a reference.

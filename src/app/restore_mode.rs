@@ -47,7 +47,7 @@ pub enum RestoreCommand {
         r: f64,
         /// Anderson window m (0 = off).
         anderson: usize,
-        /// Stop when ‖Δ⁽ˡ⁺¹⁾ − Δ⁽ˡ⁾‖₂ < tol (m).
+        /// Stop when |Δ(l+1) − Δ(l)|₂ < tol (m).
         tol: f64,
         max_iter: usize,
     },
@@ -544,7 +544,7 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
     let i = &solid.info;
     let m = solid_scene.material;
     ui.label(format!(
-        "observed P̃: {} nodes, {} tetrahedra; {} nodes fixed",
+        "observed shape: {} nodes, {} tetrahedra; {} nodes fixed",
         i.nodes,
         i.tetrahedra,
         mode.fixed.len()
@@ -580,7 +580,7 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
                     .logarithmic(true)
                     .custom_formatter(|v, _| format!("{v:.0e}")),
             )
-            .on_hover_text("stop when ‖Δ⁽ˡ⁺¹⁾ − Δ⁽ˡ⁾‖₂ < tol")
+            .on_hover_text("stop when |Δ(l+1) − Δ(l)|₂ < tol")
             .changed();
         ui.end_row();
         ui.label("iteration limit");
@@ -645,7 +645,7 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
     }
     let delta_norm = res.delta.iter().map(|x| x * x).sum::<f64>().sqrt();
     ui.label(format!(
-        "‖Δ‖₂ = {delta_norm:.3e} m, max |Δ| = {:.3e} m at a node",
+        "|Δ|₂ = {delta_norm:.3e} m (all nodes), max |Δ| = {:.3e} m at a node",
         run.max_delta
     ));
 
@@ -681,21 +681,47 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
     {
         out.write(WorkbenchCommand::SetExaggeration(x));
     }
-    ui.small("ghost outline: the observed shape · shaded: P̃ − x·Δ coloured by |Δ| · red: fixed nodes");
+    ui.small("white outline: the observed shape · shaded: the restored shape (observed − x·Δ) coloured by |Δ| · red: fixed nodes");
     ui.horizontal(|ui| {
         color_bar(ui, 160.0);
         ui.small(format!("|Δ| 0 … {:.2e} m", run.max_delta));
     });
 
-    // Convergence plots.
-    ui.separator();
-    convergence_plots(ui, run, settings.shown * l as f64);
-
-    // Table 7.1.
-    ui.separator();
-    table_panel(ui, run);
+    ui.small("the convergence plots and Table 7.1 are in the right panel");
     update_rects(ui, |r| *r = rects);
     true
+}
+
+/// Width of the right panel of the mode (egui points).
+pub const SIDE_PANEL_WIDTH: f32 = 420.0;
+
+/// The mode's right panel: the convergence plots and Table 7.1 of the last run. Returns its
+/// width (0 when the mode is off), which the 3D view leaves free.
+pub fn side_panel(root: &mut egui::Ui, bench: &Workbench) -> f32 {
+    let (Some(mode), Some(settings)) = (&bench.restoration, bench.scene.restoration) else {
+        return 0.0;
+    };
+    egui::Panel::right("restoration")
+        .exact_size(SIDE_PANEL_WIDTH)
+        .show(root, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                ui.heading("Convergence");
+                let Some(run) = &mode.run else {
+                    ui.label(if mode.is_running() {
+                        "restoring…"
+                    } else {
+                        "no restoration yet"
+                    });
+                    return;
+                };
+                convergence_plots(ui, run, settings.shown * run.iterations() as f64);
+                ui.separator();
+                table_panel(ui, run);
+            });
+        })
+        .response
+        .rect
+        .width()
 }
 
 /// The update norms on a log scale (Fig. 7.4b) with the tolerance, and the (7.6) ratios
@@ -703,7 +729,7 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
 fn convergence_plots(ui: &mut egui::Ui, run: &RestoreRun, now: f64) {
     let res = &run.result;
     let tol = run.inputs.settings.tol;
-    ui.label("update norm ‖Δ⁽ˡ⁺¹⁾ − Δ⁽ˡ⁾‖₂ (m, log scale)");
+    ui.label("update norm |Δ(l+1) − Δ(l)|₂ per iteration (m, log scale; dashed: tol)");
     let log: Vec<[f64; 2]> = res
         .update_norms
         .iter()
@@ -712,7 +738,9 @@ fn convergence_plots(ui: &mut egui::Ui, run: &RestoreRun, now: f64) {
         .map(|(k, u)| [(k + 1) as f64, u.log10()])
         .collect();
     egui_plot::Plot::new("restore-updates")
-        .height(120.0)
+        .height(170.0)
+        .y_axis_min_width(34.0)
+        .y_grid_spacer(egui_plot::uniform_grid_spacer(|_| [1.0, 5.0, 10.0]))
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
@@ -746,7 +774,7 @@ fn convergence_plots(ui: &mut egui::Ui, run: &RestoreRun, now: f64) {
                     .color(egui::Color32::from_rgb(90, 160, 240)),
             );
         });
-    ui.label("Jacobian ratio ‖J_α x‖/‖x‖ (7.6); < 1: contracting");
+    ui.label("Jacobian ratio |J_α x| / |x| by (7.6) per iteration (< 1: contracting)");
     let ratios: Vec<[f64; 2]> = res
         .jacobian_ratios
         .iter()
@@ -755,7 +783,8 @@ fn convergence_plots(ui: &mut egui::Ui, run: &RestoreRun, now: f64) {
         .map(|(k, x)| [(k + 1) as f64, *x])
         .collect();
     egui_plot::Plot::new("restore-ratios")
-        .height(100.0)
+        .height(130.0)
+        .y_axis_min_width(34.0)
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
@@ -783,6 +812,9 @@ fn convergence_plots(ui: &mut egui::Ui, run: &RestoreRun, now: f64) {
         });
 }
 
+/// A row of Table 7.1: its label, the measure, whether it is a volume (else a length).
+type MeasureRow = (&'static str, fn(&ShapeMeasures) -> f64, bool);
+
 /// Table 7.1: the observed and the restored shape, and the flipped object predicted from each.
 fn table_panel(ui: &mut egui::Ui, run: &RestoreRun) {
     let t = match &run.table {
@@ -795,14 +827,21 @@ fn table_panel(ui: &mut egui::Ui, run: &RestoreRun) {
     let ok = run.result.converged;
     let mm = |x: f64| format!("{:.3}", 1e3 * x);
     let cm3 = |x: f64| format!("{:.3}", 1e6 * x);
-    let rows: [(&str, fn(&ShapeMeasures) -> f64, bool); 4] = [
+    let rows: [MeasureRow; 4] = [
         ("height (mm)", |m| m.height, false),
         ("top Ø (mm)", |m| m.top_diameter, false),
         ("bottom Ø (mm)", |m| m.bottom_diameter, false),
         ("volume (cm³)", |m| m.volume, true),
     ];
+    // A face of a single node (a ball's top) has no diameter: a dash, not 0.
     let cell = |m: &ShapeMeasures, f: fn(&ShapeMeasures) -> f64, vol: bool| {
-        if vol { cm3(f(m)) } else { mm(f(m)) }
+        if vol {
+            cm3(f(m))
+        } else if f(m) > 0.0 {
+            mm(f(m))
+        } else {
+            "—".into()
+        }
     };
     ui.label(egui::RichText::new("Shape (Table 7.1)").strong());
     egui::Grid::new("restore-shape")
@@ -819,10 +858,11 @@ fn table_panel(ui: &mut egui::Ui, run: &RestoreRun) {
                 ui.label(cell(&t.observed, f, vol));
                 if ok {
                     ui.label(cell(&t.restored, f, vol));
-                    ui.label(format!(
-                        "{:+.2} %",
-                        100.0 * (f(&t.restored) / f(&t.observed) - 1.0)
-                    ));
+                    ui.label(if f(&t.observed) > 0.0 {
+                        format!("{:+.2} %", 100.0 * (f(&t.restored) / f(&t.observed) - 1.0))
+                    } else {
+                        "—".into()
+                    });
                 } else {
                     ui.label("—");
                     ui.label("—");
@@ -862,9 +902,16 @@ fn table_panel(ui: &mut egui::Ui, run: &RestoreRun) {
                 ui.end_row();
             }
         });
-    for (which, side) in [("observed", &a), ("restored", &b)] {
-        if let Err(e) = side {
-            ui.small(format!("no flipped prediction from the {which} shape: {e}"));
+    match (&a, &b) {
+        (Err(e), Err(f)) if e == f => {
+            ui.small(format!("no flipped prediction: {e}"));
+        }
+        _ => {
+            for (which, side) in [("observed", &a), ("restored", &b)] {
+                if let Err(e) = side {
+                    ui.small(format!("no flipped prediction from the {which} shape: {e}"));
+                }
+            }
         }
     }
     if let (Ok(a), Ok(b)) = (&a, &b) {
@@ -931,10 +978,13 @@ pub struct RestoredEdges;
 #[derive(Default, Reflect, GizmoConfigGroup)]
 pub struct GhostGizmos;
 
+/// At most this many fixed nodes are marked in front of the restored shape.
+const MAX_FRONT_MARKERS: usize = 12;
+
 /// Colour of the surface before the first run.
 const PLAIN: [f32; 4] = [0.93, 0.62, 0.28, 1.0];
 /// Colour of the observed shape's ghost outline.
-const GHOST: Color = Color::srgba(0.80, 0.90, 1.0, 0.9);
+const GHOST: Color = Color::srgba(0.92, 0.96, 1.0, 0.95);
 
 fn setup_view(
     mut commands: Commands,
@@ -1168,9 +1218,13 @@ fn draw_ghost(
     }
     let (lo, hi) = mode.mesh.bounding_box();
     let size = (hi - lo).norm() as f32;
-    for &k in &mode.fixed {
-        if let Some(p) = cache.pts.get(k) {
-            gizmos.sphere(Isometry3d::from_translation(*p), 0.01 * size, FIXED);
+    // A few fixed nodes (a ball on its facet, hidden under it) are marked in front; a fixed
+    // base of many nodes keeps the solid view's small depth-tested dots.
+    if mode.fixed.len() <= MAX_FRONT_MARKERS {
+        for &k in &mode.fixed {
+            if let Some(p) = cache.pts.get(k) {
+                gizmos.sphere(Isometry3d::from_translation(*p), 0.012 * size, FIXED);
+            }
         }
     }
 }
@@ -1183,7 +1237,7 @@ pub fn view_plugin(app: &mut App) {
         GizmoConfig {
             depth_bias: -1.0,
             line: GizmoLineConfig {
-                width: 1.5,
+                width: 2.0,
                 ..default()
             },
             ..default()

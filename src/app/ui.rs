@@ -228,6 +228,8 @@ fn panels(
             .width();
     }
 
+    right_width += super::restore_mode::side_panel(&mut root, &bench);
+
     let left = egui::Panel::left("controls").default_size(300.0).show(&mut root, |ui| {
         egui::ScrollArea::vertical().show(ui, |ui| {
             ui.heading("softgrasp");
