@@ -673,6 +673,27 @@ pub fn flipped_prediction(
     top: &[usize],
     bottom: &[usize],
 ) -> Result<ShapeMeasures, RestoreError> {
+    flipped_shape(mesh, vertices, material, top, bottom).map(|f| f.measures)
+}
+
+/// A flipped prediction ([`flipped_prediction`]) with its settled shape.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlippedShape {
+    /// The settled vertices of the turned object (node order of the mesh; lowest point near
+    /// z = 0, where the contact face stays).
+    pub vertices: Vec<Point3<f64>>,
+    /// Its height, top and bottom Ø (the faces swapped) and volume.
+    pub measures: ShapeMeasures,
+}
+
+/// [`flipped_prediction`] with the settled shape kept.
+pub fn flipped_shape(
+    mesh: &TetMesh3d,
+    vertices: &[Point3<f64>],
+    material: &crate::fem::SolidMaterial,
+    top: &[usize],
+    bottom: &[usize],
+) -> Result<FlippedShape, RestoreError> {
     if vertices.len() != mesh.num_vertices() {
         return Err(RestoreError::DeltaLength {
             expected: 3 * mesh.num_vertices(),
@@ -688,7 +709,10 @@ pub fn flipped_prediction(
     )?;
     let sag = crate::gravity::sag(&turned, material, &crate::gravity::Support::Nodes(top.to_vec()))?;
     let settled = moved_vertices(turned.vertices(), &sag.displacement, 1.0);
-    Ok(ShapeMeasures::of(mesh, &settled, bottom, top))
+    Ok(FlippedShape {
+        measures: ShapeMeasures::of(mesh, &settled, bottom, top),
+        vertices: settled,
+    })
 }
 
 /// Table 7.1 for one restoration: the measures of the observed and of the restored shape, and
@@ -701,9 +725,9 @@ pub struct FlipTable {
     /// The same for the restored shape P.
     pub restored: ShapeMeasures,
     /// The flipped object predicted from P̃.
-    pub flipped_from_observed: Result<ShapeMeasures, RestoreError>,
+    pub flipped_from_observed: Result<FlippedShape, RestoreError>,
     /// The flipped object predicted from P.
-    pub flipped_from_restored: Result<ShapeMeasures, RestoreError>,
+    pub flipped_from_restored: Result<FlippedShape, RestoreError>,
 }
 
 impl FlipTable {
@@ -725,8 +749,8 @@ impl FlipTable {
         Ok(Self {
             observed: ShapeMeasures::of(observed, observed.vertices(), &top, &bottom),
             restored: ShapeMeasures::of(observed, restored, &top, &bottom),
-            flipped_from_observed: flipped_prediction(observed, observed.vertices(), material, &top, &bottom),
-            flipped_from_restored: flipped_prediction(observed, restored, material, &top, &bottom),
+            flipped_from_observed: flipped_shape(observed, observed.vertices(), material, &top, &bottom),
+            flipped_from_restored: flipped_shape(observed, restored, material, &top, &bottom),
         })
     }
 }

@@ -7,7 +7,9 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
-use softgrasp::app::restore_mode::{RestoreCommand, RestoreLayout, RestoredSurface};
+use softgrasp::app::restore_mode::{
+    FLIPPED_SCALE, FlippedSolid, RestoreCommand, RestoreLayout, RestoredSurface, flipped_drawn_points,
+};
 use softgrasp::app::solid_view::SolidSurface;
 use softgrasp::app::state::{self, Workbench, WorkbenchCommand};
 use softgrasp::fem::SolidMaterial;
@@ -154,12 +156,29 @@ fn opening_restore_jelly_converges_and_shows_the_restored_shape() {
     let (a, c) = (
         t.flipped_from_observed
             .as_ref()
-            .expect("flipped from the observed mesh"),
+            .expect("flipped from the observed mesh")
+            .measures,
         t.flipped_from_restored
             .as_ref()
-            .expect("flipped from the restored mesh"),
+            .expect("flipped from the restored mesh")
+            .measures,
     );
     assert!(c.height > a.height, "{} vs {}", c.height, a.height);
+    // Drawn beside the solid, scaled, standing on the table.
+    let f = t.flipped_from_restored.as_ref().unwrap();
+    let drawn = flipped_drawn_points(&solid.mesh, &f.vertices, 1);
+    let hd = softgrasp::gravity::height(&drawn);
+    assert!((hd - FLIPPED_SCALE * c.height).abs() < 1e-12, "{hd}");
+    let (lo, hi) = solid.mesh.bounding_box();
+    assert!(
+        // Outside the jelly's base circle (radius 31 mm about its axis).
+        drawn.iter().all(|p| {
+            let (dx, dy) = (p.x - 0.5 * (lo.x + hi.x), p.y - 0.5 * (lo.y + hi.y));
+            (dx * dx + dy * dy).sqrt() > 0.5 * (hi.x - lo.x)
+        }),
+        "beside, not inside the solid"
+    );
+    assert!((drawn.iter().map(|p| p.z).fold(f64::INFINITY, f64::min) - lo.z).abs() < 1e-12);
     eprintln!(
         "restore_jelly: {} iterations, restoration {:.1} ms (whole open + run {:.0} ms), height {:.5} → {:.5} m, flipped {:.5} vs {:.5} m",
         run.result.iterations,
@@ -572,6 +591,10 @@ mod input {
             !visible::<SolidSurface>(&mut app),
             "the sag surface is hidden in the mode"
         );
+        assert!(
+            visible::<FlippedSolid>(&mut app),
+            "the flipped predictions are drawn"
+        );
 
         let play = layout(&app).play.expect("Play is drawn");
         click(&mut app, play.center());
@@ -594,6 +617,7 @@ mod input {
         assert!(app.world().resource::<Workbench>().restoration.is_none());
         frames(&mut app, 3);
         assert!(!visible::<RestoredSurface>(&mut app));
+        assert!(!visible::<FlippedSolid>(&mut app));
         assert!(visible::<SolidSurface>(&mut app), "the sag is drawn again");
         let start = layout(&app).start.expect("the entry button is drawn");
         click(&mut app, start.center());

@@ -29,7 +29,7 @@ use super::tasks::BackgroundTask;
 use super::view::{OrbitCamera, ramp};
 use crate::fem::SolidMaterial;
 use crate::mesh::TetMesh3d;
-use crate::restore::{FlipTable, Restoration, RestoreError, ShapeMeasures};
+use crate::restore::{FlipTable, FlippedShape, Restoration, RestoreError, ShapeMeasures};
 use crate::scene::RestorationScene;
 
 /// Seconds for a full morph (observed → restored) when playing.
@@ -871,8 +871,8 @@ fn table_panel(ui: &mut egui::Ui, run: &RestoreRun) {
             }
         });
     ui.label(egui::RichText::new("Turned upside down, predicted").strong());
-    let flipped = |r: &Result<ShapeMeasures, RestoreError>| match r {
-        Ok(m) => Ok(*m),
+    let flipped = |r: &Result<FlippedShape, RestoreError>| match r {
+        Ok(f) => Ok(f.measures),
         Err(e) => Err(e.to_string()),
     };
     let (a, b) = (
@@ -915,6 +915,9 @@ fn table_panel(ui: &mut egui::Ui, run: &RestoreRun) {
         }
     }
     if let (Ok(a), Ok(b)) = (&a, &b) {
+        ui.small(format!(
+            "drawn beside the solid (true shape, ×{FLIPPED_SCALE} in size): turned over as predicted from the observed mesh (blue, left) and from the restored mesh (green, right)"
+        ));
         ui.small(format!(
             "the restored model predicts the flipped height {:+.2} % from the observed one's",
             100.0 * (b.height / a.height - 1.0)
@@ -1018,6 +1021,99 @@ fn setup_view(
         Visibility::Hidden,
         RestoredEdges,
     ));
+    for which in 0..2 {
+        commands.spawn((
+            Mesh3d(meshes.add(Mesh::new(
+                PrimitiveTopology::TriangleList,
+                RenderAssetUsages::default(),
+            ))),
+            MeshMaterial3d(materials.add(StandardMaterial {
+                base_color: Color::WHITE,
+                perceptual_roughness: 0.7,
+                ..default()
+            })),
+            Visibility::Hidden,
+            FlippedSolid(which),
+        ));
+    }
+}
+
+/// Marks the two small flipped predictions drawn beside the restored shape (0: from the
+/// observed, 1: from the restored mesh).
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FlippedSolid(pub usize);
+
+/// Scale of the flipped predictions drawn beside the solid.
+pub const FLIPPED_SCALE: f64 = 0.3;
+
+/// Colours of the flipped predictions: from the observed (blue), from the restored (green).
+const FLIPPED_COLORS: [[f32; 4]; 2] = [[0.50, 0.62, 0.92, 1.0], [0.45, 0.82, 0.50, 1.0]];
+
+/// Where flipped prediction `which` is drawn: `shape` (at true scale) scaled by
+/// [`FLIPPED_SCALE`] about its bottom centre and set on the table beside the observed solid,
+/// along the opening view's left–right direction (0 on the left: from the observed mesh; 1 on
+/// the right: from the restored mesh).
+pub fn flipped_drawn_points(observed: &TetMesh3d, shape: &[Point3<f64>], which: usize) -> Vec<Point3<f64>> {
+    let (lo, hi) = observed.bounding_box();
+    let (flo, fhi) = crate::mesh::bounding_box_3d(shape);
+    let s = FLIPPED_SCALE;
+    let ext = (hi.x - lo.x).max(hi.y - lo.y);
+    let fext = (fhi.x - flo.x).max(fhi.y - flo.y);
+    let side = if which == 0 { -1.0 } else { 1.0 };
+    // The opening view (OrbitCamera::framing_solid, yaw 0.5) has screen-right along this.
+    let right = nalgebra::Vector3::new(0.5f64.cos(), 0.5f64.sin(), 0.0);
+    let c = nalgebra::center(&lo, &hi);
+    let anchor = Point3::new(c.x, c.y, lo.z) + right * (side * (0.5 * ext + 0.5 * s * fext + 0.06 * ext));
+    let base = Point3::new(0.5 * (flo.x + fhi.x), 0.5 * (flo.y + fhi.y), flo.z);
+    shape.iter().map(|p| anchor + (p - base) * s).collect()
+}
+
+/// The flipped predictions of the last converged run, if both were made.
+fn flipped_pair(mode: &RestoreMode) -> Option<[&FlippedShape; 2]> {
+    let run = mode.run.as_ref().filter(|r| r.result.converged)?;
+    let t = run.table.as_ref().ok()?;
+    match (&t.flipped_from_observed, &t.flipped_from_restored) {
+        (Ok(a), Ok(b)) => Some([a, b]),
+        _ => None,
+    }
+}
+
+/// Draws the two flipped predictions beside the restored shape while the mode shows a
+/// converged run that has both.
+fn sync_flipped(
+    bench: Res<Workbench>,
+    mut last: Local<Option<(u64, u64)>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut solids: Query<(&FlippedSolid, &Mesh3d, &mut Visibility)>,
+) {
+    let pair = bench
+        .restoration
+        .as_ref()
+        .and_then(|m| flipped_pair(m).map(|p| (m, p)));
+    let Some((mode, pair)) = pair else {
+        *last = None;
+        for (_, _, mut v) in &mut solids {
+            v.set_if_neq(Visibility::Hidden);
+        }
+        return;
+    };
+    let key = (bench.revision, mode.revision);
+    if *last != Some(key) {
+        *last = Some(key);
+        for (which, h, _) in &solids {
+            let Some(shape) = pair.get(which.0) else {
+                continue;
+            };
+            let pts = flipped_drawn_points(&mode.mesh, &shape.vertices, which.0);
+            let colors = vec![FLIPPED_COLORS[which.0.min(1)]; pts.len()];
+            if let Some(mut m) = meshes.get_mut(&h.0) {
+                *m = restored_surface_mesh(&mode.mesh, &pts, &colors);
+            }
+        }
+    }
+    for (_, _, mut v) in &mut solids {
+        v.set_if_neq(Visibility::Visible);
+    }
 }
 
 /// The lit, flat-shaded surface of `mesh` at `pts`, coloured per node.
@@ -1247,7 +1343,7 @@ pub fn view_plugin(app: &mut App) {
     .add_systems(Startup, setup_view)
     .add_systems(
         Update,
-        (sync_restored, draw_ghost).after(super::solid_view::sync_solid),
+        (sync_restored, sync_flipped, draw_ghost).after(super::solid_view::sync_solid),
     )
     .add_systems(bevy_egui::EguiPrimaryContextPass, store_layout);
 }
