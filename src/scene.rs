@@ -116,6 +116,10 @@ pub struct Scene {
     pub restoration: Option<RestorationScene>,
 }
 
+/// The largest iteration limit of the restoration mode: it keeps every iterate (3 n values
+/// each) for the morph, so the limit bounds its memory.
+pub const MAX_RESTORE_ITERATIONS: usize = 10_000;
+
 /// Settings of the restoration mode saved with a 3D scene (see [`crate::restore`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
@@ -160,11 +164,18 @@ impl RestorationScene {
         }
     }
 
-    /// Checks r, tol, the iteration limit and the shown fraction.
+    /// Checks r, tol, the iteration limit (at most [`MAX_RESTORE_ITERATIONS`]: the workbench
+    /// keeps every iterate) and the shown fraction.
     pub fn validate(&self) -> Result<(), SceneError> {
         self.options()
             .validate()
             .map_err(|e| SceneError::Invalid(e.to_string()))?;
+        if self.max_iter > MAX_RESTORE_ITERATIONS {
+            return Err(SceneError::Invalid(format!(
+                "restoration: the iteration limit {} exceeds {MAX_RESTORE_ITERATIONS}",
+                self.max_iter
+            )));
+        }
         if !(0.0..=1.0).contains(&self.shown) {
             return Err(SceneError::Invalid(format!(
                 "restoration: the shown fraction {} must be in [0, 1]",

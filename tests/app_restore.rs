@@ -212,6 +212,7 @@ fn the_sphere_converges_at_r_one_half_diverges_at_r_one_and_anderson_is_faster()
     );
     let e = b.error.as_deref().expect("the divergence is reported");
     assert!(e.starts_with("restoration diverged"), "{e}");
+    assert!(!e.contains('‖'), "{e}");
     assert!(run.result.jacobian_ratios.iter().any(|&x| x > 1.0));
     let diverged_at = run.result.iterations;
 
@@ -238,6 +239,16 @@ fn the_sphere_converges_at_r_one_half_diverges_at_r_one_and_anderson_is_faster()
     // Invalid settings are refused with a message and change nothing.
     restore_cmd(&mut app, params(1.5, 0));
     assert!(bench(&app).error.as_deref().unwrap().contains("0 < r ≤ 1"));
+    restore_cmd(
+        &mut app,
+        RestoreCommand::SetParams {
+            r: 0.5,
+            anderson: 0,
+            tol: 1e-6,
+            max_iter: 1_000_000,
+        },
+    );
+    assert!(bench(&app).error.as_deref().unwrap().contains("exceeds 10000"));
     assert_eq!(bench(&app).scene.restoration.unwrap().r, 0.5);
 }
 

@@ -417,7 +417,8 @@ pub fn step(b: &mut Workbench) {
         None => return,
         Some(Ok(())) => mode.run.as_ref().and_then(|run| {
             (!run.result.converged).then(|| match &run.result.divergence {
-                Some(d) => format!("restoration {d} (r = {})", run.inputs.settings.r),
+                // ‖ is not in the UI font.
+                Some(d) => format!("restoration {d} (r = {})", run.inputs.settings.r).replace('‖', "|"),
                 None => "restoration stopped without converging".to_string(),
             })
         }),
@@ -585,7 +586,7 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
         ui.end_row();
         ui.label("iteration limit");
         changed |= ui
-            .add(egui::DragValue::new(&mut max_iter).range(1..=10_000))
+            .add(egui::DragValue::new(&mut max_iter).range(1..=crate::scene::MAX_RESTORE_ITERATIONS))
             .changed();
         ui.end_row();
     });
