@@ -337,3 +337,34 @@ fn bad_input_is_refused_with_a_clear_error() {
     assert!(res.diverged() && !res.converged, "{}", res.reason());
     assert!(!res.reason().is_empty());
 }
+
+#[test]
+fn the_flip_table_gives_the_flipped_predictions_and_refuses_a_wrong_length() {
+    use softgrasp::restore::{FlipTable, flipped_prediction};
+    let mesh = jelly();
+    let m = SolidMaterial::jelly();
+    let fixed = Support::BasePlane.nodes(mesh.vertices()).unwrap();
+    let res = restore(&mesh, &m, &fixed, &opts(1.0, None), None).unwrap();
+    let t = FlipTable::new(&mesh, &res.restored, &m).unwrap();
+    let (top, bottom) = face_nodes(mesh.vertices());
+    assert_eq!(
+        t.observed,
+        ShapeMeasures::of(&mesh, mesh.vertices(), &top, &bottom)
+    );
+    assert_eq!(t.restored, ShapeMeasures::of(&mesh, &res.restored, &top, &bottom));
+    let a = flipped_prediction(&mesh, mesh.vertices(), &m, &top, &bottom).unwrap();
+    let fa = t.flipped_from_observed.as_ref().unwrap();
+    assert!((fa.measures.height - a.height).abs() < 1e-12 && (fa.measures.volume - a.volume).abs() < 1e-15);
+    // The settled shape is the one measured: upside down, on the table.
+    assert!((softgrasp::gravity::height(&fa.vertices) - a.height).abs() < 1e-12);
+    let fr = t.flipped_from_restored.as_ref().unwrap();
+    assert!(fr.measures.height > fa.measures.height);
+    assert!(matches!(
+        FlipTable::new(&mesh, &res.restored[1..], &m),
+        Err(RestoreError::DeltaLength { .. })
+    ));
+    // A ball's top "face" is a single node: it cannot stand on it, and says so.
+    let s = sphere();
+    let t = FlipTable::new(&s, s.vertices(), &SolidMaterial::sphere()).unwrap();
+    assert!(t.flipped_from_observed.is_err());
+}
