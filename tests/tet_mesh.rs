@@ -706,3 +706,74 @@ fn surface_errors_name_the_defect() {
         "{e}"
     );
 }
+
+/// Sorted vertex triples with their orientation's parity kept: a triangle as a rotation-free key.
+fn canonical(t: [usize; 3]) -> [usize; 3] {
+    let i = (0..3).min_by_key(|&k| t[k]).unwrap();
+    [t[i], t[(i + 1) % 3], t[(i + 2) % 3]]
+}
+
+#[test]
+fn face_neighbours_and_the_boundary_of_a_subset_of_tets() {
+    let m = SolidShape::Sphere { radius: 0.05 }.mesh(0.0165).unwrap();
+    let nb = m.face_neighbours();
+    // Symmetric, and the faces without a neighbour are exactly the surface.
+    let mut open = 0;
+    for (t, row) in nb.iter().enumerate() {
+        for &o in row {
+            if o == softgrasp::mesh::NO_NEIGHBOUR {
+                open += 1;
+            } else {
+                assert!(nb[o].contains(&t), "{t} → {o} not mutual");
+            }
+        }
+    }
+    assert_eq!(open, m.surface_triangles().len());
+    let all = m.boundary_of(&vec![true; m.num_tets()], &nb);
+    let mut a: Vec<_> = all.iter().map(|f| canonical(f.0)).collect();
+    let mut s: Vec<_> = m.surface_triangles().iter().map(|&t| canonical(t)).collect();
+    a.sort_unstable();
+    s.sort_unstable();
+    assert_eq!(
+        a, s,
+        "everything kept: the boundary is the surface, same orientation"
+    );
+    assert!(m.boundary_of(&vec![false; m.num_tets()], &nb).is_empty());
+
+    // The tets whose centroid has y < 0: their boundary is the surface of that sub-mesh
+    // (closed, outward), which TetMesh3d::from_raw validates and extracts independently.
+    let keep: Vec<bool> = (0..m.num_tets())
+        .map(|t| m.tet_points(t).iter().map(|p| p.y).sum::<f64>() < 0.0)
+        .collect();
+    let half = m.boundary_of(&keep, &nb);
+    let kept: Vec<[usize; 4]> = (0..m.num_tets())
+        .filter(|&t| keep[t])
+        .map(|t| m.tets()[t])
+        .collect();
+    let sub = TetMesh3d::from_raw(m.vertices().to_vec(), kept).unwrap();
+    assert_consistent(&sub);
+    // from_raw renumbers the vertices it keeps in their order: map back.
+    let used: Vec<usize> = {
+        let mut u: Vec<usize> = half.iter().flat_map(|f| f.0).collect();
+        u.extend((0..m.num_tets()).filter(|&t| keep[t]).flat_map(|t| m.tets()[t]));
+        u.sort_unstable();
+        u.dedup();
+        u
+    };
+    let mut h: Vec<_> = half.iter().map(|f| canonical(f.0)).collect();
+    let mut e: Vec<_> = sub
+        .surface_triangles()
+        .iter()
+        .map(|t| canonical(t.map(|v| used[v])))
+        .collect();
+    h.sort_unstable();
+    e.sort_unstable();
+    assert_eq!(h, e);
+    assert!(
+        half.len() < all.len(),
+        "the cut adds faces but drops half the surface"
+    );
+    for (f, t) in &half {
+        assert!(keep[*t] && f.iter().all(|v| m.tets()[*t].contains(v)));
+    }
+}

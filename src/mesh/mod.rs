@@ -26,6 +26,6 @@ pub use solid::{Implicit, MAX_TETS, MIN_RADIUS_OVER_SIZE, SECTION_MIN_ANGLE_DEG,
 pub use stuffing::{ALPHA_LONG, ALPHA_SHORT, STUFFING_DIHEDRAL_BOUNDS_DEG};
 pub use surface::{ClosedSurface, mesh_closed_surface};
 pub use tet_error::TetMeshError;
-pub use tet_mesh::{TET_FACES, TetMesh3d, bounding_box as bounding_box_3d, orient3d};
+pub use tet_mesh::{NO_NEIGHBOUR, TET_FACES, TetMesh3d, bounding_box as bounding_box_3d, orient3d};
 pub use tet_quality::{TetElementQuality, TetQuality, dihedral_angles_deg, tet_quality};
 pub use tri_mesh::{BoundaryLoop, BoundaryPosition, TriMesh2d};

@@ -248,6 +248,67 @@ impl TetMesh3d {
     }
 }
 
+/// Marks "no tetrahedron across this face" in [`TetMesh3d::face_neighbours`].
+pub const NO_NEIGHBOUR: usize = usize::MAX;
+
+impl TetMesh3d {
+    /// For every tetrahedron and each of its local faces (in [`TET_FACES`] order), the
+    /// tetrahedron across that face, or [`NO_NEIGHBOUR`] on the boundary surface. One sort of
+    /// the 4 m faces (O(m log m)); compute it once per mesh and reuse it.
+    pub fn face_neighbours(&self) -> Vec<[usize; 4]> {
+        let mut faces: Vec<([usize; 3], usize, u8)> = Vec::with_capacity(4 * self.tets.len());
+        for (t, tet) in self.tets.iter().enumerate() {
+            for (f, local) in TET_FACES.iter().enumerate() {
+                let mut key = local.map(|k| tet[k]);
+                key.sort_unstable();
+                faces.push((key, t, f as u8));
+            }
+        }
+        faces.sort_unstable();
+        let mut out = vec![[NO_NEIGHBOUR; 4]; self.tets.len()];
+        // A validated mesh shares a face between at most two tetrahedra.
+        for w in faces.windows(2) {
+            if w[0].0 == w[1].0 {
+                out[w[0].1][usize::from(w[0].2)] = w[1].1;
+                out[w[1].1][usize::from(w[1].2)] = w[0].1;
+            }
+        }
+        out
+    }
+
+    /// The boundary of the tetrahedra `t` with `keep[t]`: every face of a kept tetrahedron
+    /// whose neighbour (from [`TetMesh3d::face_neighbours`]) is not kept or absent, oriented
+    /// outward from the kept part (counter-clockwise seen from outside), with the kept
+    /// tetrahedron it belongs to. With every tetrahedron kept this is the boundary surface
+    /// (as a set; [`TetMesh3d::surface_triangles`] is in the same order). This is how the
+    /// workbench's clipping plane shows the inside: the tetrahedra behind the plane, their cut
+    /// faces drawn like the surface.
+    ///
+    /// # Panics
+    /// If `keep` or `neighbours` are not one entry per tetrahedron.
+    pub fn boundary_of(&self, keep: &[bool], neighbours: &[[usize; 4]]) -> Vec<([usize; 3], usize)> {
+        assert_eq!(keep.len(), self.tets.len(), "one keep flag per tetrahedron");
+        assert_eq!(
+            neighbours.len(),
+            self.tets.len(),
+            "one neighbour row per tetrahedron"
+        );
+        let mut out = Vec::new();
+        for (t, tet) in self.tets.iter().enumerate() {
+            if !keep[t] {
+                continue;
+            }
+            for (f, local) in TET_FACES.iter().enumerate() {
+                let o = neighbours[t][f];
+                if o == NO_NEIGHBOUR || !keep[o] {
+                    out.push((local.map(|k| tet[k]), t));
+                }
+            }
+        }
+        out
+    }
+}
+
 /// Axis-aligned bounding box (min, max) of a point set (infinite bounds for an empty set).
 pub fn bounding_box(points: &[Point3<f64>]) -> (Point3<f64>, Point3<f64>) {
     let mut lo = Point3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
