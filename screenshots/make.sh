@@ -26,6 +26,7 @@ pairs=(
   "assets/scenes/bem_engine.json screenshots/workbench_bem.png"
   "assets/scenes/sphere.json screenshots/workbench_sphere.png"
   "assets/scenes/jelly.json screenshots/workbench_jelly.png"
+  "assets/scenes/jelly_clipped.json screenshots/workbench_jelly_clipped.png"
   "assets/scenes/foam_cube.json screenshots/workbench_foam_cube.png"
 )
 

@@ -161,6 +161,61 @@ pub struct SolidScene {
     /// The sag is drawn `exaggeration` × its true size (default 1).
     #[serde(default = "one")]
     pub exaggeration: f64,
+    /// A clipping plane that hides the part of the solid in front of it (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clip: Option<ClipPlane>,
+}
+
+/// A clipping plane through a solid: the tetrahedra whose centroid lies on the side `normal`
+/// points to are hidden, so the tetrahedra behind the plane and their cut faces show the
+/// inside (coloured by the same field as the surface).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ClipPlane {
+    /// Direction the plane faces (towards the hidden side); need not be of unit length.
+    pub normal: [f64; 3],
+    /// Where the plane lies along the normal, as a fraction of the solid's rest extent in
+    /// that direction: 0 at its back (everything hidden), 1 at its front (nothing hidden).
+    pub position: f64,
+}
+
+impl Default for ClipPlane {
+    /// Facing −y (the opening view looks from −y), through the middle.
+    fn default() -> Self {
+        Self {
+            normal: [0.0, -1.0, 0.0],
+            position: 0.5,
+        }
+    }
+}
+
+impl ClipPlane {
+    /// The unit normal, or None for a zero or non-finite normal or a position outside [0, 1].
+    pub fn unit_normal(&self) -> Option<nalgebra::Vector3<f64>> {
+        let n = nalgebra::Vector3::from(self.normal);
+        let len = n.norm();
+        (len.is_finite() && len > 0.0 && (0.0..=1.0).contains(&self.position)).then(|| n / len)
+    }
+
+    /// Which tetrahedra stay drawn: those whose centroid at `points` (the drawn vertex
+    /// positions) is behind the plane. The plane's offset comes from the rest shape, so it
+    /// stays put while the drawn sag changes. All kept for an invalid plane.
+    pub fn kept_tets(&self, mesh: &TetMesh3d, points: &[nalgebra::Point3<f64>]) -> Vec<bool> {
+        let Some(n) = self.unit_normal() else {
+            return vec![true; mesh.num_tets()];
+        };
+        let (lo, hi) = mesh
+            .vertices()
+            .iter()
+            .map(|p| p.coords.dot(&n))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), d| {
+                (a.min(d), b.max(d))
+            });
+        let cut = lo + self.position * (hi - lo);
+        mesh.tets()
+            .iter()
+            .map(|t| t.iter().map(|&v| points[v].coords.dot(&n)).sum::<f64>() <= 4.0 * cut)
+            .collect()
+    }
 }
 
 /// A built-in solid by name (deterministic meshes, the objects of `meshes/`):
@@ -486,6 +541,7 @@ mod tests {
                 material: SolidMaterial::sphere(),
                 support: SolidSupport::LowestFacet,
                 exaggeration: 100.0,
+                clip: None,
             }),
             fingers: None,
             ..Scene::default()

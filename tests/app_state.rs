@@ -400,3 +400,129 @@ fn a_tet_mesh_file_opens_as_a_solid() {
     assert_eq!(s.fixed.len(), 121, "the 11 × 11 nodes of the base");
     assert!(s.sag.is_some());
 }
+
+#[test]
+fn the_clipping_plane_is_a_scene_setting_checked_on_input() {
+    use softgrasp::scene::ClipPlane;
+    let mut app = app();
+    send(&mut app, WorkbenchCommand::Open(scene_path("jelly_clipped")));
+    let b = bench(&app);
+    assert!(b.error.is_none(), "{:?}", b.error);
+    let clip = b.scene.solid.as_ref().unwrap().clip.expect("the scene's plane");
+    assert_eq!(clip, ClipPlane::default());
+    let before = b.solid.as_ref().unwrap().shape_revision;
+
+    // A zero normal or a position outside [0, 1] is refused with a message; the plane stays.
+    for bad in [
+        ClipPlane {
+            normal: [0.0; 3],
+            position: 0.5,
+        },
+        ClipPlane {
+            normal: [f64::NAN, 0.0, 1.0],
+            position: 0.5,
+        },
+        ClipPlane {
+            normal: [0.0, 0.0, 1.0],
+            position: 1.5,
+        },
+    ] {
+        send(&mut app, WorkbenchCommand::DismissError);
+        send(&mut app, WorkbenchCommand::SetClip(Some(bad)));
+        let b = bench(&app);
+        assert!(
+            b.error.as_deref().is_some_and(|e| e.contains("clipping plane")),
+            "{:?}",
+            b.error
+        );
+        assert_eq!(b.scene.solid.as_ref().unwrap().clip, Some(clip));
+    }
+    send(&mut app, WorkbenchCommand::DismissError);
+    let up = ClipPlane {
+        normal: [0.0, 0.0, 2.0],
+        position: 0.25,
+    };
+    send(&mut app, WorkbenchCommand::SetClip(Some(up)));
+    let b = bench(&app);
+    assert!(b.error.is_none());
+    assert!(
+        b.solid.as_ref().unwrap().shape_revision > before,
+        "the view is redrawn"
+    );
+    // Everything drawn lies below a quarter of the height (centroids of the kept tets).
+    let s = b.solid.as_ref().unwrap();
+    let pts = s.mesh.vertices();
+    let (lo, hi) = s.mesh.bounding_box();
+    let cut = lo.z + 0.25 * (hi.z - lo.z);
+    let faces = s.drawn_faces(Some(&up), pts);
+    assert!(!faces.is_empty());
+    assert!(
+        faces
+            .iter()
+            .all(|(_, t)| { s.mesh.tets()[*t].iter().map(|&v| pts[v].z).sum::<f64>() / 4.0 <= cut + 1e-12 })
+    );
+    // Position 1 hides nothing: the drawn faces are the surface; position 0 hides everything.
+    let all = ClipPlane {
+        normal: [0.0, 0.0, 1.0],
+        position: 1.0,
+    };
+    assert_eq!(
+        s.drawn_faces(Some(&all), pts).len(),
+        s.mesh.surface_triangles().len()
+    );
+    let none = ClipPlane {
+        normal: [0.0, 0.0, 1.0],
+        position: 0.0,
+    };
+    assert!(s.drawn_faces(Some(&none), pts).is_empty());
+
+    // Saved with the scene, and older scenes without it still open (the jelly scene).
+    let dir = std::env::temp_dir().join(format!("softgrasp-clip-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("cut.json");
+    send(&mut app, WorkbenchCommand::SaveScene(p.clone()));
+    assert_eq!(Scene::load(&p).unwrap().solid.unwrap().clip, Some(up));
+    send(&mut app, WorkbenchCommand::Open(scene_path("jelly")));
+    assert_eq!(bench(&app).scene.solid.as_ref().unwrap().clip, None);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_surface_file_is_meshed_in_the_background_and_can_be_cancelled() {
+    // A closed surface with a flat base: the default support is the base plane.
+    let surface =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/3d/cylinder_surface_meshio.obj");
+    let mut app = app();
+    // The command is applied in this frame; the meshing runs on another thread meanwhile.
+    app.world_mut()
+        .write_message(WorkbenchCommand::Open(surface.clone()));
+    app.update();
+    let b = bench(&app);
+    assert!(b.solid.is_none(), "the 2D object stays until the solid is ready");
+    let tasks = b.tasks();
+    assert!(
+        tasks
+            .iter()
+            .any(|(label, _)| label.starts_with("meshing the surface")),
+        "{tasks:?}"
+    );
+    assert!(!b.is_idle());
+    settle(&mut app);
+    let b = bench(&app);
+    assert!(b.error.is_none(), "{:?}", b.error);
+    assert!(b.solid.as_ref().is_some_and(|s| s.mesh.num_tets() > 0));
+    assert!(b.recent.first() == Some(&surface));
+
+    // Cancelled: nothing changes, no error.
+    send(
+        &mut app,
+        WorkbenchCommand::Open(scene_path("default_mid_squeeze")),
+    );
+    assert!(bench(&app).solid.is_none());
+    app.world_mut().write_message(WorkbenchCommand::Open(surface));
+    app.world_mut().write_message(WorkbenchCommand::CancelTasks);
+    settle(&mut app);
+    let b = bench(&app);
+    assert!(b.solid.is_none() && b.error.is_none(), "{:?}", b.error);
+    assert!(b.current.is_some(), "the 2D squeeze stays on the bench");
+}

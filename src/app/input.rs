@@ -42,6 +42,8 @@ pub enum Gesture {
     },
     /// Moving finger 0 or 1 along the boundary.
     DragFinger(usize),
+    /// Moving a solid's picked point (index into its picks) along the drawn surface.
+    DragPick(usize),
     Orbit,
     Pan,
 }
@@ -51,7 +53,12 @@ pub enum Gesture {
 pub struct PointerState {
     pub gesture: Gesture,
     last: Option<Vec2>,
+    /// Where and when (real seconds) the last click on the view was released.
+    last_click: Option<(Vec2, f64)>,
 }
+
+/// Two clicks within this time (s) and distance (logical pixels) make a double-click.
+const DOUBLE_CLICK: (f64, f32) = (0.45, 6.0);
 
 /// The drawn plate as a picking surface, and the boundary nodes where they are drawn, rebuilt
 /// when the mesh or its drawn shape changes.
@@ -121,10 +128,30 @@ impl SolidPickCache {
             return;
         }
         let pts = solid.drawn_points(settings.exaggeration);
-        let g = super::solid_view::solid_geometry(&solid.mesh, &pts);
+        let faces = solid.drawn_faces(settings.clip.as_ref(), &pts);
+        let g = super::solid_view::solid_geometry(&faces, &pts);
         self.surface = PickSurface::new(&g.positions, &g.indices);
-        self.nodes = PickPoints::new(solid.mesh.surface_nodes().iter().map(|&k| (pts[k], k)).collect());
+        // The surface nodes that are drawn (a clipping plane hides some; cut faces are inside).
+        let mut drawn = vec![false; pts.len()];
+        for &k in &g.nodes {
+            drawn[k] = true;
+        }
+        self.nodes = PickPoints::new(
+            solid
+                .mesh
+                .surface_nodes()
+                .iter()
+                .filter(|&&k| drawn[k])
+                .map(|&k| (pts[k], k))
+                .collect(),
+        );
         self.key = Some(key);
+    }
+
+    /// Where the ray meets the drawn (deformed, clipped) surface of the solid.
+    pub fn surface_point(&mut self, bench: &Workbench, ray: &PickRay) -> Option<Point3<f64>> {
+        self.refresh(bench);
+        self.surface.as_ref()?.cast(ray).map(|h| h.point)
     }
 
     /// The surface node the ray designates: the node nearest to where the ray meets the drawn
@@ -138,6 +165,29 @@ impl SolidPickCache {
         };
         picking::pick(self.surface.as_ref(), &self.nodes, ray, tol).map(|p| p.id)
     }
+}
+
+/// The solid's picked point (index into its picks) whose marker is under the ray and not
+/// hidden behind the drawn surface.
+pub fn pick_under(bench: &Workbench, cache: &mut SolidPickCache, ray: &PickRay) -> Option<usize> {
+    let (solid, settings) = (bench.solid.as_ref()?, bench.scene.solid.as_ref()?);
+    let pts = solid.drawn_points(settings.exaggeration);
+    let r = f64::from(super::solid_view::pick_marker_radius(&solid.mesh));
+    let markers = PickPoints::new(
+        solid
+            .picked
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| **k < pts.len())
+            .map(|(i, &k)| (pts[k], i))
+            .collect(),
+    );
+    let (i, p, px) = markers.nearest_to_ray(ray)?;
+    let (t, _) = ray.nearest_to(&p);
+    let visible = cache
+        .surface_point(bench, ray)
+        .is_none_or(|hit| (hit - p).norm() <= 3.0 * r || (hit - ray.origin).norm() >= t - r);
+    (visible && px <= r / ray.pixel_size(t) + GRAB_PIXELS).then_some(i)
 }
 
 /// The finger (0 still, 1 moving) whose marker is under the ray.
@@ -187,8 +237,10 @@ pub fn pointer_input(
     mut state: ResMut<PointerState>,
     mut cache: Local<PickCache>,
     mut solid_cache: Local<SolidPickCache>,
+    time: Res<Time<Real>>,
     mut out: MessageWriter<WorkbenchCommand>,
 ) -> Result {
+    let now = time.elapsed_secs_f64();
     let ctx = contexts.ctx_mut()?;
     let (window_id, win) = *window;
     let (cam, gt) = *camera;
@@ -214,7 +266,11 @@ pub fn pointer_input(
                 if let Gesture::Pressed { at, finger } = state.gesture
                     && (c - at).length() > DRAG_THRESHOLD
                 {
-                    state.gesture = finger.map_or(Gesture::Orbit, Gesture::DragFinger);
+                    state.gesture = match finger {
+                        None => Gesture::Orbit,
+                        Some(i) if bench.solid.is_some() => Gesture::DragPick(i),
+                        Some(i) => Gesture::DragFinger(i),
+                    };
                     step = c - at;
                 }
                 match state.gesture {
@@ -225,9 +281,20 @@ pub fn pointer_input(
                             out.write(WorkbenchCommand::SetFinger { which, node });
                         }
                     }
+                    Gesture::DragPick(index) => {
+                        if let Some(node) = ray_at(c).and_then(|r| solid_cache.surface_node(&bench, &r))
+                            && bench
+                                .solid
+                                .as_ref()
+                                .is_some_and(|s| s.picked.get(index).is_some_and(|&k| k != node))
+                        {
+                            out.write(WorkbenchCommand::MoveSolidPick { index, node });
+                        }
+                    }
                     Gesture::Orbit => {
                         orbit.yaw -= ORBIT_SPEED * step.x;
-                        orbit.pitch = (orbit.pitch - ORBIT_SPEED * step.y).clamp(0.0, 1.5);
+                        orbit.pitch =
+                            (orbit.pitch - ORBIT_SPEED * step.y).clamp(0.0, std::f32::consts::FRAC_PI_2);
                     }
                     Gesture::Pan => {
                         if let Some(r) = ray_at(c) {
@@ -246,13 +313,20 @@ pub fn pointer_input(
                     (MouseButton::Left, ButtonState::Pressed) => {
                         state.gesture = at.map_or(Gesture::Idle, |at| Gesture::Pressed {
                             at,
-                            finger: ray_at(at)
-                                .filter(|_| editable)
-                                .and_then(|r| finger_under(&bench, &r)),
+                            finger: ray_at(at).and_then(|r| {
+                                if editable {
+                                    finger_under(&bench, &r)
+                                } else {
+                                    pick_under(&bench, &mut solid_cache, &r)
+                                }
+                            }),
                         });
                     }
                     (MouseButton::Left, ButtonState::Released) => {
-                        if let Gesture::Pressed { at, finger: None } = state.gesture {
+                        // A click (no drag) on a solid picks what is under it, marker or not.
+                        if let Gesture::Pressed { at, finger } = state.gesture
+                            && (finger.is_none() || bench.solid.is_some())
+                        {
                             if editable
                                 && let Some(node) = ray_at(at).and_then(|r| cache.boundary_node(&bench, &r))
                             {
@@ -264,6 +338,18 @@ pub fn pointer_input(
                             {
                                 out.write(WorkbenchCommand::PickSolidNode(node));
                             }
+                            // A double-click on the solid turns the view about the point clicked.
+                            let double = state.last_click.is_some_and(|(p, t)| {
+                                now - t <= DOUBLE_CLICK.0 && (p - at).length() <= DOUBLE_CLICK.1
+                            });
+                            if double
+                                && bench.solid.is_some()
+                                && let Some(p) =
+                                    ray_at(at).and_then(|r| solid_cache.surface_point(&bench, &r))
+                            {
+                                orbit.target = Vec3::new(p.x as f32, p.y as f32, p.z as f32);
+                            }
+                            state.last_click = (!double).then_some((at, now));
                         }
                         if state.gesture != Gesture::Pan {
                             state.gesture = Gesture::Idle;

@@ -11,7 +11,7 @@ use super::tasks::BackgroundTask;
 use crate::fem::SolidMaterial;
 use crate::gravity::{GravitySolver, Sag};
 use crate::mesh::{SolidInfo, TetMesh3d};
-use crate::scene::SolidScene;
+use crate::scene::{ClipPlane, SolidScene};
 
 /// A finished gravity solve and what it cost.
 #[derive(Debug, Clone)]
@@ -21,6 +21,8 @@ pub struct SagRun {
     pub material: SolidMaterial,
     /// Wall time of assembly, factorization and solve (s).
     pub seconds: f64,
+    /// Strain-energy density ½ εᵀDε of every tetrahedron (J/m³).
+    pub energy: Vec<f64>,
 }
 
 /// The solid on the bench (the settings live in the scene's [`SolidScene`]).
@@ -35,8 +37,10 @@ pub struct SolidBench {
     pub sag: Option<SagRun>,
     /// Picked surface nodes, oldest first (at most [`MAX_PICKS`]).
     pub picked: Vec<usize>,
-    /// Bumped when the drawn shape changes (sag, exaggeration).
+    /// Bumped when the drawn shape changes (sag, exaggeration, clipping plane, colours).
     pub shape_revision: u64,
+    /// The tetrahedron across each face of each tetrahedron (for the clipping plane).
+    neighbours: Arc<Vec<[usize; 4]>>,
     task: Option<BackgroundTask<Result<SagRun, String>>>,
     /// The material changed while a solve was running: solve again when it finishes.
     restart: Option<SolidMaterial>,
@@ -65,6 +69,7 @@ impl SolidBench {
             .map_err(|e| format!("cannot hold the solid: {e}"))?;
         let mut b = Self {
             info: SolidInfo::of(&mesh),
+            neighbours: Arc::new(mesh.face_neighbours()),
             mesh: Arc::new(mesh),
             source,
             fixed,
@@ -91,10 +96,13 @@ impl SolidBench {
                 let start = std::time::Instant::now();
                 let solver = GravitySolver::new(&*mesh, &material, &fixed).map_err(|e| e.to_string())?;
                 let sag = solver.solve(&*mesh, &material).map_err(|e| e.to_string())?;
+                let seconds = start.elapsed().as_secs_f64();
+                let energy = crate::fem::strain_energy_density(&*mesh, &material, &sag.displacement);
                 Ok(SagRun {
                     sag,
                     material,
-                    seconds: start.elapsed().as_secs_f64(),
+                    seconds,
+                    energy,
                 })
             },
         ));
@@ -148,6 +156,24 @@ impl SolidBench {
         }
     }
 
+    /// The faces drawn at vertex positions `pts` (outward triangles with the tetrahedron each
+    /// belongs to): the boundary surface, or with a clipping plane the boundary of the
+    /// tetrahedra behind it (surface and cut faces).
+    pub fn drawn_faces(&self, clip: Option<&ClipPlane>, pts: &[Point3<f64>]) -> Vec<([usize; 3], usize)> {
+        match clip {
+            Some(c) => self
+                .mesh
+                .boundary_of(&c.kept_tets(&self.mesh, pts), &self.neighbours),
+            None => self
+                .mesh
+                .surface_triangles()
+                .iter()
+                .copied()
+                .zip(self.mesh.surface_triangle_tets().iter().copied())
+                .collect(),
+        }
+    }
+
     /// |δ| per node (zeros before the solve).
     pub fn displacement_magnitude(&self) -> Vec<f64> {
         match self.displacement() {
@@ -157,6 +183,27 @@ impl SolidBench {
                 .collect(),
             None => vec![0.0; self.mesh.num_vertices()],
         }
+    }
+
+    /// Moves picked point `index` to surface node `node` (a drag along the surface); a node
+    /// that is already the other pick is refused, so the two points stay distinct.
+    pub fn move_pick(&mut self, index: usize, node: usize) -> Result<(), String> {
+        if !self.mesh.is_surface_node(node) {
+            return Err(format!("node {node} is not on the solid's surface"));
+        }
+        if index >= self.picked.len() {
+            return Err(format!("there is no picked point {}", index + 1));
+        }
+        if self
+            .picked
+            .iter()
+            .enumerate()
+            .any(|(i, &k)| i != index && k == node)
+        {
+            return Ok(());
+        }
+        self.picked[index] = node;
+        Ok(())
     }
 
     /// Picks surface node `node` (the oldest pick is dropped beyond [`MAX_PICKS`]).

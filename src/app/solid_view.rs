@@ -1,6 +1,8 @@
-//! Drawing the 3D object: the lit surface of the deformed solid coloured by |δ| (flat-shaded
-//! triangles, one per surface facet), its surface edges, the undeformed shape as a ghost
-//! wireframe, the table plane, the fixed nodes and the picked points.
+//! Drawing the 3D object: the lit surface of the deformed solid coloured by |δ| or by the
+//! strain-energy density (flat-shaded triangles, one per surface facet), cut open by an
+//! optional clipping plane (the tetrahedra behind it, cut faces coloured by the same field),
+//! its surface edges, the undeformed shape as a ghost wireframe, the table plane, the fixed
+//! nodes and the picked points.
 
 use bevy::asset::RenderAssetUsages;
 use bevy::mesh::{Indices, PrimitiveTopology};
@@ -9,8 +11,9 @@ use nalgebra::Point3;
 
 use super::solid::SolidBench;
 use super::state::Workbench;
-use super::view::{Legend, OrbitCamera, ramp};
+use super::view::{Legend, OrbitCamera, log_colors, ramp};
 use crate::mesh::TetMesh3d;
+use crate::scene::{ClipPlane, ColorMode};
 
 /// Marks the solid's surface entity.
 #[derive(Component)]
@@ -31,27 +34,29 @@ pub struct TablePlane;
 /// Colour of the surface without a field (before the solve).
 const PLAIN: [f32; 4] = [0.93, 0.62, 0.28, 1.0];
 
-/// The solid's surface as drawn: three vertices per surface triangle (flat shading), the
-/// model node each vertex shows, and a triangle list. The view's mesh and the picking
-/// surface are both built from this.
+/// The solid's surface as drawn: three vertices per drawn triangle (flat shading), the
+/// model node and the tetrahedron each vertex shows, and a triangle list. The view's mesh and
+/// the picking surface are both built from this.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SolidGeometry {
     pub positions: Vec<[f32; 3]>,
     pub normals: Vec<[f32; 3]>,
     pub nodes: Vec<usize>,
+    pub tets: Vec<usize>,
     pub indices: Vec<u32>,
 }
 
-/// The surface triangles of `mesh` at vertex positions `pts` (outward normals).
-pub fn solid_geometry(mesh: &TetMesh3d, pts: &[Point3<f64>]) -> SolidGeometry {
-    let tris = mesh.surface_triangles();
+/// The drawn triangles `faces` (outward, with their tetrahedron; see
+/// [`SolidBench::drawn_faces`]) at vertex positions `pts`.
+pub fn solid_geometry(faces: &[([usize; 3], usize)], pts: &[Point3<f64>]) -> SolidGeometry {
     let mut g = SolidGeometry {
-        positions: Vec::with_capacity(3 * tris.len()),
-        normals: Vec::with_capacity(3 * tris.len()),
-        nodes: Vec::with_capacity(3 * tris.len()),
-        indices: Vec::with_capacity(3 * tris.len()),
+        positions: Vec::with_capacity(3 * faces.len()),
+        normals: Vec::with_capacity(3 * faces.len()),
+        nodes: Vec::with_capacity(3 * faces.len()),
+        tets: Vec::with_capacity(3 * faces.len()),
+        indices: Vec::with_capacity(3 * faces.len()),
     };
-    for t in tris {
+    for (t, tet) in faces {
         let [a, b, c] = [pts[t[0]], pts[t[1]], pts[t[2]]];
         let n = (b - a).cross(&(c - a));
         let n = n / n.norm().max(f64::MIN_POSITIVE);
@@ -62,15 +67,29 @@ pub fn solid_geometry(mesh: &TetMesh3d, pts: &[Point3<f64>]) -> SolidGeometry {
                 .push([pts[k].x as f32, pts[k].y as f32, pts[k].z as f32]);
             g.normals.push(normal);
             g.nodes.push(k);
+            g.tets.push(*tet);
             g.indices.push(base);
         }
     }
     g
 }
 
-/// The lit surface mesh of `g`, coloured per node.
-pub fn surface_mesh(g: SolidGeometry, colors: &[[f32; 4]]) -> Mesh {
-    let col: Vec<[f32; 4]> = g.nodes.iter().map(|&i| colors[i]).collect();
+/// Colours of the drawn solid: one, per node (interpolated across each triangle) or per
+/// tetrahedron (each triangle in the colour of its tetrahedron).
+#[derive(Debug, Clone, PartialEq)]
+pub enum SolidColors {
+    Plain,
+    Nodes(Vec<[f32; 4]>),
+    Tets(Vec<[f32; 4]>),
+}
+
+/// The lit surface mesh of `g`, coloured by `colors`.
+pub fn surface_mesh(g: SolidGeometry, colors: &SolidColors) -> Mesh {
+    let col: Vec<[f32; 4]> = match colors {
+        SolidColors::Plain => vec![PLAIN; g.nodes.len()],
+        SolidColors::Nodes(c) => g.nodes.iter().map(|&i| c[i]).collect(),
+        SolidColors::Tets(c) => g.tets.iter().map(|&t| c[t]).collect(),
+    };
     Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
         .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, g.positions)
         .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, g.normals)
@@ -80,8 +99,23 @@ pub fn surface_mesh(g: SolidGeometry, colors: &[[f32; 4]]) -> Mesh {
 
 /// The surface edges of `mesh` at positions `pts`, as a line list.
 pub fn surface_edge_mesh(mesh: &TetMesh3d, pts: &[Point3<f64>]) -> Mesh {
-    let pos: Vec<[f32; 3]> = mesh
-        .surface_edges()
+    line_mesh(mesh.surface_edges(), pts)
+}
+
+/// The edges of the drawn triangles `faces` at positions `pts` (each once), as a line list.
+pub fn face_edge_mesh(faces: &[([usize; 3], usize)], pts: &[Point3<f64>]) -> Mesh {
+    let mut edges: Vec<[usize; 2]> = faces
+        .iter()
+        .flat_map(|(t, _)| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
+        .map(|(a, b)| [a.min(b), a.max(b)])
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    line_mesh(&edges, pts)
+}
+
+fn line_mesh(edges: &[[usize; 2]], pts: &[Point3<f64>]) -> Mesh {
+    let pos: Vec<[f32; 3]> = edges
         .iter()
         .flat_map(|e| e.map(|k| [pts[k].x as f32, pts[k].y as f32, pts[k].z as f32]))
         .collect();
@@ -124,15 +158,46 @@ impl OrbitCamera {
     }
 }
 
-/// Vertex colours by |δ| and the legend's range (plain colour before the solve).
-pub fn solid_colors(solid: &SolidBench) -> (Vec<[f32; 4]>, Option<(f64, f64)>) {
-    if solid.sag.is_none() {
-        return (vec![PLAIN; solid.mesh.num_vertices()], None);
+/// Colours by `mode` and the legend's range (plain colour before the solve): |δ| per node
+/// from 0 to its maximum, or the strain-energy density per tetrahedron on a log scale.
+pub fn solid_colors(solid: &SolidBench, mode: ColorMode) -> (SolidColors, Option<(f64, f64)>) {
+    let Some(run) = &solid.sag else {
+        return (SolidColors::Plain, None);
+    };
+    match mode {
+        ColorMode::Plain => (SolidColors::Plain, None),
+        ColorMode::Displacement => {
+            let f = solid.displacement_magnitude();
+            let hi = f.iter().copied().fold(0.0, f64::max);
+            let span = hi.max(f64::MIN_POSITIVE);
+            (
+                SolidColors::Nodes(f.iter().map(|x| ramp(x / span)).collect()),
+                Some((0.0, hi)),
+            )
+        }
+        ColorMode::StrainEnergy => {
+            let (c, range) = log_colors(&run.energy);
+            (SolidColors::Tets(c), Some(range))
+        }
     }
-    let f = solid.displacement_magnitude();
-    let hi = f.iter().copied().fold(0.0, f64::max);
-    let span = hi.max(f64::MIN_POSITIVE);
-    (f.iter().map(|x| ramp(x / span)).collect(), Some((0.0, hi)))
+}
+
+/// The solid as drawn for `clip` and the colour `mode` at exaggeration `x`: the surface mesh,
+/// the edges of the drawn triangles, the legend's range, and the geometry (for picking).
+pub fn drawn_solid(
+    solid: &SolidBench,
+    clip: Option<&ClipPlane>,
+    mode: ColorMode,
+    x: f64,
+) -> (Mesh, Mesh, Option<(f64, f64)>) {
+    let pts = solid.drawn_points(x);
+    let faces = solid.drawn_faces(clip, &pts);
+    let (colors, range) = solid_colors(solid, mode);
+    let edges = match clip {
+        None => surface_edge_mesh(&solid.mesh, &pts),
+        Some(_) => face_edge_mesh(&faces, &pts),
+    };
+    (surface_mesh(solid_geometry(&faces, &pts), &colors), edges, range)
 }
 
 fn setup(
@@ -268,18 +333,18 @@ pub fn sync_solid(
     if *last != Some(key) {
         let rebuilt_solid = last.is_none_or(|l| l.0 != key.0);
         *last = Some(key);
-        let pts = solid.drawn_points(settings.exaggeration);
-        let (colors, range) = solid_colors(solid);
+        let (surface_m, edge_m, range) = drawn_solid(
+            solid,
+            settings.clip.as_ref(),
+            bench.scene.view.color,
+            settings.exaggeration,
+        );
         legend.0 = range;
         for (h, _) in &surface {
-            set_mesh(
-                &mut meshes,
-                h,
-                surface_mesh(solid_geometry(&solid.mesh, &pts), &colors),
-            );
+            set_mesh(&mut meshes, h, surface_m.clone());
         }
         for (h, _) in &edges {
-            set_mesh(&mut meshes, h, surface_edge_mesh(&solid.mesh, &pts));
+            set_mesh(&mut meshes, h, edge_m.clone());
         }
         if rebuilt_solid {
             for (h, _) in &ghost {

@@ -17,7 +17,8 @@ use crate::fem::SolidMaterial;
 use crate::grasp::{EngineKind, GraspMap, GraspTest, IndependentSegments, SqueezeSolver};
 use crate::mesh::{BoundaryPicker, MeshInfo, TriMesh2d};
 use crate::scene::{
-    ColorMode, ContactModel, ObjectSource, PlanTarget, PlanningScene, Scene, SolidScene, SolidSupport,
+    ClipPlane, ColorMode, ContactModel, ObjectSource, PlanTarget, PlanningScene, Scene, SolidScene,
+    SolidSupport,
 };
 
 /// Seconds for a full squeeze (depth 0 → ρ) when playing.
@@ -77,10 +78,20 @@ pub struct Workbench {
     solver_restart: bool,
     map_task: Option<BackgroundTask<Result<GraspMap, crate::grasp::GraspError>>>,
     area_task: Option<BackgroundTask<Result<AreaRun, String>>>,
+    /// A solid file being read (and a surface meshed) in the background, with the scene it
+    /// goes into and the path it came from.
+    opening: Option<Opening>,
     squeeze_dirty: bool,
     map_dirty: bool,
     area_dirty: bool,
 }
+
+/// A solid being read or meshed in the background, the scene it goes into, and its path.
+type Opening = (
+    BackgroundTask<Result<crate::mesh::TetMesh3d, String>>,
+    Scene,
+    PathBuf,
+);
 
 /// A finished area-contact squeeze with the displacement field of every recorded state.
 #[derive(Debug, Clone)]
@@ -145,6 +156,7 @@ impl Workbench {
             map_task: None,
             area: None,
             area_task: None,
+            opening: None,
             squeeze_dirty: true,
             map_dirty: true,
             area_dirty: true,
@@ -205,6 +217,9 @@ impl Workbench {
     /// Labels and progress (0–1) of the running background tasks.
     pub fn tasks(&self) -> Vec<(String, f64)> {
         let mut t = Vec::new();
+        if let Some((o, _, _)) = &self.opening {
+            t.push((o.label.clone(), o.progress.fraction()));
+        }
         if let Some(s) = &self.solver_task {
             t.push((s.label.clone(), s.progress.fraction()));
         }
@@ -225,6 +240,9 @@ impl Workbench {
 
     /// True when no background work is pending and the displayed state is up to date.
     pub fn is_idle(&self) -> bool {
+        if self.opening.is_some() {
+            return false;
+        }
         if let Some(s) = &self.solid {
             return s.is_idle();
         }
@@ -368,6 +386,7 @@ impl Workbench {
                         material: SolidMaterial::foam(),
                         support: SolidSupport::BasePlane,
                         exaggeration: 1.0,
+                        clip: None,
                     },
                 };
                 Scene {
@@ -378,8 +397,45 @@ impl Workbench {
             }
         };
         let settings = scene.solid.as_ref().ok_or("not a 3D scene")?;
+        if let ObjectSource::File(file) = &settings.object {
+            // Reading a large tet mesh or meshing a surface takes a while: in the background,
+            // with Cancel; the solid on the bench stays until the new one is ready.
+            let (settings, name) = (settings.clone(), file.display().to_string());
+            let surface = file
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| ["obj", "stl", "ply"].iter().any(|x| e.eq_ignore_ascii_case(x)));
+            let label = if surface {
+                format!("meshing the surface {name} (isosurface stuffing)")
+            } else {
+                format!("reading {name}")
+            };
+            if let Some((t, _, _)) = self.opening.take() {
+                t.cancel();
+            }
+            let task = BackgroundTask::spawn(label, move |_p| settings.resolve().map_err(|e| e.to_string()));
+            self.opening = Some((task, scene, path.to_path_buf()));
+            return Ok(());
+        }
         let mesh = settings.resolve().map_err(|e| e.to_string())?;
         self.set_solid(scene, mesh, path.display().to_string())
+    }
+
+    /// Puts a solid opened in the background on the bench once it is ready.
+    fn poll_opening(&mut self) {
+        let Some(result) = self.opening.as_mut().and_then(|(t, _, _)| t.poll()) else {
+            return;
+        };
+        let Some((_, scene, path)) = self.opening.take() else {
+            return;
+        };
+        match result.and_then(|mesh| self.set_solid(scene, mesh, path.display().to_string())) {
+            Ok(()) => {
+                self.remember(&path);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(format!("cannot open {}: {e}", path.display())),
+        }
     }
 
     /// Opens a scene (`.json`), a 2D mesh/outline file or a solid (tet mesh or closed surface);
@@ -562,6 +618,9 @@ impl Workbench {
             WorkbenchCommand::SetColor(c) => {
                 self.scene.view.color = *c;
                 self.shape_revision += 1;
+                if let Some(solid) = self.solid.as_mut() {
+                    solid.shape_revision += 1;
+                }
             }
             WorkbenchCommand::SetScale(s) => {
                 let ok = s.is_finite() && *s > 0.0;
@@ -639,6 +698,9 @@ impl Workbench {
                 if let Some(s) = self.solid.as_mut() {
                     s.cancel();
                 }
+                if let Some((t, _, _)) = self.opening.take() {
+                    t.cancel();
+                }
                 if let Some(t) = self.map_task.take() {
                     t.cancel();
                 }
@@ -669,6 +731,22 @@ impl Workbench {
                     }
                 })
             }
+            WorkbenchCommand::MoveSolidPick { index, node } => {
+                if let Some(solid) = self.solid.as_mut()
+                    && let Err(e) = solid.move_pick(*index, *node)
+                {
+                    self.error = Some(e);
+                }
+            }
+            WorkbenchCommand::SetClip(clip) => {
+                let ok = clip.is_none_or(|c| c.unit_normal().is_some());
+                self.set_checked(&format!("clipping plane {clip:?}"), ok, |b| {
+                    if let (Some(settings), Some(solid)) = (b.scene.solid.as_mut(), b.solid.as_mut()) {
+                        settings.clip = *clip;
+                        solid.shape_revision += 1;
+                    }
+                })
+            }
             WorkbenchCommand::PickSolidNode(node) => {
                 if let Some(solid) = self.solid.as_mut()
                     && let Err(e) = solid.pick(*node)
@@ -681,6 +759,7 @@ impl Workbench {
 
     /// Collects finished background work and starts what is needed; recomputes the squeeze.
     pub fn step(&mut self) {
+        self.poll_opening();
         if let Some(s) = self.solid.as_mut()
             && let Err(e) = s.poll()
         {
@@ -957,6 +1036,13 @@ pub enum WorkbenchCommand {
     SetExaggeration(f64),
     /// Pick a surface node of the solid (a click on its drawn surface).
     PickSolidNode(usize),
+    /// Move the solid's picked point `index` (oldest first) to surface node `node`.
+    MoveSolidPick {
+        index: usize,
+        node: usize,
+    },
+    /// Cut the solid open with this clipping plane (None: draw it whole).
+    SetClip(Option<ClipPlane>),
 }
 
 fn apply_commands(mut commands: MessageReader<WorkbenchCommand>, mut bench: ResMut<Workbench>) {

@@ -11,7 +11,7 @@ use super::record::{RecordOutput, RecordSettings, Recorder, Track};
 use super::state::{Workbench, WorkbenchCommand};
 use super::view::{HomeView, Legend, OrbitCamera, WorkbenchCamera, ramp};
 use crate::grasp::EngineKind;
-use crate::scene::{ColorMode, ContactModel};
+use crate::scene::{ClipPlane, ColorMode, ContactModel};
 
 /// Where some controls were drawn last frame, in logical window pixels (for scripted input
 /// and the pointer tests), and the 3D view's rectangle.
@@ -23,7 +23,20 @@ pub struct UiLayout {
     pub record: Option<Rect>,
     /// The 3D view between the panels.
     pub view: Option<Rect>,
+    /// A solid's clipping-plane checkbox.
+    pub clip: Option<Rect>,
+    /// A solid's standard views, in the order of [`STANDARD_VIEWS`].
+    pub standard_views: Vec<Rect>,
 }
+
+/// The standard views of a solid (z up): name, yaw and pitch of the [`OrbitCamera`].
+pub const STANDARD_VIEWS: [(&str, f32, f32); 4] = [
+    ("top", 0.0, 0.0),
+    ("front", 0.0, std::f32::consts::FRAC_PI_2),
+    ("side", std::f32::consts::FRAC_PI_2, std::f32::consts::FRAC_PI_2),
+    // Looking down the diagonal of a cube: pitch atan √2.
+    ("iso", std::f32::consts::FRAC_PI_4, 0.955_316_6),
+];
 
 /// Settings of the Record button.
 #[derive(Resource, Debug, Clone, Copy, PartialEq)]
@@ -273,10 +286,25 @@ fn panels(
                     }
                 });
             }
+            layout.standard_views.clear();
+            if bench.solid.is_some() {
+                ui.horizontal(|ui| {
+                    ui.small("view:");
+                    for (name, yaw, pitch) in STANDARD_VIEWS {
+                        let b = ui.small_button(name);
+                        layout.standard_views.push(logical(b.rect, to_logical));
+                        if b.clicked() {
+                            st.orbit.yaw = yaw;
+                            st.orbit.pitch = pitch;
+                        }
+                    }
+                });
+            }
             ui.separator();
             ui.label(egui::RichText::new(&bench.source).strong());
             if bench.solid.is_some() {
-                solid_panel(ui, &bench, &legend, &mut out);
+                let clip = solid_panel(ui, &bench, &legend, &mut out);
+                layout.clip = clip.map(|r| logical(r, to_logical));
                 ui.separator();
                 record_panel(ui, &bench, &mut st, &mut layout, to_logical, start_dir.as_deref());
                 tasks_and_error(ui, &bench, &mut out);
@@ -536,15 +564,16 @@ fn color_bar(ui: &mut egui::Ui) {
 }
 
 /// The 3D object: mesh statistics, material, the sag under gravity with its numbers, the
-/// exaggeration, the colour bar and the picked points.
+/// exaggeration, the colour field with its bar, the clipping plane and the picked points.
+/// Returns where the clipping checkbox was drawn.
 fn solid_panel(
     ui: &mut egui::Ui,
     bench: &Workbench,
     legend: &Legend,
     out: &mut MessageWriter<WorkbenchCommand>,
-) {
+) -> Option<egui::Rect> {
     let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
-        return;
+        return None;
     };
     let i = &solid.info;
     ui.label(format!(
@@ -644,9 +673,55 @@ fn solid_panel(
 
     ui.separator();
     ui.label(egui::RichText::new("View").strong());
+    ui.horizontal(|ui| {
+        for (c, name) in [
+            (ColorMode::Displacement, "|δ|"),
+            (ColorMode::StrainEnergy, "strain energy"),
+            (ColorMode::Plain, "plain"),
+        ] {
+            if ui.selectable_label(bench.scene.view.color == c, name).clicked() {
+                out.write(WorkbenchCommand::SetColor(c));
+            }
+        }
+    });
     if let Some((lo, hi)) = legend.0 {
         color_bar(ui);
-        ui.label(format!("|δ|: {lo:.3e} … {hi:.3e} m"));
+        if bench.scene.view.color == ColorMode::StrainEnergy {
+            ui.label(format!("strain energy: {lo:.3e} … {hi:.3e} J/m³ (log scale)"));
+        } else {
+            ui.label(format!("|δ|: {lo:.3e} … {hi:.3e} m"));
+        }
+    }
+    let mut on = settings.clip.is_some();
+    let clip_box = ui.checkbox(&mut on, "clipping plane");
+    if clip_box.changed() {
+        out.write(WorkbenchCommand::SetClip(on.then(ClipPlane::default)));
+    }
+    if let Some(mut c) = settings.clip {
+        let mut changed = false;
+        ui.horizontal(|ui| {
+            ui.small("normal");
+            for (name, n) in [
+                ("x", [1.0, 0.0, 0.0]),
+                ("y", [0.0, 1.0, 0.0]),
+                ("z", [0.0, 0.0, 1.0]),
+                ("−x", [-1.0, 0.0, 0.0]),
+                ("−y", [0.0, -1.0, 0.0]),
+                ("−z", [0.0, 0.0, -1.0]),
+            ] {
+                if ui.selectable_label(c.normal == n, name).clicked() {
+                    c.normal = n;
+                    changed = true;
+                }
+            }
+        });
+        changed |= ui
+            .add(egui::Slider::new(&mut c.position, 0.0..=1.0).text("position"))
+            .changed();
+        if changed {
+            out.write(WorkbenchCommand::SetClip(Some(c)));
+        }
+        ui.small("hides the tetrahedra in front of the plane; the cut faces show the inside");
     }
     let mut edges = bench.scene.view.show_edges;
     if ui.checkbox(&mut edges, "surface edges").changed() {
@@ -676,6 +751,7 @@ fn solid_panel(
         ui.label(format!("distance {:.4} m", (v[a] - v[b]).norm()));
     }
     ui.small("click the surface: pick a point · drag: orbit · right-drag: pan · wheel: zoom");
+    Some(clip_box.rect)
 }
 
 /// The Record button: renders the scene's animation (squeeze, area-contact states or the

@@ -222,24 +222,33 @@ pub fn vertex_colors(bench: &Workbench) -> (Vec<[f32; 4]>, Option<(f64, f64)>) {
             if bench.scene.view.color == crate::scene::ColorMode::StrainEnergy {
                 // Energy density spans decades near point contacts: colour by its logarithm
                 // over six decades below the maximum.
-                let lo = f
-                    .iter()
-                    .copied()
-                    .fold(f64::INFINITY, f64::min)
-                    .max(hi * 1e-6)
-                    .max(f64::MIN_POSITIVE);
-                let (l0, l1) = (lo.ln(), hi.max(lo * (1.0 + 1e-12)).ln());
-                let colors = f
-                    .iter()
-                    .map(|x| ramp((x.max(lo).ln() - l0) / (l1 - l0)))
-                    .collect();
-                return (colors, Some((lo, hi)));
+                let (colors, range) = log_colors(&f);
+                return (colors, Some(range));
             }
             let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
             let span = (hi - lo).max(f64::MIN_POSITIVE);
             (f.iter().map(|x| ramp((x - lo) / span)).collect(), Some((lo, hi)))
         }
     }
+}
+
+/// Colours of a positive field that spans decades (strain-energy density near contacts):
+/// by its logarithm over at most six decades below the maximum. Returns the colours and the
+/// range (lo, hi) they span.
+pub fn log_colors(f: &[f64]) -> (Vec<[f32; 4]>, (f64, f64)) {
+    let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let lo = f
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .max(hi * 1e-6)
+        .max(f64::MIN_POSITIVE);
+    let (l0, l1) = (lo.ln(), hi.max(lo * (1.0 + 1e-12)).ln());
+    let colors = f
+        .iter()
+        .map(|x| ramp((x.max(lo).ln() - l0) / (l1 - l0)))
+        .collect();
+    (colors, (lo, hi))
 }
 
 /// The colour legend's range, shared with the UI.

@@ -478,6 +478,9 @@ struct ViewReport {
     /// Mean and worst CPU time of one redraw (µs).
     redraw_mean_us: f64,
     redraw_max_us: f64,
+    /// Mean and worst CPU time of one redraw while the clipping plane moves (µs).
+    clipped_redraw_mean_us: f64,
+    clipped_redraw_max_us: f64,
     /// The budget per frame (µs).
     budget_us: f64,
     /// The gravity solve that gives the field (assembly, factorization, solve; ms).
@@ -492,7 +495,7 @@ fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
     use softgrasp::app::solid_view;
     use softgrasp::fem::SolidMaterial;
     use softgrasp::mesh::SolidShape;
-    use softgrasp::scene::{ObjectSource, SolidScene, SolidSupport};
+    use softgrasp::scene::{ColorMode, ObjectSource, SolidScene, SolidSupport};
     use std::time::Instant;
     anyhow::ensure!((2..=60).contains(&cells), "--cells must be in 2..=60");
     anyhow::ensure!(frames >= 1, "--frames must be at least 1");
@@ -503,6 +506,7 @@ fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
         material: SolidMaterial::foam(),
         support: SolidSupport::BasePlane,
         exaggeration: 1.0,
+        clip: None,
     };
     let t0 = Instant::now();
     let mut solid = SolidBench::new(mesh, &scene, "bench".into()).map_err(anyhow::Error::msg)?;
@@ -516,12 +520,22 @@ fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
     for f in 0..frames {
         let x = 1.0 + 999.0 * f as f64 / frames.max(2) as f64;
         let t = Instant::now();
-        let pts = solid.drawn_points(x);
-        let (colors, _) = solid_view::solid_colors(&solid);
-        let surface = solid_view::surface_mesh(solid_view::solid_geometry(&solid.mesh, &pts), &colors);
-        let edges = solid_view::surface_edge_mesh(&solid.mesh, &pts);
-        std::hint::black_box((surface, edges));
+        let drawn = solid_view::drawn_solid(&solid, None, ColorMode::Displacement, x);
+        std::hint::black_box(drawn);
         times.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    // The clipping plane's slider moving through the solid, the inside coloured by the
+    // strain-energy density: the kept tetrahedra, their boundary and its edges every frame.
+    let mut clipped = Vec::with_capacity(frames);
+    for f in 0..frames {
+        let clip = softgrasp::scene::ClipPlane {
+            normal: [0.0, -1.0, 0.0],
+            position: 0.2 + 0.6 * f as f64 / frames.max(2) as f64,
+        };
+        let t = Instant::now();
+        let drawn = solid_view::drawn_solid(&solid, Some(&clip), ColorMode::StrainEnergy, 100.0);
+        std::hint::black_box(drawn);
+        clipped.push(t.elapsed().as_secs_f64() * 1e6);
     }
     let r = ViewReport {
         tets: solid.mesh.num_tets(),
@@ -530,6 +544,8 @@ fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
         frames,
         redraw_mean_us: times.iter().sum::<f64>() / frames as f64,
         redraw_max_us: times.iter().copied().fold(0.0, f64::max),
+        clipped_redraw_mean_us: clipped.iter().sum::<f64>() / frames as f64,
+        clipped_redraw_max_us: clipped.iter().copied().fold(0.0, f64::max),
         budget_us: 2000.0,
         solve_ms,
     };
@@ -537,13 +553,15 @@ fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
         outln!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         outln!(
-            "{} tets, {} nodes, {} surface triangles: redraw {:.0} µs mean / {:.0} µs worst over {} frames (budget {:.0} µs); gravity solve {:.0} ms",
+            "{} tets, {} nodes, {} surface triangles: redraw {:.0} µs mean / {:.0} µs worst over {} frames, with a moving clipping plane {:.0} µs / {:.0} µs (budget {:.0} µs); gravity solve {:.0} ms",
             r.tets,
             r.nodes,
             r.surface_triangles,
             r.redraw_mean_us,
             r.redraw_max_us,
             r.frames,
+            r.clipped_redraw_mean_us,
+            r.clipped_redraw_max_us,
             r.budget_us,
             r.solve_ms
         );
