@@ -609,8 +609,24 @@ fn clicks_at_projected_surface_nodes_of_a_solid_pick_them_in_several_views() {
     let o = orbit(&app);
     assert!((o.yaw - (home.yaw - 0.008 * 150.0)).abs() < 1e-4, "{o:?}");
     assert_eq!(picked(&app), before, "orbiting picks nothing");
-    // A drag that starts on the solid orbits too, and picks nothing.
-    let centre = screen_of(&mut app, o.target);
+    // A drag that starts on the solid (away from the picked points' markers, which a drag
+    // moves) orbits too, and picks nothing.
+    let marks: Vec<Vec2> = before
+        .iter()
+        .map(|&k| surface_node_on_screen(&mut app, k))
+        .collect();
+    let mid = screen_of(&mut app, o.target);
+    let centre = (0..16)
+        .map(|i| {
+            let a = i as f32 * std::f32::consts::TAU / 16.0;
+            mid + 45.0 * Vec2::new(a.cos(), a.sin())
+        })
+        .chain([mid])
+        .max_by(|a, b| {
+            let d = |p: &Vec2| marks.iter().map(|m| m.distance(*p)).fold(f32::INFINITY, f32::min);
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
     drag(
         &mut app,
         MouseButton::Left,
@@ -674,4 +690,347 @@ fn picking_on_the_sagging_jelly_uses_the_drawn_exaggerated_surface() {
     let at = surface_node_on_screen(&mut app, top);
     quick_click(&mut app, at);
     assert_eq!(picked(&app), vec![top]);
+}
+
+// ---- 3D: clipping plane, dragging a picked point, double-click focus, standard views ----
+
+fn layout(app: &App) -> UiLayout {
+    app.world().resource::<UiLayout>().clone()
+}
+
+#[test]
+fn the_clipping_plane_hides_what_is_in_front_of_it_and_shows_the_inside() {
+    let mut app = solid_app("sphere", 1400, 860, 1.0);
+    // The surface nodes facing the opening view (from −y, above): most lie in front of the
+    // default plane (normal −y, through the middle).
+    let front = facing_nodes(&mut app, 1);
+    let mid = {
+        let s = bench(&app).solid.as_ref().unwrap();
+        let (lo, hi) = s.mesh.bounding_box();
+        0.5 * (lo.y + hi.y)
+    };
+    let size = {
+        let s = bench(&app).solid.as_ref().unwrap();
+        let (lo, hi) = s.mesh.bounding_box();
+        (hi - lo).norm()
+    };
+    let hidden: Vec<usize> = {
+        let s = bench(&app).solid.as_ref().unwrap();
+        front
+            .iter()
+            .copied()
+            .filter(|&k| s.mesh.vertices()[k].y < mid - 0.15 * size)
+            .collect()
+    };
+    assert!(
+        hidden.len() >= 4,
+        "{} front nodes well in front of the plane",
+        hidden.len()
+    );
+
+    // Switch the plane on with a real click on its checkbox.
+    let clip = layout(&app).clip.expect("the clipping checkbox is drawn");
+    click(&mut app, clip.center());
+    let plane = bench(&app).scene.solid.as_ref().unwrap().clip;
+    assert_eq!(plane, Some(softgrasp::scene::ClipPlane::default()));
+
+    // What is drawn: only tetrahedra behind the plane, and cut faces with interior nodes.
+    {
+        let b = bench(&app);
+        let s = b.solid.as_ref().unwrap();
+        let pts = s.drawn_points(b.scene.solid.as_ref().unwrap().exaggeration);
+        let faces = s.drawn_faces(plane.as_ref(), &pts);
+        for (_, t) in &faces {
+            let cy: f64 = s.mesh.tets()[*t].iter().map(|&v| pts[v].y).sum::<f64>() / 4.0;
+            assert!(
+                cy >= mid - 1e-9,
+                "tet {t} (centroid y {cy}) is in front of the plane"
+            );
+        }
+        let inside = faces
+            .iter()
+            .filter(|(f, _)| f.iter().any(|&v| !s.mesh.is_surface_node(v)))
+            .count();
+        assert!(inside > 10, "{inside} cut faces show the inside");
+    }
+
+    // Clicks where the hidden nodes were drawn no longer pick them.
+    for &k in hidden.iter().step_by(3).take(5) {
+        let at = surface_node_on_screen(&mut app, k);
+        click(&mut app, at);
+        assert!(
+            !picked(&app).contains(&k),
+            "hidden node {k} was picked through the plane"
+        );
+    }
+
+    // Off again (real click): the same clicks pick them.
+    let clip = layout(&app).clip.unwrap();
+    click(&mut app, clip.center());
+    assert_eq!(bench(&app).scene.solid.as_ref().unwrap().clip, None);
+    let some: Vec<usize> = hidden.iter().copied().step_by(3).take(3).collect();
+    clicks_pick_surface_nodes(&mut app, &some);
+}
+
+#[test]
+fn dragging_a_picked_point_moves_it_along_the_surface() {
+    let mut app = solid_app("sphere", 1400, 860, 1.0);
+    let nodes = facing_nodes(&mut app, 1);
+    let (a, b, c) = (nodes[0], nodes[nodes.len() / 2], nodes[nodes.len() - 1]);
+    clicks_pick_surface_nodes(&mut app, &[a, c]);
+    assert_eq!(picked(&app), vec![a, c]);
+    let home = orbit(&app);
+    let (pa, pb) = (
+        surface_node_on_screen(&mut app, a),
+        surface_node_on_screen(&mut app, b),
+    );
+    drag(&mut app, MouseButton::Left, pa, pb, 8);
+    assert_eq!(picked(&app), vec![b, c], "the first point moved to node {b}");
+    assert_eq!(orbit(&app), home, "dragging a point does not orbit");
+    // A drag onto the other point leaves the two distinct.
+    let pc = surface_node_on_screen(&mut app, c);
+    let pb = surface_node_on_screen(&mut app, b);
+    drag(&mut app, MouseButton::Left, pc, pb, 6);
+    let p = picked(&app);
+    assert_eq!(p.len(), 2);
+    assert_ne!(p[0], p[1]);
+}
+
+#[test]
+fn a_double_click_focuses_the_point_and_standard_views_show_the_solid_from_the_axes() {
+    // The sphere: no flat face is seen edge-on in the axis views.
+    let mut app = solid_app("sphere", 1400, 860, 1.0);
+    let nodes = facing_nodes(&mut app, 1);
+    let k = nodes[nodes.len() / 3];
+    let at = surface_node_on_screen(&mut app, k);
+    let before = orbit(&app);
+    quick_click(&mut app, at);
+    assert_eq!(
+        orbit(&app).target,
+        before.target,
+        "one click does not move the view"
+    );
+    quick_click(&mut app, at);
+    let o = orbit(&app);
+    let b = bench(&app);
+    let s = b.solid.as_ref().unwrap();
+    let p = s.drawn_points(b.scene.solid.as_ref().unwrap().exaggeration)[k];
+    let d = (o.target - Vec3::new(p.x as f32, p.y as f32, p.z as f32)).length();
+    assert!(
+        d < 0.05 * softgrasp::app::solid_view::size_of(&s.mesh),
+        "the view turns about the clicked point: target {:?}, node {k} at {p:?}",
+        o.target
+    );
+    assert_eq!(
+        (o.yaw, o.pitch, o.distance),
+        (before.yaw, before.pitch, before.distance)
+    );
+    assert_eq!(picked(&app), vec![k]);
+
+    let views = layout(&app).standard_views;
+    assert_eq!(views.len(), softgrasp::app::ui::STANDARD_VIEWS.len());
+    for (i, (name, yaw, pitch)) in softgrasp::app::ui::STANDARD_VIEWS.iter().enumerate() {
+        let button = layout(&app).standard_views[i].center();
+        click(&mut app, button);
+        let o = orbit(&app);
+        assert_eq!((o.yaw, o.pitch), (*yaw, *pitch), "{name} view");
+        // Clicks still land on the nodes facing this view.
+        let nodes = facing_nodes(&mut app, 5);
+        clicks_pick_surface_nodes(&mut app, &nodes[..nodes.len().min(3)]);
+    }
+}
+
+// ---- The GUI never blocks: a frame-time probe through the workbench's stages ----
+
+/// CPU time of the calling thread (ms): what a frame computes on the main thread, whatever
+/// else the machine is doing (the background tasks run on their own threads).
+fn thread_cpu_ms() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
+}
+
+/// The worst and mean main-thread CPU time per frame of each stage.
+#[derive(Default)]
+struct FrameProbe {
+    stages: Vec<(&'static str, f64, f64, usize)>,
+}
+
+impl FrameProbe {
+    /// Runs frames until the workbench is idle (at least `min` frames), timing each.
+    fn run(&mut self, app: &mut App, stage: &'static str, min: usize, between: impl Fn(&mut App, usize)) {
+        let start = Instant::now();
+        let (mut worst, mut total, mut n) = (0.0_f64, 0.0, 0);
+        while n < min || !bench(app).is_idle() {
+            between(app, n);
+            let t = thread_cpu_ms();
+            app.update();
+            let dt = thread_cpu_ms() - t;
+            worst = worst.max(dt);
+            total += dt;
+            n += 1;
+            assert!(
+                start.elapsed() < Duration::from_secs(180),
+                "{stage}: did not finish"
+            );
+            if !bench(app).is_idle() {
+                // Give the background threads the cores, as a display's frame pacing does.
+                std::thread::sleep(Duration::from_millis(4));
+            }
+        }
+        self.stages.push((stage, worst, total / n as f64, n));
+    }
+}
+
+/// All main schedules on the main thread, so its CPU time is the whole frame's compute.
+fn single_threaded(app: &mut App) {
+    use bevy::ecs::schedule::SingleThreadedExecutor;
+    app.edit_schedule(First, |s| {
+        s.set_executor(SingleThreadedExecutor::new());
+    });
+    app.edit_schedule(PreUpdate, |s| {
+        s.set_executor(SingleThreadedExecutor::new());
+    });
+    app.edit_schedule(Update, |s| {
+        s.set_executor(SingleThreadedExecutor::new());
+    });
+    app.edit_schedule(PostUpdate, |s| {
+        s.set_executor(SingleThreadedExecutor::new());
+    });
+    app.edit_schedule(Last, |s| {
+        s.set_executor(SingleThreadedExecutor::new());
+    });
+}
+
+#[test]
+fn no_frame_of_the_workbench_computes_for_more_than_50_ms_on_the_main_thread() {
+    let scene = |name: &str| {
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/scenes")
+            .join(format!("{name}.json"))
+    };
+    let send = |app: &mut App, c: WorkbenchCommand| {
+        app.world_mut().write_message(c);
+    };
+    let mut app = app(1400, 860, 1.0);
+    single_threaded(&mut app);
+    let mut probe = FrameProbe::default();
+
+    probe.run(&mut app, "open the default 2D scene", 5, |a, n| {
+        if n == 0 {
+            send(a, WorkbenchCommand::Open(scene("default_mid_squeeze")));
+        }
+    });
+    probe.run(&mut app, "squeeze: play depth 0 → ρ", 90, |a, n| {
+        if n == 0 {
+            send(a, WorkbenchCommand::SetDepth(0.0));
+            send(a, WorkbenchCommand::SetPlaying(true));
+        }
+    });
+    let f = fingers(&app);
+    let l = outer_loop(&app);
+    let i = l.iter().position(|&k| k == f[1]).unwrap();
+    let target = l[(i + 6) % l.len()];
+    probe.run(&mut app, "drag the moving finger", 12, |a, n| {
+        let from = marker_on_screen(a, f[1]);
+        let to = node_on_screen(a, target);
+        match n {
+            0 => send_move(a, from),
+            1 => send_button(a, MouseButton::Left, ButtonState::Pressed),
+            2..=10 => send_move(a, from.lerp(to, (n - 1) as f32 / 9.0)),
+            11 => send_button(a, MouseButton::Left, ButtonState::Released),
+            _ => {}
+        }
+    });
+    probe.run(&mut app, "graspable map in the background", 5, |a, n| {
+        if n == 0 {
+            send(a, WorkbenchCommand::SetShowMap(true));
+        }
+    });
+    probe.run(&mut app, "plan the §8.4 ring lift", 5, |a, n| {
+        if n == 0 {
+            send(a, WorkbenchCommand::SetShowMap(false));
+            send(
+                a,
+                WorkbenchCommand::StartPlanning(softgrasp::scene::PlanTarget::Ring),
+            );
+        }
+    });
+    probe.run(&mut app, "execute the planned path", 60, |a, n| {
+        if n == 0 {
+            send(a, WorkbenchCommand::SetPlanPlaying(true));
+        }
+    });
+    probe.run(
+        &mut app,
+        "open the jelly, its sag in the background",
+        5,
+        |a, n| {
+            if n == 0 {
+                send(a, WorkbenchCommand::ExitPlanning);
+                send(a, WorkbenchCommand::Open(scene("jelly")));
+            }
+        },
+    );
+    probe.run(&mut app, "move the × sag slider", 40, |a, n| {
+        send(a, WorkbenchCommand::SetExaggeration(1.0 + 25.0 * n as f64));
+    });
+    probe.run(
+        &mut app,
+        "move the clipping plane, strain-energy colours",
+        40,
+        |a, n| {
+            if n == 0 {
+                send(
+                    a,
+                    WorkbenchCommand::SetColor(softgrasp::scene::ColorMode::StrainEnergy),
+                );
+            }
+            send(
+                a,
+                WorkbenchCommand::SetClip(Some(softgrasp::scene::ClipPlane {
+                    normal: [0.0, -1.0, 0.0],
+                    position: 0.2 + 0.6 * n as f64 / 40.0,
+                })),
+            );
+        },
+    );
+    probe.run(
+        &mut app,
+        "change E: the sag re-solved in the background",
+        5,
+        |a, n| {
+            if n == 0 {
+                let mut m = bench(a).scene.solid.as_ref().unwrap().material;
+                m.young *= 2.0;
+                send(a, WorkbenchCommand::SetSolidMaterial(m));
+            }
+        },
+    );
+    // A closed surface with a flat base (the support is the base plane).
+    let stl =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/3d/cylinder_surface_meshio.obj");
+    probe.run(&mut app, "open a surface: meshed in the background", 5, |a, n| {
+        if n == 0 {
+            send(a, WorkbenchCommand::Open(stl.clone()));
+        }
+    });
+    assert!(bench(&app).error.is_none(), "{:?}", bench(&app).error);
+    assert!(bench(&app).solid.is_some(), "the cylinder is on the bench");
+
+    eprintln!("main-thread CPU time per frame (ms): worst / mean over frames");
+    for (stage, worst, mean, n) in &probe.stages {
+        eprintln!("  {stage:<50} {worst:7.2} / {mean:6.2} over {n}");
+    }
+    for (stage, worst, _, _) in &probe.stages {
+        assert!(
+            *worst <= 50.0,
+            "{stage}: a frame computed {worst:.1} ms on the main thread"
+        );
+    }
 }
