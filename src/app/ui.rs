@@ -303,7 +303,9 @@ fn panels(
             ui.separator();
             ui.label(egui::RichText::new(&bench.source).strong());
             if bench.solid.is_some() {
-                let clip = solid_panel(ui, &bench, &legend, &mut out);
+                // The direction from the target to the camera: a clipping normal "facing the view".
+                let toward_eye = st.orbit.transform().rotation * Vec3::Z;
+                let clip = solid_panel(ui, &bench, &legend, toward_eye, &mut out);
                 layout.clip = clip.map(|r| logical(r, to_logical));
                 ui.separator();
                 record_panel(ui, &bench, &mut st, &mut layout, to_logical, start_dir.as_deref());
@@ -570,6 +572,7 @@ fn solid_panel(
     ui: &mut egui::Ui,
     bench: &Workbench,
     legend: &Legend,
+    toward_eye: Vec3,
     out: &mut MessageWriter<WorkbenchCommand>,
 ) -> Option<egui::Rect> {
     let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
@@ -699,7 +702,7 @@ fn solid_panel(
     }
     if let Some(mut c) = settings.clip {
         let mut changed = false;
-        ui.horizontal(|ui| {
+        ui.horizontal_wrapped(|ui| {
             ui.small("normal");
             for (name, n) in [
                 ("x", [1.0, 0.0, 0.0]),
@@ -714,7 +717,21 @@ fn solid_panel(
                     changed = true;
                 }
             }
+            if ui
+                .small_button("facing the view")
+                .on_hover_text("normal towards the camera: hides the near part")
+                .clicked()
+            {
+                c.normal = [
+                    f64::from(toward_eye.x),
+                    f64::from(toward_eye.y),
+                    f64::from(toward_eye.z),
+                ];
+                changed = true;
+            }
         });
+        let n = c.unit_normal().map_or([0.0; 3], |n| [n.x, n.y, n.z]);
+        ui.small(format!("normal ({:.2}, {:.2}, {:.2})", n[0], n[1], n[2]));
         changed |= ui
             .add(egui::Slider::new(&mut c.position, 0.0..=1.0).text("position"))
             .changed();
