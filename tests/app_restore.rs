@@ -636,4 +636,118 @@ mod input {
         let run = w.restoration.as_ref().unwrap().run.as_ref().expect("run again");
         assert!(run.result.converged);
     }
+
+    /// CPU time of the calling thread (ms): what a frame computes on the main thread.
+    fn thread_cpu_ms() -> f64 {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: clock_gettime writes one timespec through a valid pointer.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+        ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
+    }
+
+    /// Runs frames until idle (at least `min`), returns the worst and mean main-thread CPU ms.
+    fn probe(app: &mut App, min: usize, between: impl Fn(&mut App, usize)) -> (f64, f64) {
+        let start = Instant::now();
+        let (mut worst, mut total, mut n) = (0.0_f64, 0.0, 0);
+        while n < min || !app.world().resource::<Workbench>().is_idle() {
+            between(app, n);
+            let t = thread_cpu_ms();
+            app.update();
+            let dt = thread_cpu_ms() - t;
+            worst = worst.max(dt);
+            total += dt;
+            n += 1;
+            assert!(start.elapsed() < Duration::from_secs(120), "did not finish");
+            std::thread::sleep(Duration::from_millis(4));
+        }
+        (worst, total / n as f64)
+    }
+
+    #[test]
+    fn no_frame_of_the_restoration_mode_computes_for_more_than_50_ms_on_the_main_thread() {
+        use bevy::ecs::schedule::SingleThreadedExecutor;
+        let mut app = app_on(Workbench::default_scene());
+        // All main schedules on the main thread: its CPU time is the whole frame's compute.
+        app.edit_schedule(First, |s| {
+            s.set_executor(SingleThreadedExecutor::new());
+        });
+        app.edit_schedule(PreUpdate, |s| {
+            s.set_executor(SingleThreadedExecutor::new());
+        });
+        app.edit_schedule(Update, |s| {
+            s.set_executor(SingleThreadedExecutor::new());
+        });
+        app.edit_schedule(PostUpdate, |s| {
+            s.set_executor(SingleThreadedExecutor::new());
+        });
+        app.edit_schedule(Last, |s| {
+            s.set_executor(SingleThreadedExecutor::new());
+        });
+        let send = |a: &mut App, c: WorkbenchCommand| {
+            a.world_mut().write_message(c);
+        };
+        let mut stages = Vec::new();
+        stages.push((
+            "open restore_jelly (restoration in the background)",
+            probe(&mut app, 5, |a, n| {
+                if n == 0 {
+                    send(a, WorkbenchCommand::Open(scene_path("restore_jelly")));
+                }
+            }),
+        ));
+        assert!(
+            app.world()
+                .resource::<Workbench>()
+                .restoration
+                .as_ref()
+                .unwrap()
+                .run
+                .is_some()
+        );
+        stages.push((
+            "play the morph observed → restored",
+            probe(&mut app, 60, |a, n| {
+                if n == 0 {
+                    send(a, WorkbenchCommand::Restore(RestoreCommand::SetPlaying(true)));
+                }
+            }),
+        ));
+        stages.push((
+            "drag r (a re-run per frame, the latest wins)",
+            probe(&mut app, 20, |a, n| {
+                if n < 20 {
+                    send(a, WorkbenchCommand::Restore(params(1.0 - 0.02 * n as f64, 0)));
+                }
+            }),
+        ));
+        stages.push((
+            "Anderson m = 5",
+            probe(&mut app, 5, |a, n| {
+                if n == 0 {
+                    send(a, WorkbenchCommand::Restore(params(1.0, 5)));
+                }
+            }),
+        ));
+        for (stage, (worst, mean)) in &stages {
+            eprintln!("{stage}: worst {worst:.1} ms, mean {mean:.1} ms per frame");
+        }
+        for (stage, (worst, _)) in &stages {
+            assert!(*worst < 50.0, "{stage}: a frame computed {worst:.1} ms");
+        }
+        let run = app
+            .world()
+            .resource::<Workbench>()
+            .restoration
+            .as_ref()
+            .unwrap()
+            .run
+            .clone()
+            .unwrap();
+        assert_eq!(run.inputs.settings.anderson, 5);
+        assert!(run.result.converged);
+    }
 }
