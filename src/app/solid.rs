@@ -23,6 +23,10 @@ pub struct SagRun {
     pub seconds: f64,
     /// Strain-energy density ½ εᵀDε of every tetrahedron (J/m³).
     pub energy: Vec<f64>,
+    /// Its colours (log scale) and their range, computed once with the solve so that moving
+    /// the clipping plane only looks them up.
+    pub energy_colors: Vec<[f32; 4]>,
+    pub energy_range: (f64, f64),
 }
 
 /// The solid on the bench (the settings live in the scene's [`SolidScene`]).
@@ -98,11 +102,14 @@ impl SolidBench {
                 let sag = solver.solve(&*mesh, &material).map_err(|e| e.to_string())?;
                 let seconds = start.elapsed().as_secs_f64();
                 let energy = crate::fem::strain_energy_density(&*mesh, &material, &sag.displacement);
+                let (energy_colors, energy_range) = super::view::log_colors(&energy);
                 Ok(SagRun {
                     sag,
                     material,
                     seconds,
                     energy,
+                    energy_colors,
+                    energy_range,
                 })
             },
         ));

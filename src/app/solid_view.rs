@@ -11,7 +11,7 @@ use nalgebra::Point3;
 
 use super::solid::SolidBench;
 use super::state::Workbench;
-use super::view::{Legend, OrbitCamera, log_colors, ramp};
+use super::view::{Legend, OrbitCamera, ramp};
 use crate::mesh::TetMesh3d;
 use crate::scene::{ClipPlane, ColorMode};
 
@@ -77,14 +77,14 @@ pub fn solid_geometry(faces: &[([usize; 3], usize)], pts: &[Point3<f64>]) -> Sol
 /// Colours of the drawn solid: one, per node (interpolated across each triangle) or per
 /// tetrahedron (each triangle in the colour of its tetrahedron).
 #[derive(Debug, Clone, PartialEq)]
-pub enum SolidColors {
+pub enum SolidColors<'a> {
     Plain,
     Nodes(Vec<[f32; 4]>),
-    Tets(Vec<[f32; 4]>),
+    Tets(&'a [[f32; 4]]),
 }
 
 /// The lit surface mesh of `g`, coloured by `colors`.
-pub fn surface_mesh(g: SolidGeometry, colors: &SolidColors) -> Mesh {
+pub fn surface_mesh(g: SolidGeometry, colors: &SolidColors<'_>) -> Mesh {
     let col: Vec<[f32; 4]> = match colors {
         SolidColors::Plain => vec![PLAIN; g.nodes.len()],
         SolidColors::Nodes(c) => g.nodes.iter().map(|&i| c[i]).collect(),
@@ -102,15 +102,14 @@ pub fn surface_edge_mesh(mesh: &TetMesh3d, pts: &[Point3<f64>]) -> Mesh {
     line_mesh(mesh.surface_edges(), pts)
 }
 
-/// The edges of the drawn triangles `faces` at positions `pts` (each once), as a line list.
+/// The edges of the drawn triangles `faces` at positions `pts`, as a line list (an edge
+/// shared by two drawn triangles is listed twice: cheaper than sorting them every frame while
+/// the clipping plane moves, and drawn the same).
 pub fn face_edge_mesh(faces: &[([usize; 3], usize)], pts: &[Point3<f64>]) -> Mesh {
-    let mut edges: Vec<[usize; 2]> = faces
+    let edges: Vec<[usize; 2]> = faces
         .iter()
-        .flat_map(|(t, _)| (0..3).map(move |k| (t[k], t[(k + 1) % 3])))
-        .map(|(a, b)| [a.min(b), a.max(b)])
+        .flat_map(|(t, _)| (0..3).map(move |k| [t[k], t[(k + 1) % 3]]))
         .collect();
-    edges.sort_unstable();
-    edges.dedup();
     line_mesh(&edges, pts)
 }
 
@@ -160,7 +159,7 @@ impl OrbitCamera {
 
 /// Colours by `mode` and the legend's range (plain colour before the solve): |δ| per node
 /// from 0 to its maximum, or the strain-energy density per tetrahedron on a log scale.
-pub fn solid_colors(solid: &SolidBench, mode: ColorMode) -> (SolidColors, Option<(f64, f64)>) {
+pub fn solid_colors(solid: &SolidBench, mode: ColorMode) -> (SolidColors<'_>, Option<(f64, f64)>) {
     let Some(run) = &solid.sag else {
         return (SolidColors::Plain, None);
     };
@@ -175,10 +174,7 @@ pub fn solid_colors(solid: &SolidBench, mode: ColorMode) -> (SolidColors, Option
                 Some((0.0, hi)),
             )
         }
-        ColorMode::StrainEnergy => {
-            let (c, range) = log_colors(&run.energy);
-            (SolidColors::Tets(c), Some(range))
-        }
+        ColorMode::StrainEnergy => (SolidColors::Tets(&run.energy_colors), Some(run.energy_range)),
     }
 }
 

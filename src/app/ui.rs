@@ -376,6 +376,10 @@ fn panels(
                     model.num_elements()
                 ));
             }
+            if let Some(solver) = &bench.solver {
+                // Which way the drawn field Δ comes from (issue 15): stored columns or a solve.
+                ui.small(format!("field Δ: {}", solver.field_path()));
+            }
 
             ui.separator();
             ui.label(egui::RichText::new("Fingers").strong());
