@@ -110,6 +110,20 @@ pub struct Scene {
     /// and its sag under gravity; the 2D fields above are kept but not used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solid: Option<SolidScene>,
+    /// Measured points of the deformed outline to compare the squeeze with (the workbench's
+    /// "Compare with a measurement"; none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measurement: Option<MeasurementScene>,
+}
+
+/// A measurement a scene opens with: a CSV of x,y per line (as `fit-material --measured`).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct MeasurementScene {
+    /// The points file (relative paths are relative to the scene's folder).
+    pub points: PathBuf,
+    /// Fit ν to the points when the scene opens (default false).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fit: bool,
 }
 
 /// How a solid is held on the table.
@@ -333,6 +347,7 @@ impl Default for Scene {
             radius: default_radius(),
             planning: None,
             solid: None,
+            measurement: None,
         }
     }
 }
@@ -448,6 +463,12 @@ impl Scene {
             && let Some(dir) = path.parent()
         {
             solid.object = ObjectSource::File(dir.join(p));
+        }
+        if let Some(m) = &mut scene.measurement
+            && m.points.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            m.points = dir.join(&m.points);
         }
         // Read as the current version: saving it again writes version 2.
         scene.version = SCENE_VERSION;

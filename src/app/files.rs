@@ -19,10 +19,15 @@ pub enum FilePurpose {
     SaveScene,
     /// Where to write a recorded animation (`.gif`).
     Record,
+    /// Measured points (CSV of x,y per line) to compare the squeeze with.
+    Measurement,
 }
 
 /// Extensions the workbench opens.
 pub const OPEN_TYPES: [&str; 8] = ["json", "msh", "obj", "svg", "xy", "txt", "outline", "csv"];
+
+/// Extensions offered for measured points.
+pub const MEASUREMENT_TYPES: [&str; 3] = ["csv", "txt", "xy"];
 
 /// Which dialog is used.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -157,6 +162,9 @@ impl FileDialogs {
                             .add_filter("animated GIF", &["gif"])
                             .set_file_name("softgrasp.gif")
                             .save_file(),
+                        FilePurpose::Measurement => d
+                            .add_filter("measured points (x,y per line)", &MEASUREMENT_TYPES)
+                            .pick_file(),
                     }
                 });
                 self.system = Some((purpose, task));
@@ -191,9 +199,13 @@ impl FileDialogs {
                 .add_save_extension("animated GIF", "gif")
                 .default_save_extension("animated GIF")
                 .default_file_name("softgrasp.gif"),
+            FilePurpose::Measurement => d
+                .title("Load measured points (x,y per line)")
+                .add_file_filter_extensions("measured points", MEASUREMENT_TYPES.to_vec())
+                .default_file_filter("measured points"),
         };
         match purpose {
-            FilePurpose::Open => d.pick_file(),
+            FilePurpose::Open | FilePurpose::Measurement => d.pick_file(),
             FilePurpose::SaveScene | FilePurpose::Record => d.save_file(),
         }
         self.builtin = d;

@@ -1,6 +1,7 @@
 //! The Bevy + egui workbench. It only calls the headless core; its own state is plain data
 //! ([`state`]) changed by messages, so it is tested without a window.
 
+pub mod compare;
 pub mod files;
 pub mod input;
 pub mod picking;
@@ -31,6 +32,7 @@ pub fn plugin(app: &mut App) {
     use bevy_egui::EguiPostUpdateSet;
     app.add_plugins(bevy_egui::EguiPlugin::default())
         .add_plugins((state::plugin, view::plugin, ui::plugin, record::plugin))
+        .add_systems(Update, compare::draw)
         // bevy_egui applies egui's texture updates (new glyphs in the font atlas) to the image
         // assets in `PostProcessOutput`, unordered with the flush of asset events: when the flush
         // ran first, the GPU copy of the atlas was updated one frame late and text drawn with

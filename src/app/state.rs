@@ -64,6 +64,9 @@ pub struct Workbench {
     /// The 3D object (a scene with [`Scene::solid`]): while it is set, the view and the panels
     /// show the solid and its sag, and the 2D fields above are idle.
     pub solid: Option<SolidBench>,
+    /// "Compare with a measurement": the measured points, their alignment to the drawn
+    /// shape and the ν fit ([`super::compare`]).
+    pub compare: super::compare::Compare,
     /// The last error, shown in the UI until dismissed.
     pub error: Option<String>,
     /// Recently opened files, newest first.
@@ -147,6 +150,7 @@ impl Workbench {
             next_finger: 0,
             planning: None,
             solid: None,
+            compare: Default::default(),
             error: None,
             recent: Vec::new(),
             revision: 0,
@@ -246,7 +250,8 @@ impl Workbench {
         if let Some(s) = &self.solid {
             return s.is_idle();
         }
-        self.solver_task.is_none()
+        super::compare::is_idle(self)
+            && self.solver_task.is_none()
             && self.map_task.is_none()
             && self.area_task.is_none()
             && !(self.scene.contact == ContactModel::Area && self.area_dirty)
@@ -301,6 +306,7 @@ impl Workbench {
         if let Some(mut s) = self.solid.take() {
             s.cancel();
         }
+        self.compare.clear();
         self.info = MeshInfo::of(&mesh);
         self.picker = BoundaryPicker::new(&mesh);
         self.mesh = Arc::new(mesh);
@@ -349,6 +355,7 @@ impl Workbench {
         if let Some(t) = self.planning.take().and_then(|p| p.task) {
             t.cancel();
         }
+        self.compare.clear();
         self.scene = scene;
         self.scene.planning = None;
         self.source = source;
@@ -707,6 +714,7 @@ impl Workbench {
                 if let Some(t) = self.planning.as_ref().and_then(|p| p.task.as_ref()) {
                     t.cancel();
                 }
+                self.compare.cancel();
                 self.map_dirty = false;
                 self.scene.view.show_map = false;
             }
@@ -754,6 +762,10 @@ impl Workbench {
                     self.error = Some(e);
                 }
             }
+            WorkbenchCommand::LoadMeasurement(path) => super::compare::load(self, path),
+            WorkbenchCommand::ClearMeasurement => super::compare::clear(self),
+            WorkbenchCommand::FitPoisson => super::compare::start_fit(self),
+            WorkbenchCommand::ApplyFittedPoisson => super::compare::apply_fitted(self),
         }
     }
 
@@ -829,6 +841,7 @@ impl Workbench {
         if self.squeeze_dirty && self.solver.is_some() {
             self.recompute_squeeze();
         }
+        super::compare::step(self);
         if self.scene.contact == ContactModel::Area && self.area_dirty && self.area_task.is_none() {
             self.start_area();
         }
@@ -1043,6 +1056,14 @@ pub enum WorkbenchCommand {
     },
     /// Cut the solid open with this clipping plane (None: draw it whole).
     SetClip(Option<ClipPlane>),
+    /// Read measured outline points (CSV x,y) and align them to the squeeze shown.
+    LoadMeasurement(PathBuf),
+    /// Drop the measurement and its fit.
+    ClearMeasurement,
+    /// Fit ν to the measurement in the background (as `softgrasp fit-material`).
+    FitPoisson,
+    /// Put the fitted ν into the scene's material.
+    ApplyFittedPoisson,
 }
 
 fn apply_commands(mut commands: MessageReader<WorkbenchCommand>, mut bench: ResMut<Workbench>) {

@@ -114,6 +114,9 @@ fn panels(
             FilePurpose::SaveScene => {
                 out.write(WorkbenchCommand::SaveScene(path));
             }
+            FilePurpose::Measurement => {
+                out.write(WorkbenchCommand::LoadMeasurement(path));
+            }
             FilePurpose::Record => {
                 let mut tracks = Track::for_scene(&bench);
                 if st.record.orbit {
@@ -446,6 +449,13 @@ fn panels(
                 } else if bench.solver.is_none() {
                     ui.label("waiting for the engine…");
                 }
+            }
+
+            ui.separator();
+            let mut load = false;
+            super::compare::panel(ui, &bench, &mut out, &mut load, st.dialogs.is_open());
+            if load {
+                st.dialogs.request(FilePurpose::Measurement, start_dir.as_deref());
             }
 
             ui.separator();
