@@ -28,6 +28,7 @@ pairs=(
   "assets/scenes/jelly.json screenshots/workbench_jelly.png"
   "assets/scenes/jelly_clipped.json screenshots/workbench_jelly_clipped.png"
   "assets/scenes/foam_cube.json screenshots/workbench_foam_cube.png"
+  "assets/scenes/compare_measurement.json screenshots/workbench_compare.png"
 )
 
 # Every committed scene has a reference.

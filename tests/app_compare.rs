@@ -101,7 +101,9 @@ fn make_the_measurement() {
     };
     let solver = SqueezeSolver::new(mesh.clone(), &material, EngineKind::Compliance).unwrap();
     let [still, moving] = scene.fingers.unwrap();
-    let sq = solver.pure_squeeze(still, moving, scene.rho * scene.depth).unwrap();
+    let sq = solver
+        .pure_squeeze(still, moving, scene.rho * scene.depth)
+        .unwrap();
     let u = solver.displacement(&sq);
     let b = BoundaryCurves::deformed(&mesh, &u, true).unwrap();
     let l = &b.loops()[0];
@@ -151,7 +153,11 @@ fn loading_the_measurement_aligns_it_to_the_squeeze_shown() {
     assert_eq!(c, &core, "the panel shows the core's alignment");
     // The digitiser's transform is undone: mm → m and the turn back.
     let inv = digitiser().inverse();
-    assert!((c.transform.scale / inv.scale - 1.0).abs() < 1e-3, "{}", c.transform.scale);
+    assert!(
+        (c.transform.scale / inv.scale - 1.0).abs() < 1e-3,
+        "{}",
+        c.transform.scale
+    );
     assert!((c.transform.angle() - inv.angle()).abs() < 1e-3);
     // At the scene's ν = 0.3 (the truth is 0.15) the residual is small but above the noise.
     let noise = NOISE_MM * 1e-3;
@@ -161,6 +167,11 @@ fn loading_the_measurement_aligns_it_to_the_squeeze_shown() {
     );
     assert!(c.rms < 1e-4, "{}", c.rms);
     assert!(c.rms > noise, "{}", c.rms);
+    let start = Instant::now();
+    for _ in 0..10 {
+        softgrasp::app::compare::align_to_shape(&b.mesh, &b.displacement, &measured()).unwrap();
+    }
+    println!("one alignment: {:.1} ms", start.elapsed().as_secs_f64() * 100.0);
     let max = c.residuals.iter().map(|r| r.norm()).fold(0.0, f64::max);
     assert_eq!(max, b.compare.max_residual);
     // The scene remembers it.
@@ -204,6 +215,28 @@ fn the_fit_recovers_nu_and_equals_the_core_fit() {
     assert!((core.interval[0] - r.interval[0]).abs() < 1e-9);
     assert!((core.interval[1] - r.interval[1]).abs() < 1e-9);
     assert_eq!(core.curve.len(), r.curve.len());
+    // And `softgrasp fit-material` on the same mesh (its MSH file), fingers and depth.
+    let v = b.mesh.vertices();
+    let at = |k: usize| format!("{:?},{:?}", v[k].x, v[k].y);
+    let cli = std::process::Command::new(env!("CARGO_BIN_EXE_softgrasp"))
+        .arg("fit-material")
+        .arg(root().join("meshes/lobed_tri3_3111.msh"))
+        .args(["--at", &at(still), "--at", &at(moving)])
+        .args(["--rho", &format!("{:?}", b.scene.rho * b.scene.depth)])
+        .arg("--measured")
+        .arg(measurement_path())
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(cli.status.success(), "{}", String::from_utf8_lossy(&cli.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&cli.stdout).unwrap();
+    assert_eq!(json["still_node"], still);
+    assert_eq!(json["moving_node"], moving);
+    let cli_nu = json["poisson"].as_f64().unwrap();
+    println!("fit-material: ν = {cli_nu:.12}, workbench: ν = {:.12}", r.poisson);
+    assert!((cli_nu - r.poisson).abs() < 1e-9);
+    assert!((json["interval"][0].as_f64().unwrap() - r.interval[0]).abs() < 1e-9);
+    assert!((json["interval"][1].as_f64().unwrap() - r.interval[1]).abs() < 1e-9);
     // Applying it re-solves the squeeze at the fitted ν; the residual drops to about the noise.
     send(&mut app, WorkbenchCommand::ApplyFittedPoisson);
     let b = bench(&app);
@@ -239,7 +272,10 @@ fn bad_measurement_files_give_errors_not_panics() {
     for (p, want) in &cases {
         send(&mut app, WorkbenchCommand::LoadMeasurement(p.clone()));
         let b = bench(&app);
-        let e = b.error.as_ref().unwrap_or_else(|| panic!("{}: no error", p.display()));
+        let e = b
+            .error
+            .as_ref()
+            .unwrap_or_else(|| panic!("{}: no error", p.display()));
         assert!(e.contains(want), "{}: {e}", p.display());
         assert!(b.compare.measured.is_empty(), "a bad file is not loaded");
         send(&mut app, WorkbenchCommand::DismissError);
@@ -253,11 +289,21 @@ fn bad_measurement_files_give_errors_not_panics() {
     // Fitting without a squeeze to fit to, or without points, is refused with a message.
     send(&mut app, WorkbenchCommand::SetDepth(0.0));
     send(&mut app, WorkbenchCommand::FitPoisson);
-    assert!(bench(&app).error.as_ref().unwrap().contains("depth"), "{:?}", bench(&app).error);
+    assert!(
+        bench(&app).error.as_ref().unwrap().contains("depth"),
+        "{:?}",
+        bench(&app).error
+    );
     send(&mut app, WorkbenchCommand::ClearMeasurement);
     assert!(bench(&app).compare.comparison.is_none() && bench(&app).scene.measurement.is_none());
     send(&mut app, WorkbenchCommand::FitPoisson);
-    assert!(bench(&app).error.as_ref().unwrap().contains("load measured points"));
+    assert!(
+        bench(&app)
+            .error
+            .as_ref()
+            .unwrap()
+            .contains("load measured points")
+    );
     send(&mut app, WorkbenchCommand::ApplyFittedPoisson);
     assert!(bench(&app).error.as_ref().unwrap().contains("no fitted"));
     std::fs::remove_dir_all(&dir).ok();
@@ -285,12 +331,21 @@ fn the_alignment_follows_the_depth() {
     send(&mut app, WorkbenchCommand::LoadMeasurement(measurement_path()));
     send(&mut app, WorkbenchCommand::FitPoisson);
     let at_06 = bench(&app).compare.comparison.clone().unwrap();
-    send(&mut app, WorkbenchCommand::SetDepth(0.3));
+    // The re-alignment runs off the frame: right after the change it is pending and the last
+    // alignment is still shown.
+    app.world_mut().write_message(WorkbenchCommand::SetDepth(0.3));
+    app.update();
+    assert!(!bench(&app).is_idle());
+    assert_eq!(bench(&app).compare.comparison.as_ref(), Some(&at_06));
+    settle(&mut app);
     let b = bench(&app);
     let at_03 = b.compare.comparison.clone().unwrap();
     assert_eq!(at_03, core_alignment(b), "re-aligned to the new shape");
     assert_ne!(at_03.rms, at_06.rms);
-    println!("rms at depth 0.6: {:.3e} m, at depth 0.3: {:.3e} m", at_06.rms, at_03.rms);
+    println!(
+        "rms at depth 0.6: {:.3e} m, at depth 0.3: {:.3e} m",
+        at_06.rms, at_03.rms
+    );
     // The measurement was made at depth 0.6: the shallower squeeze fits it worse.
     assert!(at_03.rms > at_06.rms);
     // The fit stays, marked as made for another squeeze.
@@ -327,7 +382,10 @@ fn the_compare_scene_opens_with_the_measurement_and_its_fit() {
     let m = s.measurement.expect("saved with the scene");
     assert!(Path::new(&m.points).is_absolute() && m.points.exists());
     // Opening a scene without one clears it; older scenes still load.
-    send(&mut app, WorkbenchCommand::Open(scene_path("default_mid_squeeze.json")));
+    send(
+        &mut app,
+        WorkbenchCommand::Open(scene_path("default_mid_squeeze.json")),
+    );
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
     assert!(b.scene.measurement.is_none() && b.compare.measured.is_empty() && b.compare.fit.is_none());

@@ -74,7 +74,13 @@ pub struct Compare {
     /// The scene's measurement file last tried (not read again after an error).
     tried: Option<PathBuf>,
     task: Option<BackgroundTask<Result<FitOutcome, CalibrationError>>>,
+    /// The alignment being computed (tens of ms: off the frame), with the shape it is for.
+    align_task: Option<BackgroundTask<AlignJob>>,
 }
+
+/// An alignment computed in the background: the shape (mesh revision, displacement) and the
+/// result.
+type AlignJob = (u64, Vec<f64>, Result<(Comparison, Vec<Anchor>), CalibrationError>);
 
 /// True when no fit runs, the scene's measurement has been read and the alignment is up to
 /// date with the drawn shape.
@@ -89,9 +95,9 @@ pub fn is_idle(bench: &Workbench) -> bool {
         .as_ref()
         .is_none_or(|m| c.tried.as_ref() == Some(&m.points));
     read && c.task.is_none()
+        && c.align_task.is_none()
         && (c.measured.is_empty()
-            || c
-                .aligned_to
+            || c.aligned_to
                 .as_ref()
                 .is_some_and(|(r, u)| *r == bench.revision && *u == bench.displacement))
 }
@@ -134,7 +140,10 @@ pub fn read_measurement(path: &Path) -> Result<Vec<Point2<f64>>, String> {
             "{}: the workbench compares planar outlines; give x,y per line",
             path.display()
         )),
-        Err(e) => Err(format!("cannot read measured points from {}: {e}", path.display())),
+        Err(e) => Err(format!(
+            "cannot read measured points from {}: {e}",
+            path.display()
+        )),
     }
 }
 
@@ -181,7 +190,11 @@ pub fn load(bench: &mut Workbench, path: &Path) {
             bench.compare.tried = Some(path.to_path_buf());
             bench.compare.path = Some(path.to_path_buf());
             bench.compare.measured = points;
-            let fit = bench.scene.measurement.as_ref().is_some_and(|m| m.points == path && m.fit);
+            let fit = bench
+                .scene
+                .measurement
+                .as_ref()
+                .is_some_and(|m| m.points == path && m.fit);
             bench.scene.measurement = Some(MeasurementScene {
                 points: path.to_path_buf(),
                 fit,
@@ -277,7 +290,25 @@ pub fn step(bench: &mut Workbench) {
             Err(e) => bench.error = Some(format!("ν fit failed: {e}")),
         }
     }
-    if bench.compare.measured.is_empty() {
+    if let Some(t) = bench.compare.align_task.as_mut()
+        && let Some((revision, u, r)) = t.poll()
+    {
+        bench.compare.align_task = None;
+        bench.compare.aligned_to = Some((revision, u));
+        match r {
+            Ok((c, anchors)) => {
+                bench.compare.max_residual = c.residuals.iter().map(|r| r.norm()).fold(0.0, f64::max);
+                bench.compare.anchors = anchors;
+                bench.compare.comparison = Some(c);
+            }
+            Err(e) => {
+                bench.compare.comparison = None;
+                bench.compare.anchors.clear();
+                bench.error = Some(format!("cannot align the measured points: {e}"));
+            }
+        }
+    }
+    if bench.compare.measured.is_empty() || bench.compare.align_task.is_some() {
         return;
     }
     let current = bench
@@ -288,19 +319,17 @@ pub fn step(bench: &mut Workbench) {
     if current {
         return;
     }
-    bench.compare.aligned_to = Some((bench.revision, bench.displacement.clone()));
-    match align_to_shape(&bench.mesh, &bench.displacement, &bench.compare.measured) {
-        Ok((c, anchors)) => {
-            bench.compare.max_residual = c.residuals.iter().map(|r| r.norm()).fold(0.0, f64::max);
-            bench.compare.anchors = anchors;
-            bench.compare.comparison = Some(c);
-        }
-        Err(e) => {
-            bench.compare.comparison = None;
-            bench.compare.anchors.clear();
-            bench.error = Some(format!("cannot align the measured points: {e}"));
-        }
-    }
+    // The shape changed: align again in the background (the last alignment stays drawn).
+    let (mesh, u, measured) = (
+        bench.mesh.clone(),
+        bench.displacement.clone(),
+        bench.compare.measured.clone(),
+    );
+    let revision = bench.revision;
+    bench.compare.align_task = Some(BackgroundTask::spawn("aligning the measurement", move |_p| {
+        let r = align_to_shape(&mesh, &u, &measured);
+        (revision, u, r)
+    }));
 }
 
 /// Aligns `measured` to the boundary of `mesh` moved by `displacement` (the rest shape when
@@ -321,7 +350,11 @@ pub fn align_to_shape(
     let c = compare_with_boundary(measured, &curves, &AlignOptions::default())?;
     // The curves' points are every loop's nodes in order; segment k runs from point k to the
     // next point of its loop.
-    let nodes: Vec<usize> = mesh.loops().iter().flat_map(|l| l.nodes.iter().copied()).collect();
+    let nodes: Vec<usize> = mesh
+        .loops()
+        .iter()
+        .flat_map(|l| l.nodes.iter().copied())
+        .collect();
     let mut next = vec![0; nodes.len()];
     let mut base = 0;
     for l in mesh.loops() {
@@ -403,7 +436,11 @@ pub fn draw(bench: Res<Workbench>, mut gizmos: Gizmos) {
         let drawn_partner = partner + ui * (s - 1.0);
         let drawn_point = drawn_partner - r * k;
         gizmos.line(at(drawn_point), at(drawn_partner), residual_color);
-        gizmos.circle(Isometry3d::from_translation(at(drawn_point)), 0.0035 * size, point_color);
+        gizmos.circle(
+            Isometry3d::from_translation(at(drawn_point)),
+            0.0025 * size,
+            point_color,
+        );
     }
 }
 
@@ -433,9 +470,10 @@ pub fn panel(
         ui.small("aligns measured outline points to the squeeze shown (Appendix A) and fits ν");
         return;
     };
-    let name = path
-        .file_name()
-        .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let name = path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
     ui.label(format!("{name}: {} points", cmp.measured.len()));
     let nu = bench.scene.material.poisson;
     match &cmp.comparison {
@@ -464,6 +502,7 @@ pub fn panel(
             ui.label("aligning…");
         }
     }
+    let nu_fit = cmp.fit.as_ref().map(|f| f.fit.poisson);
     ui.horizontal(|ui| {
         let running = cmp.fit_progress();
         if ui
@@ -474,10 +513,24 @@ pub fn panel(
             out.write(WorkbenchCommand::FitPoisson);
         }
         if let Some(frac) = running {
-            ui.add(egui::ProgressBar::new(frac as f32).desired_width(110.0).animate(true));
+            ui.add(
+                egui::ProgressBar::new(frac as f32)
+                    .desired_width(110.0)
+                    .animate(true),
+            );
             if ui.button("Cancel").clicked() {
                 out.write(WorkbenchCommand::CancelTasks);
             }
+        } else if let Some(fitted) = nu_fit
+            && ui
+                .add_enabled(
+                    (fitted - nu).abs() > 1e-12,
+                    egui::Button::new(format!("Apply ν = {fitted:.4}")),
+                )
+                .on_hover_text("put the fitted ν into the material (the squeeze is solved again)")
+                .clicked()
+        {
+            out.write(WorkbenchCommand::ApplyFittedPoisson);
         }
     });
     if let Some(note) = &cmp.note {
@@ -497,45 +550,54 @@ pub fn panel(
         ))
         .strong(),
     );
+    // No wall time in the panel (screenshots are compared pixel by pixel): on hover.
     ui.small(format!(
-        "RMS {:.3e} m at the fit, noise σ̂ = {:.2e} m; {} evaluations in {:.2} s{}",
+        "RMS {:.3e} m at the fit, noise σ̂ = {:.2e} m, {} evaluations{}",
         r.rms,
         r.sigma,
         r.evaluations,
-        f.seconds,
-        if r.at_bound { "; at the end of the range" } else { "" }
-    ));
+        if r.at_bound {
+            "; at the end of the range"
+        } else {
+            ""
+        }
+    ))
+    .on_hover_text(format!("the fit took {:.2} s", f.seconds));
     if !cmp.fit_is_current(bench) {
         ui.small("(fitted for another squeeze: fit again)");
     }
     let curve: Vec<[f64; 2]> = r.curve.iter().map(|c| [c.poisson, 1e6 * c.rms]).collect();
-    let (lo, hi) = (r.interval[0], r.interval[1]);
+    let pink = egui::Color32::from_rgb(255, 120, 230);
+    let blue = egui::Color32::from_rgb(120, 200, 255);
     egui_plot::Plot::new("rms_of_nu")
-        .height(150.0)
+        .height(125.0)
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
+        .include_y(0.0)
         .x_axis_label("ν")
         .y_axis_label("RMS (µm)")
-        .legend(egui_plot::Legend::default())
         .show(ui, |p| {
-            p.line(egui_plot::Line::new("RMS(ν)", egui_plot::PlotPoints::from(curve.clone())));
-            p.points(egui_plot::Points::new("evaluations", egui_plot::PlotPoints::from(curve)).radius(2.0));
-            p.vline(egui_plot::VLine::new("fitted ν", r.poisson).color(egui::Color32::from_rgb(255, 120, 230)));
-            for x in [lo, hi] {
+            p.line(egui_plot::Line::new(
+                "RMS(ν)",
+                egui_plot::PlotPoints::from(curve.clone()),
+            ));
+            p.points(egui_plot::Points::new("evaluations", egui_plot::PlotPoints::from(curve)).radius(1.5));
+            for x in r.interval {
                 p.vline(
                     egui_plot::VLine::new("interval", x)
-                        .color(egui::Color32::from_rgb(150, 150, 150))
+                        .color(egui::Color32::from_rgb(170, 170, 170))
                         .style(egui_plot::LineStyle::dashed_loose()),
                 );
             }
-            p.vline(egui_plot::VLine::new("model ν", nu).color(egui::Color32::from_rgb(120, 200, 255)));
+            p.vline(egui_plot::VLine::new("model ν", nu).color(blue));
+            p.vline(egui_plot::VLine::new("fitted ν", r.poisson).color(pink));
         });
-    let same = (r.poisson - nu).abs() < 1e-12;
-    if ui
-        .add_enabled(!same, egui::Button::new(format!("Apply ν = {:.4} to the material", r.poisson)))
-        .clicked()
-    {
-        out.write(WorkbenchCommand::ApplyFittedPoisson);
-    }
+    ui.horizontal_wrapped(|ui| {
+        ui.spacing_mut().item_spacing.x = 4.0;
+        ui.small("RMS after alignment per ν;");
+        ui.small(egui::RichText::new("fitted ν").color(pink));
+        ui.small("(dashed: interval),");
+        ui.small(egui::RichText::new("model ν").color(blue));
+    });
 }
