@@ -401,3 +401,54 @@ fn residual_magnification_is_a_round_number() {
     assert_eq!(residual_magnification(0.0, 0.1), 1.0);
     assert_eq!(residual_magnification(f64::NAN, 0.1), 1.0);
 }
+
+/// CPU time of the calling thread (ms).
+fn thread_cpu_ms() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
+}
+
+/// Loading, re-aligning while the depth plays and fitting never compute on the frame: every
+/// frame's main-thread CPU time stays under 50 ms (one alignment alone takes about 60 ms).
+#[test]
+fn comparing_and_fitting_never_block_a_frame() {
+    use bevy::ecs::schedule::SingleThreadedExecutor;
+    let mut app = app();
+    app.edit_schedule(Update, |s| {
+        s.set_executor(SingleThreadedExecutor::new());
+    });
+    let mut worst = 0.0_f64;
+    let mut frames = 0;
+    let mut frame = |app: &mut App, c: Option<WorkbenchCommand>| {
+        if let Some(c) = c {
+            app.world_mut().write_message(c);
+        }
+        let t = thread_cpu_ms();
+        app.update();
+        worst = worst.max(thread_cpu_ms() - t);
+        frames += 1;
+        std::thread::sleep(Duration::from_millis(4));
+    };
+    frame(
+        &mut app,
+        Some(WorkbenchCommand::LoadMeasurement(measurement_path())),
+    );
+    frame(&mut app, Some(WorkbenchCommand::FitPoisson));
+    frame(&mut app, Some(WorkbenchCommand::SetPlaying(true)));
+    let start = Instant::now();
+    while bench(&app).playing || !bench(&app).is_idle() {
+        frame(&mut app, None);
+        assert!(start.elapsed() < Duration::from_secs(120));
+    }
+    println!("{frames} frames, worst main-thread CPU time {worst:.1} ms");
+    assert!(worst < 50.0, "{worst} ms");
+    let b = bench(&app);
+    assert!(b.compare.fit.is_some() && b.compare.comparison.is_some());
+    assert_eq!(b.compare.comparison.as_ref().unwrap(), &core_alignment(b));
+}
