@@ -481,7 +481,7 @@ pub fn panel(
             let t = &c.transform;
             ui.label(
                 egui::RichText::new(format!(
-                    "RMS {:.3e} m, max {:.3e} m  (model ν = {nu:.3})",
+                    "RMS {:.2e} m, max {:.2e} m at ν = {nu:.3}",
                     c.rms, cmp.max_residual
                 ))
                 .color(egui::Color32::from_rgb(255, 120, 230)),
@@ -570,7 +570,7 @@ pub fn panel(
     let pink = egui::Color32::from_rgb(255, 120, 230);
     let blue = egui::Color32::from_rgb(120, 200, 255);
     egui_plot::Plot::new("rms_of_nu")
-        .height(125.0)
+        .height(115.0)
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
