@@ -30,6 +30,7 @@ pairs=(
   "assets/scenes/foam_cube.json screenshots/workbench_foam_cube.png"
   "assets/scenes/restore_sphere.json screenshots/workbench_restore_sphere.png"
   "assets/scenes/restore_jelly.json screenshots/workbench_restore_jelly.png"
+  "assets/scenes/compare_measurement.json screenshots/workbench_compare.png"
 )
 
 # Every committed scene has a reference.

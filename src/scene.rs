@@ -114,6 +114,20 @@ pub struct Scene {
     /// rest mesh is the observed shape P̃, its support the fixed nodes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub restoration: Option<RestorationScene>,
+    /// Measured points of the deformed outline to compare the squeeze with (the workbench's
+    /// "Compare with a measurement"; none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measurement: Option<MeasurementScene>,
+}
+
+/// A measurement a scene opens with: a CSV of x,y per line (as `fit-material --measured`).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct MeasurementScene {
+    /// The points file (relative paths are relative to the scene's folder).
+    pub points: PathBuf,
+    /// Fit ν to the points when the scene opens (default false).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fit: bool,
 }
 
 /// The largest iteration limit of the restoration mode: it keeps every iterate (3 n values
@@ -408,6 +422,7 @@ impl Default for Scene {
             planning: None,
             solid: None,
             restoration: None,
+            measurement: None,
         }
     }
 }
@@ -531,6 +546,12 @@ impl Scene {
             && let Some(dir) = path.parent()
         {
             solid.object = ObjectSource::File(dir.join(p));
+        }
+        if let Some(m) = &mut scene.measurement
+            && m.points.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            m.points = dir.join(&m.points);
         }
         // Read as the current version: saving it again writes version 2.
         scene.version = SCENE_VERSION;
