@@ -7,11 +7,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use nalgebra::{Point2, Vector2};
 use rand::{RngExt, SeedableRng};
 
-use softgrasp::app::state::{self, Workbench, WorkbenchCommand};
+use softgrasp::app::state::{Workbench, WorkbenchCommand};
 use softgrasp::calibrate::{
     AlignOptions, BoundaryCurves, FitOptions, Similarity, SqueezeFit, compare_with_boundary,
 };
@@ -19,6 +18,10 @@ use softgrasp::fem::Material;
 use softgrasp::grasp::{EngineKind, SqueezeSolver};
 use softgrasp::io::{PointSet, read_points};
 use softgrasp::scene::Scene;
+
+#[path = "common/headless_app.rs"]
+mod headless_app;
+use headless_app::{app, bench, send, settle};
 
 /// ν of the squeeze the measurement was made from.
 const TRUE_NU: f64 = 0.15;
@@ -43,39 +46,6 @@ fn measured() -> Vec<Point2<f64>> {
         PointSet::Planar(p) => p,
         PointSet::Spatial(_) => panic!("planar points expected"),
     }
-}
-
-fn app() -> App {
-    let mut app = App::new();
-    app.add_plugins(MinimalPlugins)
-        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(100)))
-        .add_plugins(state::plugin);
-    settle(&mut app);
-    app
-}
-
-fn settle(app: &mut App) {
-    let start = Instant::now();
-    loop {
-        app.update();
-        if app.world().resource::<Workbench>().is_idle() {
-            return;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "background work did not finish"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-fn send(app: &mut App, c: WorkbenchCommand) {
-    app.world_mut().write_message(c);
-    settle(app);
-}
-
-fn bench(app: &App) -> &Workbench {
-    app.world().resource::<Workbench>()
 }
 
 /// The core's alignment of the measurement to the shape the workbench shows.

@@ -11,40 +11,14 @@ use softgrasp::app::restore_mode::{
     FLIPPED_SCALE, FlippedSolid, RestoreCommand, RestoreLayout, RestoredSurface, flipped_drawn_points,
 };
 use softgrasp::app::solid_view::SolidSurface;
-use softgrasp::app::state::{self, Workbench, WorkbenchCommand};
+use softgrasp::app::state::{Workbench, WorkbenchCommand};
 use softgrasp::fem::SolidMaterial;
 use softgrasp::restore::{RestoreOptions, restore};
 use softgrasp::scene::{RestorationScene, Scene};
 
-fn app() -> App {
-    let mut app = App::new();
-    app.add_plugins(MinimalPlugins)
-        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(100)))
-        .add_plugins(state::plugin);
-    settle(&mut app);
-    app
-}
-
-/// Updates until the background work is done.
-fn settle(app: &mut App) {
-    let start = Instant::now();
-    loop {
-        app.update();
-        if app.world().resource::<Workbench>().is_idle() {
-            return;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "background work did not finish"
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
-}
-
-fn send(app: &mut App, c: WorkbenchCommand) {
-    app.world_mut().write_message(c);
-    settle(app);
-}
+#[path = "common/headless_app.rs"]
+mod headless_app;
+use headless_app::{app, bench, send, settle};
 
 fn restore_cmd(app: &mut App, c: RestoreCommand) {
     send(app, WorkbenchCommand::Restore(c));
@@ -57,10 +31,6 @@ fn params(r: f64, anderson: usize) -> RestoreCommand {
         tol: 1e-6,
         max_iter: 100,
     }
-}
-
-fn bench(app: &App) -> &Workbench {
-    app.world().resource::<Workbench>()
 }
 
 fn scene_path(name: &str) -> std::path::PathBuf {

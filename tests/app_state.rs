@@ -2,46 +2,16 @@
 //! fixed time step, driven by the same messages the UI sends.
 #![cfg(feature = "gui")]
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use softgrasp::app::state::{self, Workbench, WorkbenchCommand};
 use softgrasp::scene::Scene;
 
-fn app() -> App {
-    let mut app = App::new();
-    app.add_plugins(MinimalPlugins)
-        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(100)))
-        .add_plugins(state::plugin);
-    settle(&mut app);
-    app
-}
-
-/// Updates until the background work is done (engine preprocessing, maps).
-fn settle(app: &mut App) {
-    let start = Instant::now();
-    loop {
-        app.update();
-        if app.world().resource::<Workbench>().is_idle() {
-            return;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "background work did not finish"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-fn send(app: &mut App, c: WorkbenchCommand) {
-    app.world_mut().write_message(c);
-    settle(app);
-}
-
-fn bench(app: &App) -> &Workbench {
-    app.world().resource::<Workbench>()
-}
+#[path = "common/headless_app.rs"]
+mod headless_app;
+use headless_app::{app, bench, send, settle};
 
 #[test]
 fn starts_on_a_default_scene_that_grasps() {
