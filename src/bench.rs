@@ -819,9 +819,15 @@ pub struct RestoreBenchRow {
     pub whole_s: f64,
     /// The set-up alone.
     pub setup_s: f64,
-    /// (whole − set-up) / iterations: assembly, numeric factorization, solve and the (7.6)
+    /// (whole − set-up) / iterations: assembly, the solve of β (by conjugate gradients with
+    /// the factor held, or a numeric refactorization when K moved too far) and the (7.6)
     /// diagnostic per iteration.
     pub per_iteration_s: f64,
+    /// Numeric factorizations in the whole run (the set-up's included).
+    pub factorizations: usize,
+    /// Solves by conjugate gradients with an older factor, and their iterations.
+    pub nearby_solves: usize,
+    pub krylov_iterations: usize,
 }
 
 /// Times the restoration of `mesh` (base plane fixed) with `options`.
@@ -846,5 +852,8 @@ pub fn restore_bench_mesh(
         whole_s,
         setup_s,
         per_iteration_s: (whole_s - setup_s).max(0.0) / res.iterations.max(1) as f64,
+        factorizations: res.solves.factorizations,
+        nearby_solves: res.solves.nearby_solves,
+        krylov_iterations: res.solves.krylov_iterations,
     })
 }

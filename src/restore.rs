@@ -187,7 +187,7 @@ pub struct Restoration<const D: usize> {
     pub delta: Vec<f64>,
     /// The fixed nodes, sorted.
     pub fixed: Vec<usize>,
-    /// Number of iterations (evaluations of β, i.e. factorizations).
+    /// Number of iterations (evaluations of β).
     pub iterations: usize,
     /// Whether ‖Δ⁽ˡ⁺¹⁾ − Δ⁽ˡ⁾‖₂ fell below the tolerance.
     pub converged: bool,
@@ -204,6 +204,9 @@ pub struct Restoration<const D: usize> {
     pub safeguard_fallbacks: usize,
     /// Δ⁽⁰⁾ = 0, Δ⁽¹⁾, … when [`RestoreOptions::keep_iterates`] is set.
     pub iterates: Vec<Vec<f64>>,
+    /// How the solves were done: numeric factorizations, and solves by conjugate gradients
+    /// with an older factor.
+    pub solves: MapStats,
 }
 
 impl<const D: usize> Restoration<D> {
@@ -284,6 +287,7 @@ pub fn restore<const D: usize, M: FeMesh<D>>(
         } else {
             Vec::new()
         },
+        solves: MapStats::default(),
     };
     let r = options.r;
     // Anderson memory: differences of residuals f = β(Δ) − Δ and of images g = Δ + r f.
@@ -405,6 +409,7 @@ pub fn restore<const D: usize, M: FeMesh<D>>(
     }
     out.restored = moved_vertices(p_obs, &delta, -1.0);
     out.delta = delta;
+    out.solves = map.stats();
     Ok(out)
 }
 
@@ -427,8 +432,33 @@ fn not_contracting(updates: &[f64], ratios: &[f64]) -> Option<Divergence> {
     })
 }
 
+/// Relative residual to which a β is solved by conjugate gradients with an older factor.
+const NEARBY_TOL: f64 = 1e-12;
+/// Relative residual of the (7.6) solves by conjugate gradients: the ratio is a diagnostic
+/// (Fig. 7.2), and the right-hand side (K(Δ⁽ˡ⁾) − K(Δ⁽ˡ⁻¹⁾)) β is already the small
+/// difference, so this is the ratio's relative accuracy.
+const NEARBY_RATIO_TOL: f64 = 1e-6;
+/// Conjugate-gradient iterations tried before a numeric refactorization is cheaper: a solve
+/// with the factor costs about a twentieth of the factorization on the jelly, less at scale.
+const NEARBY_MAX_ITERS: usize = 15;
+
+/// How a [`GravityMap`] spent its solves.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MapStats {
+    /// Numeric factorizations of K (the first one included).
+    pub factorizations: usize,
+    /// Solves done by conjugate gradients with an older factor instead of a factorization.
+    pub nearby_solves: usize,
+    /// Conjugate-gradient iterations in those solves (each one solve with the factor).
+    pub krylov_iterations: usize,
+}
+
 /// The map β(Δ) = K(P̃ − Δ)⁻¹ G(P̃ − Δ) of (7.4) on one observed mesh and support set: each
-/// evaluation re-assembles on the cached pattern and refactorises numerically only.
+/// evaluation re-assembles K on the cached pattern. The factorization is reused while K stays
+/// close to the factorised one — β is then solved by conjugate gradients preconditioned with
+/// the old factor to a relative residual of 10⁻¹² (a few solves with the factor instead of a
+/// new factorization) — and redone numerically (symbolic part reused) when those do not
+/// converge within [`NEARBY_MAX_ITERS`] iterations.
 pub struct GravityMap<'a, const D: usize, M: FeMesh<D>> {
     observed: &'a M,
     material: MaterialOf<D, M>,
@@ -437,6 +467,9 @@ pub struct GravityMap<'a, const D: usize, M: FeMesh<D>> {
     assembled: Option<(Vec<f64>, SparseColMat<usize, f64>)>,
     /// The estimate whose K the solver has factorised (Δ = 0 after set-up).
     factored_at: Vec<f64>,
+    /// The estimate of the last β solved with an older factor, and its K.
+    nearby: Option<(Vec<f64>, SparseColMat<usize, f64>)>,
+    stats: MapStats,
 }
 
 impl<'a, const D: usize, M: FeMesh<D>> GravityMap<'a, D, M> {
@@ -449,18 +482,33 @@ impl<'a, const D: usize, M: FeMesh<D>> GravityMap<'a, D, M> {
             solver,
             assembled: None,
             factored_at: vec![0.0; D * observed.vertices().len()],
+            nearby: None,
+            stats: MapStats {
+                factorizations: 1,
+                ..Default::default()
+            },
         })
     }
 
-    /// K(P̃ − Δ) on the cached pattern (kept for the next [`Self::beta`] at the same Δ); the
-    /// factorization is not touched.
-    pub fn stiffness_at(&mut self, delta: &[f64]) -> Result<&SparseColMat<usize, f64>, RestoreError> {
+    /// How the solves were done so far.
+    pub fn stats(&self) -> MapStats {
+        self.stats
+    }
+
+    fn check_len(&self, delta: &[f64]) -> Result<(), RestoreError> {
         if delta.len() != self.factored_at.len() {
             return Err(RestoreError::DeltaLength {
                 expected: self.factored_at.len(),
                 got: delta.len(),
             });
         }
+        Ok(())
+    }
+
+    /// K(P̃ − Δ) on the cached pattern (kept for the next [`Self::beta`] at the same Δ); the
+    /// factorization is not touched.
+    pub fn stiffness_at(&mut self, delta: &[f64]) -> Result<&SparseColMat<usize, f64>, RestoreError> {
+        self.check_len(delta)?;
         if self.assembled.as_ref().is_none_or(|(d, _)| d != delta) {
             let est = moved_vertices(self.observed.vertices(), delta, -1.0);
             let view = MovedMesh {
@@ -473,33 +521,49 @@ impl<'a, const D: usize, M: FeMesh<D>> GravityMap<'a, D, M> {
         Ok(&self.assembled.as_ref().expect("just assembled").1)
     }
 
+    /// K at an estimate β was last evaluated at (the factorised one or the last nearby one).
+    fn matrix_at(&self, delta: &[f64]) -> Option<&SparseColMat<usize, f64>> {
+        if self.factored_at == delta {
+            Some(self.solver.constrained().matrix())
+        } else {
+            self.nearby.as_ref().filter(|(d, _)| d == delta).map(|(_, k)| k)
+        }
+    }
+
     /// The fixed nodes, sorted.
     pub fn fixed(&self) -> &[usize] {
         self.solver.fixed()
     }
 
     /// β(Δ): the sag under gravity of the estimate P̃ − Δ (D n entries, zero at the supports).
-    /// Leaves the factorization of K(P̃ − Δ) in the map.
     pub fn beta(&mut self, delta: &[f64]) -> Result<Vec<f64>, RestoreError> {
+        self.check_len(delta)?;
         let est = moved_vertices(self.observed.vertices(), delta, -1.0);
         let view = MovedMesh {
             mesh: self.observed,
             vertices: &est,
         };
-        if delta.len() != self.factored_at.len() {
-            return Err(RestoreError::DeltaLength {
-                expected: self.factored_at.len(),
-                got: delta.len(),
-            });
-        }
+        let load = gravity_loads(&view, &self.material, down::<D>()).map_err(GravityError::from)?;
+        let zeros = vec![0.0; self.solver.constrained().fixed_dofs().len()];
         if self.factored_at != delta {
             self.stiffness_at(delta)?;
             let (_, k) = self.assembled.take().expect("assembled above");
+            let cs = self.solver.constrained();
+            if let Some((sol, its)) = cs
+                .solve_nearby(&k, &load, &zeros, NEARBY_TOL, NEARBY_MAX_ITERS)
+                .map_err(GravityError::from)?
+            {
+                self.stats.nearby_solves += 1;
+                self.stats.krylov_iterations += its;
+                self.nearby = Some((delta.to_vec(), k));
+                return Ok(sol.displacement);
+            }
+            self.stats.krylov_iterations += NEARBY_MAX_ITERS;
             self.solver.refactor_matrix(k)?;
+            self.stats.factorizations += 1;
             self.factored_at.copy_from_slice(delta);
+            self.nearby = None;
         }
-        let load = gravity_loads(&view, &self.material, down::<D>()).map_err(GravityError::from)?;
-        let zeros = vec![0.0; self.solver.constrained().fixed_dofs().len()];
         let sol = self
             .solver
             .constrained()
@@ -507,11 +571,40 @@ impl<'a, const D: usize, M: FeMesh<D>> GravityMap<'a, D, M> {
             .map_err(GravityError::from)?;
         Ok(sol.displacement)
     }
+
+    /// Solves K(Δ)_ff w = y on the free DOFs at an estimate β was last evaluated at.
+    fn solve_at(&mut self, delta: &[f64], y: &mut [f64]) -> Option<()> {
+        let cs = self.solver.constrained();
+        if self.factored_at == delta {
+            cs.solve_free_in_place(faer::MatMut::from_column_major_slice_mut(y, y.len(), 1));
+            return Some(());
+        }
+        let k = self.matrix_at(delta)?;
+        if let Some((w, its)) = cs
+            .solve_free_nearby(k, y, NEARBY_RATIO_TOL, NEARBY_MAX_ITERS)
+            .ok()?
+        {
+            self.stats.nearby_solves += 1;
+            self.stats.krylov_iterations += its;
+            y.copy_from_slice(&w);
+            return Some(());
+        }
+        // Too far from the factorised K: factorise this one.
+        self.stats.krylov_iterations += NEARBY_MAX_ITERS;
+        let k = self.nearby.take()?.1;
+        self.solver.refactor_matrix(k).ok()?;
+        self.stats.factorizations += 1;
+        self.factored_at.copy_from_slice(delta);
+        let cs = self.solver.constrained();
+        cs.solve_free_in_place(faer::MatMut::from_column_major_slice_mut(y, y.len(), 1));
+        Some(())
+    }
 }
 
-/// ‖J_α x‖/‖x‖ by (7.6) with x = Δ⁽ˡ⁾ − Δ⁽ˡ⁻¹⁾: J_β x ≈ β − K(Δ⁽ˡ⁻¹⁾)⁻¹ K(Δ⁽ˡ⁾) β, β =
-/// β(Δ⁽ˡ⁻¹⁾), and J_α x = (1 − r) x + r J_β x. `solver` still holds the factorization of
-/// K(Δ⁽ˡ⁻¹⁾); `now` is the mesh at the estimate P̃ − Δ⁽ˡ⁾.
+/// ‖J_α x‖/‖x‖ by (7.6) with x = Δ⁽ˡ⁾ − Δ⁽ˡ⁻¹⁾: J_β x ≈ β − K(Δ⁽ˡ⁻¹⁾)⁻¹ K(Δ⁽ˡ⁾) β =
+/// −K(Δ⁽ˡ⁻¹⁾)⁻¹ (K(Δ⁽ˡ⁾) − K(Δ⁽ˡ⁻¹⁾)) β with β = β(Δ⁽ˡ⁻¹⁾) (the second form has no
+/// cancellation), and J_α x = (1 − r) x + r J_β x. β must be the map's last evaluation, at
+/// Δ⁽ˡ⁻¹⁾.
 fn jacobian_ratio<const D: usize, M: FeMesh<D>>(
     map: &mut GravityMap<'_, D, M>,
     prev_delta: &[f64],
@@ -525,34 +618,28 @@ fn jacobian_ratio<const D: usize, M: FeMesh<D>>(
         return None;
     }
     map.stiffness_at(delta).ok()?;
-    let (_, k_now) = map.assembled.as_ref()?;
-    let cs = map.solver.constrained();
-    // y = K(Δ⁽ˡ⁾) β on the free DOFs, then z = K(Δ⁽ˡ⁻¹⁾)⁻¹ y.
-    let free = cs.free_dofs();
-    let (cp, ri, vals) = (
-        k_now.symbolic().col_ptr(),
-        k_now.symbolic().row_idx(),
-        k_now.val(),
-    );
+    let k_now = &map.assembled.as_ref()?.1;
+    let k_prev = map.matrix_at(prev_delta)?;
+    let free = map.solver.constrained().free_dofs();
+    // y = (K(Δ⁽ˡ⁾) − K(Δ⁽ˡ⁻¹⁾)) β on the free DOFs (the same pattern).
+    let cp = k_now.symbolic().col_ptr();
+    let ri = k_now.symbolic().row_idx();
+    let (now, before) = (k_now.val(), k_prev.val());
     let mut y_full = vec![0.0; beta.len()];
     for (j, &bj) in beta.iter().enumerate() {
         if bj != 0.0 {
             for p in cp[j]..cp[j + 1] {
-                y_full[ri[p]] += vals[p] * bj;
+                y_full[ri[p]] += (now[p] - before[p]) * bj;
             }
         }
     }
     let mut y: Vec<f64> = free.iter().map(|&d| y_full[d]).collect();
-    cs.solve_free_in_place(faer::MatMut::from_column_major_slice_mut(&mut y, free.len(), 1));
-    let mut jb = beta.to_vec();
-    for (&d, z) in free.iter().zip(&y) {
-        jb[d] -= z;
+    let free = free.to_vec();
+    map.solve_at(prev_delta, &mut y)?;
+    let mut ja: Vec<f64> = x.iter().map(|xi| (1.0 - r) * xi).collect();
+    for (&d, w) in free.iter().zip(&y) {
+        ja[d] -= r * w;
     }
-    let ja: Vec<f64> = x
-        .iter()
-        .zip(&jb)
-        .map(|(xi, ji)| (1.0 - r) * xi + r * ji)
-        .collect();
     Some(norm(&ja) / xn)
 }
 

@@ -323,3 +323,67 @@ fn supports_that_cannot_hold_the_object_are_refused() {
         Err(GravityError::Fem(_))
     ));
 }
+
+#[test]
+fn a_nearby_stiffness_is_solved_with_the_old_factor_as_a_fresh_factorization_would() {
+    let mesh = boxed([0.05, 0.04, 0.03], 0.01);
+    let m = foam();
+    let assembler = StiffnessAssembler::new(&mesh).unwrap();
+    let k = assembler.assemble(&mesh, &m).unwrap();
+    let base: Vec<usize> = Support::BasePlane.nodes(mesh.vertices()).unwrap();
+    let fixed: Vec<usize> = base.iter().flat_map(|&v| [3 * v, 3 * v + 1, 3 * v + 2]).collect();
+    let solver = ConstrainedSolver::new(k.clone(), &fixed).unwrap();
+    // The same mesh squashed by 5 % and sheared a little: K' close to K.
+    let moved: Vec<Point3<f64>> = mesh
+        .vertices()
+        .iter()
+        .map(|p| Point3::new(p.x + 0.1 * p.z, p.y, 0.95 * p.z))
+        .collect();
+    let view = gravity::MovedMesh {
+        mesh: &mesh,
+        vertices: &moved,
+    };
+    let k2 = assembler.assemble(&view, &m).unwrap();
+    let load = gravity_loads(&view, &m, gravity::down::<3>()).unwrap();
+    let prescribed: Vec<f64> = (0..fixed.len()).map(|i| 1e-4 * (i % 3) as f64).collect();
+    let mut fresh = solver.clone();
+    fresh.refactor(k2.clone()).unwrap();
+    let want = fresh.solve(&load, &prescribed).unwrap();
+    let (got, its) = solver
+        .solve_nearby(&k2, &load, &prescribed, 1e-12, 50)
+        .unwrap()
+        .expect("converges");
+    assert!(its > 1 && its < 50, "{its} iterations");
+    let err: f64 = got
+        .displacement
+        .iter()
+        .zip(&want.displacement)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let size: f64 = want.displacement.iter().map(|x| x * x).sum::<f64>().sqrt();
+    assert!(err < 1e-10 * size, "{err:e} against {size:e}");
+    for (a, b) in got.reactions.iter().zip(&want.reactions) {
+        assert!((a - b).abs() < 1e-8 * want.reactions.iter().fold(0.0f64, |s, r| s.max(r.abs())));
+    }
+    // Too few iterations: no answer (factorise instead), never a rough one.
+    assert!(
+        solver
+            .solve_nearby(&k2, &load, &prescribed, 1e-12, 2)
+            .unwrap()
+            .is_none()
+    );
+    // Another pattern is refused.
+    let other = assemble_stiffness(&boxed([0.05, 0.04, 0.03], 0.02), &m).unwrap();
+    assert!(matches!(
+        solver.solve_nearby(&other, &load, &prescribed, 1e-12, 50),
+        Err(SolveError::PatternMismatch | SolveError::DimensionMismatch { .. })
+    ));
+    // Non-finite input is an error.
+    let mut bad = load.clone();
+    bad[5] = f64::NAN;
+    assert!(matches!(
+        solver.solve_nearby(&k2, &bad, &prescribed, 1e-12, 50),
+        Err(SolveError::NonFinite { .. })
+    ));
+}

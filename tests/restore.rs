@@ -368,3 +368,44 @@ fn the_flip_table_gives_the_flipped_predictions_and_refuses_a_wrong_length() {
     let t = FlipTable::new(&s, s.vertices(), &SolidMaterial::sphere()).unwrap();
     assert!(t.flipped_from_observed.is_err());
 }
+
+/// The plain iteration (7.2) with r = 1 done the slow way: a fresh assembly, ordering and
+/// factorization at every estimate (the reference for the reuse of one factor).
+fn fresh_iterates(mesh: &TetMesh3d, m: &SolidMaterial, fixed: &[usize], count: usize) -> Vec<Vec<f64>> {
+    let mut delta = vec![0.0; 3 * mesh.num_vertices()];
+    let mut out = vec![delta.clone()];
+    for _ in 0..count {
+        let est = gravity::moved_vertices(mesh.vertices(), &delta, -1.0);
+        let moved = TetMesh3d::new(est, mesh.tets().to_vec()).unwrap();
+        delta = gravity::sag(&moved, m, &Support::Nodes(fixed.to_vec()))
+            .unwrap()
+            .displacement;
+        out.push(delta.clone());
+    }
+    out
+}
+
+#[test]
+fn reusing_one_factor_gives_the_iterates_of_fresh_factorizations() {
+    let mesh = jelly();
+    let m = SolidMaterial::jelly();
+    let fixed = Support::BasePlane.nodes(mesh.vertices()).unwrap();
+    let options = RestoreOptions {
+        keep_iterates: true,
+        ..opts(1.0, None)
+    };
+    let res = restore(&mesh, &m, &fixed, &options, None).unwrap();
+    assert!(res.converged, "{}", res.reason());
+    // The solves after the first went by conjugate gradients on the first factor.
+    assert!(res.solves.nearby_solves > 0, "{:?}", res.solves);
+    assert!(res.solves.factorizations < res.iterations, "{:?}", res.solves);
+    let fresh = fresh_iterates(&mesh, &m, &fixed, res.iterations);
+    for (l, (a, b)) in res.iterates.iter().zip(&fresh).enumerate() {
+        let diff: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+        let size: f64 = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(
+            diff <= 1e-9 * size.max(1e-300),
+            "iterate {l}: {diff:e} against {size:e}"
+        );
+    }
+}

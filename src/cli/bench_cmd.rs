@@ -904,12 +904,15 @@ fn restore_bench(large: usize, plot: Option<&std::path::Path>, json: bool) -> an
     }
     let j = &report.jelly;
     outln!(
-        "jelly ({} vertices): {} iterations, {:.3} s whole ({:.3} s set-up, {:.4} s per iteration)",
+        "jelly ({} vertices): {} iterations, {:.3} s whole ({:.3} s set-up, {:.4} s per iteration; {} factorizations, {} solves by conjugate gradients with {} iterations)",
         j.vertices,
         j.iterations,
         j.whole_s,
         j.setup_s,
-        j.per_iteration_s
+        j.per_iteration_s,
+        j.factorizations,
+        j.nearby_solves,
+        j.krylov_iterations
     );
     for s in &report.sphere {
         outln!(

@@ -35,22 +35,42 @@ impl StiffnessAssembler {
         let ne = mesh.num_elements();
         let nodes = <M::Element as Element<D>>::NODES;
         let dofs = n.checked_mul(D).ok_or(FemError::TooLarge { dofs: usize::MAX })?;
-        // Vertex adjacency including the vertex itself.
-        let mut adj: Vec<Vec<usize>> = (0..n).map(|v| vec![v]).collect();
+        // Vertex adjacency including the vertex itself, from the node → element incidence
+        // (a mark per neighbour instead of sorting the repeats away).
+        let mut first = vec![0usize; n + 1];
         for e in 0..ne {
-            let el = mesh.element(e);
-            for &a in el {
-                for &b in el {
-                    if a != b {
-                        adj[a].push(b);
-                    }
-                }
+            for &a in mesh.element(e) {
+                first[a + 1] += 1;
             }
         }
-        for a in adj.iter_mut() {
-            a.sort_unstable();
-            a.dedup();
+        for v in 0..n {
+            first[v + 1] += first[v];
         }
+        let mut incident = vec![0usize; first[n]];
+        let mut fill = first.clone();
+        for e in 0..ne {
+            for &a in mesh.element(e) {
+                incident[fill[a]] = e;
+                fill[a] += 1;
+            }
+        }
+        let mut mark = vec![usize::MAX; n];
+        let adj: Vec<Vec<usize>> = (0..n)
+            .map(|v| {
+                let mut list = vec![v];
+                mark[v] = v;
+                for &e in &incident[first[v]..first[v + 1]] {
+                    for &w in mesh.element(e) {
+                        if mark[w] != v {
+                            mark[w] = v;
+                            list.push(w);
+                        }
+                    }
+                }
+                list.sort_unstable();
+                list
+            })
+            .collect();
         let nnz: usize = adj.iter().map(|a| D * D * a.len()).sum();
         if nnz > u32::MAX as usize {
             return Err(FemError::TooLarge { dofs });

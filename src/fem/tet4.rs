@@ -1,7 +1,7 @@
 //! The linear 4-node tetrahedron (thesis §6.1, (6.9)–(6.23)): linear shape functions, constant
 //! strain, K_e = V Bᵀ D B with the isotropic D of (6.2)–(6.7).
 
-use nalgebra::{Matrix3, Point3, SMatrix, SVector};
+use nalgebra::{Matrix3, Point3, SMatrix, SVector, Vector3};
 
 use super::element::{Element, FeMesh};
 use super::material::SolidMaterial;
@@ -18,14 +18,7 @@ pub struct Tet4;
 /// J = [p1−p0, p2−p0, p3−p0], and minus their sum for node 0. A degenerate tetrahedron gives
 /// a zero volume and non-finite B (a validated mesh has none).
 pub fn tet4_strain_matrix(p: [Point3<f64>; 4]) -> (SMatrix<f64, 6, 12>, f64) {
-    let j = Matrix3::from_columns(&[p[1] - p[0], p[2] - p[0], p[3] - p[0]]);
-    let det = j.determinant();
-    let inv = j.try_inverse().unwrap_or_else(|| Matrix3::from_element(f64::NAN));
-    let mut grad = [SVector::<f64, 3>::zeros(); 4];
-    for (a, g) in grad.iter_mut().enumerate().skip(1) {
-        *g = inv.row(a - 1).transpose();
-    }
-    grad[0] = -(grad[1] + grad[2] + grad[3]);
+    let (grad, volume) = tet4_gradients(&p);
     let mut b = SMatrix::<f64, 6, 12>::zeros();
     for (a, g) in grad.iter().enumerate() {
         let c = 3 * a;
@@ -39,14 +32,55 @@ pub fn tet4_strain_matrix(p: [Point3<f64>; 4]) -> (SMatrix<f64, 6, 12>, f64) {
         b[(5, c)] = g.z;
         b[(5, c + 2)] = g.x;
     }
-    (b, det / 6.0)
+    (b, volume)
+}
+
+/// The shape-function gradients ∇N_a (rows of J⁻¹ for nodes 1–3, minus their sum for node 0)
+/// and the signed volume of a tetrahedron; non-finite gradients for a degenerate one.
+fn tet4_gradients(p: &[Point3<f64>; 4]) -> ([Vector3<f64>; 4], f64) {
+    let j = Matrix3::from_columns(&[p[1] - p[0], p[2] - p[0], p[3] - p[0]]);
+    let det = j.determinant();
+    let inv = j.try_inverse().unwrap_or_else(|| Matrix3::from_element(f64::NAN));
+    let mut grad = [Vector3::zeros(); 4];
+    for (a, g) in grad.iter_mut().enumerate().skip(1) {
+        *g = inv.row(a - 1).transpose();
+    }
+    grad[0] = -(grad[1] + grad[2] + grad[3]);
+    (grad, det / 6.0)
 }
 
 /// 12 × 12 element stiffness of a positively oriented tetrahedron: V Bᵀ D B, the element part
 /// of the strain energy (6.8) summed in (6.23).
 pub fn tet4_stiffness(p: [Point3<f64>; 4], material: &SolidMaterial) -> SMatrix<f64, 12, 12> {
-    let (b, volume) = tet4_strain_matrix(p);
-    b.transpose() * material.isotropic_matrix() * b * volume
+    let mut out = [0.0; 144];
+    tet4_stiffness_into(&p, material, &mut out);
+    SMatrix::<f64, 12, 12>::from_row_slice(&out)
+}
+
+/// V Bᵀ D B written out for the isotropic D: the 3 × 3 block of nodes a, b is
+/// V (λ ∇N_a ∇N_bᵀ + μ ∇N_b ∇N_aᵀ + μ (∇N_a · ∇N_b) I), about a tenth of the products of the
+/// matrix form (the assembly of every refactorization computes it for each element). `out`
+/// is row-major, 144 entries.
+fn tet4_stiffness_into(p: &[Point3<f64>; 4], material: &SolidMaterial, out: &mut [f64]) {
+    let (g, volume) = tet4_gradients(p);
+    let (lambda, mu) = material.lame();
+    let (lv, mv) = (lambda * volume, mu * volume);
+    for a in 0..4 {
+        for b in a..4 {
+            let (ga, gb) = (&g[a], &g[b]);
+            let dot = mv * ga.dot(gb);
+            for i in 0..3 {
+                for j in 0..3 {
+                    let mut k = lv * ga[i] * gb[j] + mv * ga[j] * gb[i];
+                    if i == j {
+                        k += dot;
+                    }
+                    out[(3 * a + i) * 12 + 3 * b + j] = k;
+                    out[(3 * b + j) * 12 + 3 * a + i] = k;
+                }
+            }
+        }
+    }
 }
 
 impl Element<3> for Tet4 {
@@ -55,16 +89,12 @@ impl Element<3> for Tet4 {
     type Material = SolidMaterial;
 
     fn stiffness(p: &[Point3<f64>], material: &SolidMaterial, out: &mut [f64]) {
-        let ke = tet4_stiffness([p[0], p[1], p[2], p[3]], material);
-        for i in 0..12 {
-            for j in 0..12 {
-                out[i * 12 + j] = ke[(i, j)];
-            }
-        }
+        tet4_stiffness_into(&[p[0], p[1], p[2], p[3]], material, &mut out[..144]);
     }
 
     fn volume(p: &[Point3<f64>], _material: &SolidMaterial) -> f64 {
-        tet4_strain_matrix([p[0], p[1], p[2], p[3]]).1
+        let (a, b, c) = (p[1] - p[0], p[2] - p[0], p[3] - p[0]);
+        a.dot(&b.cross(&c)) / 6.0
     }
 
     fn strain_energy_density(p: &[Point3<f64>], material: &SolidMaterial, u: &[f64]) -> f64 {
@@ -136,6 +166,32 @@ mod tests {
         v.sort_by(f64::total_cmp);
         assert!(v[5].abs() < 1e-9 * v[11]);
         assert!(v[6] > 1e-6 * v[11]);
+    }
+
+    #[test]
+    fn the_written_out_stiffness_is_the_matrix_product() {
+        let m = SolidMaterial::new(3.0e3, 0.4, 960.0).unwrap();
+        for p in [
+            tet(),
+            [
+                Point3::new(0.0, 0.0, 0.0),
+                Point3::new(1e-3, 0.0, 0.0),
+                Point3::new(0.0, 2e-3, 0.0),
+                Point3::new(3e-4, 4e-4, 5e-4),
+            ],
+        ] {
+            let (b, v) = tet4_strain_matrix(p);
+            let want = b.transpose() * m.isotropic_matrix() * b * v;
+            let got = tet4_stiffness(p, &m);
+            assert!(
+                (got - want).norm() <= 1e-13 * want.norm(),
+                "{}",
+                (got - want).norm() / want.norm()
+            );
+            let mut flat = [0.0; 144];
+            Tet4::stiffness(&p, &m, &mut flat);
+            assert_eq!(SMatrix::<f64, 12, 12>::from_row_slice(&flat), got);
+        }
     }
 
     #[test]

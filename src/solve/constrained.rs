@@ -96,9 +96,24 @@ struct Factor {
     values: Vec<f64>,
 }
 
+/// Factors with fewer entries than this are factorised and solved on one thread: below it the
+/// hand-off to the thread pool costs more than it saves (the 1,085-vertex jelly, 0.5 M
+/// entries, restores faster sequentially).
+pub const PARALLEL_MIN_FACTOR_NNZ: usize = 2_000_000;
+
+/// The parallelism for a factor of `nnz` entries: faer's global setting, or sequential for
+/// small factors.
+fn parallelism_for(nnz: usize) -> faer::Par {
+    if nnz < PARALLEL_MIN_FACTOR_NNZ {
+        faer::Par::Seq
+    } else {
+        faer::get_global_parallelism()
+    }
+}
+
 impl Factor {
     fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
-        let par = faer::get_global_parallelism();
+        let par = parallelism_for(self.values.len());
         let req = self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
         let mut mem = MemBuffer::new(req);
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
@@ -232,7 +247,7 @@ impl ConstrainedSolver {
                 bytes: len.saturating_mul(8),
             })?;
         values.resize(len, 0.0);
-        let par = faer::get_global_parallelism();
+        let par = parallelism_for(len);
         let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
         let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
             bytes: req.size_bytes(),
@@ -266,11 +281,7 @@ impl ConstrainedSolver {
     /// Replaces K by a matrix with the same sparsity pattern and refactorises, reusing the
     /// symbolic factorization.
     pub fn refactor(&mut self, k: SparseColMat<usize, f64>) -> Result<(), SolveError> {
-        if k.symbolic().col_ptr() != self.k.symbolic().col_ptr()
-            || k.symbolic().row_idx() != self.k.symbolic().row_idx()
-        {
-            return Err(SolveError::PatternMismatch);
-        }
+        self.check_pattern(&k)?;
         self.factor = Self::factor(
             &k,
             &self.reduced,
@@ -363,9 +374,8 @@ impl ConstrainedSolver {
         self.k.nrows()
     }
 
-    /// Solves K Δ = F + R with Δ prescribed at the fixed DOFs (`fixed_values`, in the order of
-    /// [`Self::fixed_dofs`]) and the reactions R non-zero only there.
-    pub fn solve(&self, load: &[f64], fixed_values: &[f64]) -> Result<ConstrainedSolution, SolveError> {
+    /// Checks a load and prescribed values against this system.
+    fn check_load(&self, load: &[f64], fixed_values: &[f64]) -> Result<(), SolveError> {
         let n = self.num_dofs();
         if load.len() != n {
             return Err(SolveError::DimensionMismatch {
@@ -384,11 +394,12 @@ impl ConstrainedSolver {
                 what: "load or prescribed displacement",
             });
         }
-        let (col_ptr, row_idx, vals) = (
-            self.k.symbolic().col_ptr(),
-            self.k.symbolic().row_idx(),
-            self.k.val(),
-        );
+        Ok(())
+    }
+
+    /// The right-hand side on the free DOFs, F_f − K_fc Δ_c, for the matrix `k`.
+    fn free_rhs(&self, k: &SparseColMat<usize, f64>, load: &[f64], fixed_values: &[f64]) -> Vec<f64> {
+        let (col_ptr, row_idx, vals) = (k.symbolic().col_ptr(), k.symbolic().row_idx(), k.val());
         let mut rhs: Vec<f64> = self.free.iter().map(|&d| load[d]).collect();
         for (&c, &uc) in self.fixed.iter().zip(fixed_values) {
             if uc != 0.0 {
@@ -400,9 +411,21 @@ impl ConstrainedSolver {
                 }
             }
         }
-        self.solve_free_in_place(MatMut::from_column_major_slice_mut(&mut rhs, self.free.len(), 1));
-        let mut u = vec![0.0; n];
-        for (&d, &x) in self.free.iter().zip(&rhs) {
+        rhs
+    }
+
+    /// The full displacement from its free part and the reactions (K Δ − F at the fixed DOFs)
+    /// for the matrix `k`.
+    fn solution(
+        &self,
+        k: &SparseColMat<usize, f64>,
+        load: &[f64],
+        fixed_values: &[f64],
+        free_part: &[f64],
+    ) -> ConstrainedSolution {
+        let (col_ptr, row_idx, vals) = (k.symbolic().col_ptr(), k.symbolic().row_idx(), k.val());
+        let mut u = vec![0.0; self.num_dofs()];
+        for (&d, &x) in self.free.iter().zip(free_part) {
             u[d] = x;
         }
         for (&c, &uc) in self.fixed.iter().zip(fixed_values) {
@@ -419,10 +442,114 @@ impl ConstrainedSolver {
                 s
             })
             .collect();
-        Ok(ConstrainedSolution {
+        ConstrainedSolution {
             displacement: u,
             reactions,
-        })
+        }
+    }
+
+    /// Solves K Δ = F + R with Δ prescribed at the fixed DOFs (`fixed_values`, in the order of
+    /// [`Self::fixed_dofs`]) and the reactions R non-zero only there.
+    pub fn solve(&self, load: &[f64], fixed_values: &[f64]) -> Result<ConstrainedSolution, SolveError> {
+        self.check_load(load, fixed_values)?;
+        let mut rhs = self.free_rhs(&self.k, load, fixed_values);
+        self.solve_free_in_place(MatMut::from_column_major_slice_mut(&mut rhs, self.free.len(), 1));
+        Ok(self.solution(&self.k, load, fixed_values, &rhs))
+    }
+
+    /// As [`Self::solve`] for another matrix `k` with the same pattern and supports — the
+    /// stiffness of a nearby configuration (the restoration's next estimate) — without
+    /// factorising it: conjugate gradients on the free DOFs (faer's), preconditioned by the
+    /// factorization held, each iteration one solve with that factor and one product with `k`
+    /// against a whole numeric factorization. `Ok(None)` when the relative residual has not
+    /// fallen below `rel_tol` within `max_iters` iterations or `k` is not positive definite
+    /// (then factorise `k` with [`Self::refactor`]).
+    pub fn solve_nearby(
+        &self,
+        k: &SparseColMat<usize, f64>,
+        load: &[f64],
+        fixed_values: &[f64],
+        rel_tol: f64,
+        max_iters: usize,
+    ) -> Result<Option<(ConstrainedSolution, usize)>, SolveError> {
+        self.check_load(load, fixed_values)?;
+        self.check_pattern(k)?;
+        let rhs = self.free_rhs(k, load, fixed_values);
+        Ok(self
+            .solve_free_nearby(k, &rhs, rel_tol, max_iters)?
+            .map(|(x, its)| (self.solution(k, load, fixed_values, &x), its)))
+    }
+
+    /// Solves K'_ff x = b on the free DOFs (rows in the order of [`Self::free_dofs`]) for a
+    /// matrix `k` = K' with the pattern of K, by conjugate gradients preconditioned with the
+    /// factorization held (see [`Self::solve_nearby`]): the solution and the iterations, or
+    /// `None` without convergence to `rel_tol` within `max_iters`.
+    pub fn solve_free_nearby(
+        &self,
+        k: &SparseColMat<usize, f64>,
+        rhs: &[f64],
+        rel_tol: f64,
+        max_iters: usize,
+    ) -> Result<Option<(Vec<f64>, usize)>, SolveError> {
+        use faer::matrix_free::InitialGuessStatus;
+        use faer::matrix_free::conjugate_gradient::{
+            CgParams, conjugate_gradient, conjugate_gradient_scratch,
+        };
+        self.check_pattern(k)?;
+        let m = self.free.len();
+        if rhs.len() != m {
+            return Err(SolveError::DimensionMismatch {
+                expected: m,
+                got: rhs.len(),
+            });
+        }
+        if k.val().iter().chain(rhs).any(|v| !v.is_finite()) {
+            return Err(SolveError::NonFinite {
+                what: "stiffness matrix or right-hand side",
+            });
+        }
+        let op = FreeOperator { solver: self, k };
+        let pre = FactorPrecond { solver: self };
+        let par = faer::Par::Seq;
+        let params = CgParams {
+            // (With `Zero`, faer 0.24's CG leaves its first residual uninitialised; x starts
+            // at zero either way.)
+            initial_guess: InitialGuessStatus::MaybeNonZero,
+            abs_tolerance: 0.0,
+            rel_tolerance: rel_tol,
+            max_iters,
+            ..Default::default()
+        };
+        let req = conjugate_gradient_scratch(&pre, &op, 1, par);
+        let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
+            bytes: req.size_bytes(),
+        })?;
+        let mut x = Mat::<f64>::zeros(m, 1);
+        let b = faer::MatRef::from_column_major_slice(rhs, m, 1);
+        match conjugate_gradient(
+            x.as_mut(),
+            &pre,
+            &op,
+            b,
+            params,
+            |_| {},
+            par,
+            MemStack::new(&mut mem),
+        ) {
+            Ok(info) if (0..m).all(|i| x[(i, 0)].is_finite()) => {
+                Ok(Some(((0..m).map(|i| x[(i, 0)]).collect(), info.iter_count)))
+            }
+            _ => Ok(None),
+        }
+    }
+
+    fn check_pattern(&self, k: &SparseColMat<usize, f64>) -> Result<(), SolveError> {
+        if k.symbolic().col_ptr() != self.k.symbolic().col_ptr()
+            || k.symbolic().row_idx() != self.k.symbolic().row_idx()
+        {
+            return Err(SolveError::PatternMismatch);
+        }
+        Ok(())
     }
 
     /// Solves K_ff X = B in place for right-hand sides given on the free DOFs only
@@ -514,6 +641,125 @@ impl ConstrainedSolver {
     /// Index of `dof` among the free DOFs, if it is free.
     pub fn free_index(&self, dof: usize) -> Option<usize> {
         self.free_index.get(dof).copied().filter(|&i| i != usize::MAX)
+    }
+}
+
+/// K'_ff as a linear operator on the free DOFs, for [`ConstrainedSolver::solve_free_nearby`].
+struct FreeOperator<'a> {
+    solver: &'a ConstrainedSolver,
+    k: &'a SparseColMat<usize, f64>,
+}
+
+impl std::fmt::Debug for FreeOperator<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("FreeOperator")
+    }
+}
+
+impl faer::matrix_free::LinOp<f64> for FreeOperator<'_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: faer::Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.solver.free.len()
+    }
+    fn ncols(&self) -> usize {
+        self.solver.free.len()
+    }
+    fn apply(
+        &self,
+        mut out: MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        _par: faer::Par,
+        _stack: &mut MemStack,
+    ) {
+        // K'_ff from its stored lower triangle (the reduced pattern, values through the value
+        // map), each off-diagonal entry used twice.
+        let s = self.solver;
+        let (cp, ri) = (s.reduced.col_ptr(), s.reduced.row_idx());
+        let vals = self.k.val();
+        for c in 0..rhs.ncols() {
+            let x = rhs.col(c);
+            let mut y = out.as_mut().col_mut(c);
+            y.fill(0.0);
+            for j in 0..cp.len() - 1 {
+                let xj = x[j];
+                let mut acc = 0.0;
+                for p in cp[j]..cp[j + 1] {
+                    let (i, v) = (ri[p], vals[s.value_map[p]]);
+                    if i == j {
+                        acc += v * xj;
+                    } else {
+                        y[i] += v * xj;
+                        acc += v * x[i];
+                    }
+                }
+                y[j] += acc;
+            }
+        }
+    }
+    fn conj_apply(
+        &self,
+        out: MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        par: faer::Par,
+        stack: &mut MemStack,
+    ) {
+        self.apply(out, rhs, par, stack);
+    }
+}
+
+/// The held factorization's solve as a preconditioner.
+struct FactorPrecond<'a> {
+    solver: &'a ConstrainedSolver,
+}
+
+impl std::fmt::Debug for FactorPrecond<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("FactorPrecond")
+    }
+}
+
+impl faer::matrix_free::LinOp<f64> for FactorPrecond<'_> {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: faer::Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.solver.free.len()
+    }
+    fn ncols(&self) -> usize {
+        self.solver.free.len()
+    }
+    fn apply(
+        &self,
+        mut out: MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        _par: faer::Par,
+        _stack: &mut MemStack,
+    ) {
+        out.copy_from(rhs);
+        self.solver.solve_free_in_place(out);
+    }
+    fn conj_apply(
+        &self,
+        out: MatMut<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        par: faer::Par,
+        stack: &mut MemStack,
+    ) {
+        self.apply(out, rhs, par, stack);
+    }
+}
+
+impl faer::matrix_free::Precond<f64> for FactorPrecond<'_> {
+    fn apply_in_place_scratch(&self, _rhs_ncols: usize, _par: faer::Par) -> faer::dyn_stack::StackReq {
+        faer::dyn_stack::StackReq::EMPTY
+    }
+    fn apply_in_place(&self, rhs: MatMut<'_, f64>, _par: faer::Par, _stack: &mut MemStack) {
+        self.solver.solve_free_in_place(rhs);
+    }
+    fn conj_apply_in_place(&self, rhs: MatMut<'_, f64>, par: faer::Par, stack: &mut MemStack) {
+        self.apply_in_place(rhs, par, stack);
     }
 }
 

@@ -227,14 +227,21 @@ pub fn node_adjacency(
 ) -> Vec<Vec<usize>> {
     let nodes = pattern.ncols() / dim;
     let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+    // mark[w] == v: w already listed for v (each row index visited once, no sort of repeats).
+    let mut mark = vec![usize::MAX; nodes];
     (0..nodes)
         .map(|v| {
-            let mut adj: Vec<usize> = (0..dim)
-                .flat_map(|c| ri[cp[dim * v + c]..cp[dim * v + c + 1]].iter().map(|&r| r / dim))
-                .filter(|&w| w != v)
-                .collect();
+            let mut adj = Vec::new();
+            for c in 0..dim {
+                for &r in &ri[cp[dim * v + c]..cp[dim * v + c + 1]] {
+                    let w = r / dim;
+                    if w != v && w < nodes && mark[w] != v {
+                        mark[w] = v;
+                        adj.push(w);
+                    }
+                }
+            }
             adj.sort_unstable();
-            adj.dedup();
             adj
         })
         .collect()
