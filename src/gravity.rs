@@ -10,7 +10,7 @@
 use nalgebra::{Point, SVector};
 
 use crate::fem::{Element, FeMesh, FemError, MaterialOf, StiffnessAssembler, gravity_loads};
-use crate::solve::{ConstrainedSolver, Ordering, SolveError};
+use crate::solve::{ConstrainedPlan, ConstrainedSolver, Ordering, SolveError};
 
 /// Standard gravity (m/s²).
 pub const G: f64 = 9.81;
@@ -262,13 +262,20 @@ impl GravitySolver {
     ) -> Result<Self, GravityError> {
         let fixed = Support::Nodes(fixed.to_vec()).nodes(mesh.vertices())?;
         let assembler = StiffnessAssembler::new(mesh)?;
-        let k = assembler.assemble(mesh, material)?;
         let dofs: Vec<usize> = fixed
             .iter()
             .flat_map(|&v| (0..D).map(move |c| D * v + c))
             .collect();
-        let ordering = Ordering::for_mesh(mesh.vertices(), assembler.pattern().as_ref());
-        let solver = ConstrainedSolver::with_ordering(k, &dofs, &ordering)?;
+        // The ordering and the symbolic analysis need only the pattern: they run while the
+        // values are assembled.
+        let (k, plan) = rayon::join(
+            || assembler.assemble(mesh, material),
+            || {
+                let ordering = Ordering::for_mesh(mesh.vertices(), assembler.pattern().as_ref());
+                ConstrainedPlan::new(assembler.pattern().as_ref(), &dofs, &ordering)
+            },
+        );
+        let solver = plan?.factor(k?)?;
         Ok(Self {
             assembler,
             solver,

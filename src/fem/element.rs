@@ -43,7 +43,7 @@ pub trait Element<const D: usize> {
 /// A mesh of one element kind, as the assembler and the solvers see it.
 ///
 /// Vertex `k` owns DOFs `D k … D k + D − 1`, as Δ = (δ0ᵀ, …, δ_{n−1}ᵀ)ᵀ in §3.2 and §6.1.
-pub trait FeMesh<const D: usize> {
+pub trait FeMesh<const D: usize>: Sync {
     /// The element kind of every element.
     type Element: Element<D>;
     /// Vertex positions.

@@ -2,6 +2,9 @@
 
 use std::collections::HashMap;
 
+/// A fast, deterministic hasher for the validation's integer keys (foldhash, fixed seed).
+type FastMap<K, V> = HashMap<K, V, foldhash::fast::FixedState>;
+
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::tet_error::TetMeshError;
@@ -357,7 +360,8 @@ pub(crate) fn check_duplicates(vertices: &[Point3<f64>]) -> Result<(), TetMeshEr
     let (lo, hi) = bounding_box(vertices);
     let diag = (hi - lo).norm().max(f64::MIN_POSITIVE);
     let tol = REL_TOL * diag;
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::with_capacity(vertices.len());
+    let mut grid: FastMap<[i64; 3], Vec<usize>> =
+        FastMap::with_capacity_and_hasher(vertices.len(), Default::default());
     for (i, p) in vertices.iter().enumerate() {
         let cell = [0, 1, 2].map(|k| ((p[k] - lo[k]) / tol).floor() as i64);
         for dx in -1..=1 {
@@ -443,13 +447,64 @@ fn same_orientation(a: &[usize; 3], b: &[usize; 3]) -> bool {
 /// The boundary faces (outward) with their tetrahedron; errors on faces shared by more than
 /// two tetrahedra or by two on the same side.
 fn extract_surface(tets: &[[usize; 4]]) -> Result<Vec<([usize; 3], usize)>, TetMeshError> {
-    let mut faces: Vec<([usize; 3], [usize; 3], usize)> = Vec::with_capacity(4 * tets.len());
+    let fits = |x: usize| u32::try_from(x).is_ok();
+    let max_vertex = tets.iter().flatten().copied().max().unwrap_or(0);
+    if !(fits(max_vertex) && tets.len().checked_mul(4).is_some_and(fits)) {
+        return extract_surface_wide(tets);
+    }
+    // One u128 per face: the sorted vertex triple in the high 96 bits, 4 t + f in the low 32,
+    // so that sorting plain integers groups the copies of each face.
+    let mut faces: Vec<u128> = Vec::with_capacity(4 * tets.len());
     for (t, tet) in tets.iter().enumerate() {
-        for f in TET_FACES {
-            let oriented = f.map(|k| tet[k]);
-            let mut key = oriented;
+        for (f, local) in TET_FACES.iter().enumerate() {
+            let mut key = local.map(|k| tet[k] as u128);
             key.sort_unstable();
-            faces.push((key, oriented, t));
+            faces.push((key[0] << 96) | (key[1] << 64) | (key[2] << 32) | (4 * t + f) as u128);
+        }
+    }
+    faces.sort_unstable();
+    let face_of = |code: u128| {
+        let id = (code & 0xffff_ffff) as usize;
+        let (t, f) = (id / 4, id % 4);
+        (TET_FACES[f].map(|k| tets[t][k]), t)
+    };
+    let mut surface = Vec::new();
+    let mut i = 0;
+    while i < faces.len() {
+        let key = faces[i] >> 32;
+        let mut j = i + 1;
+        while j < faces.len() && faces[j] >> 32 == key {
+            j += 1;
+        }
+        let (first, first_tet) = face_of(faces[i]);
+        match j - i {
+            1 => surface.push((first, first_tet)),
+            2 if !same_orientation(&first, &face_of(faces[i + 1]).0) => {}
+            count => {
+                let mut sorted = first;
+                sorted.sort_unstable();
+                return Err(TetMeshError::NonManifoldFace {
+                    face: sorted,
+                    count,
+                    first_tet,
+                });
+            }
+        }
+        i = j;
+    }
+    // Surface triangles in the order of their tetrahedra (ties in face order, as sorted).
+    surface.sort_by_key(|s| s.1);
+    Ok(surface)
+}
+
+/// [`extract_surface`] for meshes whose indices do not fit in 32 bits.
+fn extract_surface_wide(tets: &[[usize; 4]]) -> Result<Vec<([usize; 3], usize)>, TetMeshError> {
+    let mut faces: Vec<([usize; 3], usize, usize)> = Vec::with_capacity(4 * tets.len());
+    for (t, tet) in tets.iter().enumerate() {
+        for (f, local) in TET_FACES.iter().enumerate() {
+            let mut key = local.map(|k| tet[k]);
+            key.sort_unstable();
+            faces.push((key, t, f));
         }
     }
     faces.sort_unstable();
@@ -460,20 +515,20 @@ fn extract_surface(tets: &[[usize; 4]]) -> Result<Vec<([usize; 3], usize)>, TetM
         while j < faces.len() && faces[j].0 == faces[i].0 {
             j += 1;
         }
+        let oriented = |k: usize| TET_FACES[faces[k].2].map(|l| tets[faces[k].1][l]);
         match j - i {
-            1 => surface.push((faces[i].1, faces[i].2)),
-            2 if !same_orientation(&faces[i].1, &faces[i + 1].1) => {}
+            1 => surface.push((oriented(i), faces[i].1)),
+            2 if !same_orientation(&oriented(i), &oriented(i + 1)) => {}
             count => {
                 return Err(TetMeshError::NonManifoldFace {
                     face: faces[i].0,
                     count,
-                    first_tet: faces[i].2,
+                    first_tet: faces[i].1,
                 });
             }
         }
         i = j;
     }
-    // Surface triangles in the order of their tetrahedra.
     surface.sort_by_key(|s| s.1);
     Ok(surface)
 }
@@ -507,31 +562,45 @@ pub(crate) fn check_closed_manifold(
         i = j;
     }
     // Vertex fans: around v, each triangle (v, b, c) contributes the link edge b → c. With
-    // manifold edges every link vertex has one successor; count the link cycles.
-    let mut link: HashMap<usize, Vec<(usize, usize)>> = HashMap::new();
+    // manifold edges every link vertex has one successor; count the link cycles. The links
+    // are gathered per vertex in one array (vertex order, as the check reports the first).
+    let n = triangles.iter().flatten().copied().max().map_or(0, |m| m + 1);
+    let mut start = vec![0usize; n + 1];
     for t in triangles {
-        for k in 0..3 {
-            link.entry(t[k])
-                .or_default()
-                .push((t[(k + 1) % 3], t[(k + 2) % 3]));
+        for &v in t {
+            start[v + 1] += 1;
         }
     }
-    let mut vs: Vec<usize> = link.keys().copied().collect();
-    vs.sort_unstable();
-    for v in vs {
-        let edges = &link[&v];
-        let next: HashMap<usize, usize> = edges.iter().copied().collect();
-        let mut seen: HashMap<usize, bool> = HashMap::with_capacity(edges.len());
+    for v in 0..n {
+        start[v + 1] += start[v];
+    }
+    let mut fill = start.clone();
+    let mut link = vec![(0usize, 0usize); start[n]];
+    for t in triangles {
+        for k in 0..3 {
+            let v = t[k];
+            link[fill[v]] = (t[(k + 1) % 3], t[(k + 2) % 3]);
+            fill[v] += 1;
+        }
+    }
+    let mut seen: Vec<usize> = Vec::new();
+    for v in 0..n {
+        let edges = &link[start[v]..start[v + 1]];
+        if edges.is_empty() {
+            continue;
+        }
+        seen.clear();
         let mut fans = 0;
-        for &(start, _) in edges {
-            if seen.contains_key(&start) {
+        for &(first, _) in edges {
+            if seen.contains(&first) {
                 continue;
             }
             fans += 1;
-            let mut cur = start;
-            while seen.insert(cur, true).is_none() {
-                match next.get(&cur) {
-                    Some(&n) => cur = n,
+            let mut cur = first;
+            while !seen.contains(&cur) {
+                seen.push(cur);
+                match edges.iter().find(|e| e.0 == cur) {
+                    Some(&(_, next)) => cur = next,
                     None => break,
                 }
             }

@@ -153,24 +153,34 @@ pub struct ConstrainedSolver {
     factor: Factor,
 }
 
-impl ConstrainedSolver {
-    /// Factorises K with the DOFs in `fixed` removed. `k` must store both triangles
-    /// (as [`crate::fem::StiffnessAssembler`] does) with sorted row indices.
-    pub fn new(k: SparseColMat<usize, f64>, fixed: &[usize]) -> Result<Self, SolveError> {
-        Self::with_ordering(k, fixed, &Ordering::Amd)
-    }
+/// The symbolic half of a [`ConstrainedSolver`]: the free DOFs, the reduced pattern and the
+/// symbolic Cholesky factorization for one sparsity pattern, supports and ordering — all that
+/// does not need K's values, so it can be computed while K is being assembled.
+#[derive(Debug, Clone)]
+pub struct ConstrainedPlan {
+    fixed: Vec<usize>,
+    free: Vec<usize>,
+    free_index: Vec<usize>,
+    reduced: SymbolicSparseColMat<usize>,
+    value_map: Vec<usize>,
+    symbolic: Arc<SymbolicCholesky<usize>>,
+    /// The pattern the plan was made for (to check the matrix given to [`Self::factor`]).
+    pattern: SymbolicSparseColMat<usize>,
+}
 
-    /// As [`Self::new`] with a chosen fill-reducing ordering of the free DOFs.
-    pub fn with_ordering(
-        k: SparseColMat<usize, f64>,
+impl ConstrainedPlan {
+    /// Plans the factorization of matrices with `pattern` (both triangles, sorted row
+    /// indices) with the DOFs in `fixed` removed and the free DOFs in `ordering`.
+    pub fn new(
+        pattern: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
         fixed: &[usize],
         ordering: &Ordering,
     ) -> Result<Self, SolveError> {
-        let n = k.nrows();
-        if k.ncols() != n {
+        let n = pattern.nrows();
+        if pattern.ncols() != n {
             return Err(SolveError::DimensionMismatch {
                 expected: n,
-                got: k.ncols(),
+                got: pattern.ncols(),
             });
         }
         let mut fixed: Vec<usize> = fixed.to_vec();
@@ -194,7 +204,7 @@ impl ConstrainedSolver {
                 free.push(d);
             }
         }
-        let (col_ptr, row_idx) = (k.symbolic().col_ptr(), k.symbolic().row_idx());
+        let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
         let mut r_col_ptr = Vec::with_capacity(free.len() + 1);
         let mut r_row_idx = Vec::new();
         let mut value_map = Vec::new();
@@ -212,16 +222,59 @@ impl ConstrainedSolver {
         let m = free.len();
         let reduced = SymbolicSparseColMat::new_checked(m, m, r_col_ptr, None, r_row_idx);
         let symbolic = Arc::new(symbolic_factor(&reduced, &free_index, ordering)?);
-        let factor = Self::factor(&k, &reduced, &value_map, &symbolic, &free)?;
         Ok(Self {
-            k,
             fixed,
             free,
             free_index,
             reduced,
             value_map,
+            symbolic,
+            pattern: pattern.to_owned().map_err(|_| SolveError::OutOfMemory {
+                bytes: (row_idx.len() + col_ptr.len()).saturating_mul(8),
+            })?,
+        })
+    }
+
+    /// Entries of the Cholesky factor the plan gives.
+    pub fn factor_nnz(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// The numeric factorization of `k` (with the planned pattern).
+    pub fn factor(self, k: SparseColMat<usize, f64>) -> Result<ConstrainedSolver, SolveError> {
+        if k.symbolic().col_ptr() != self.pattern.col_ptr()
+            || k.symbolic().row_idx() != self.pattern.row_idx()
+        {
+            return Err(SolveError::PatternMismatch);
+        }
+        let factor =
+            ConstrainedSolver::factor(&k, &self.reduced, &self.value_map, &self.symbolic, &self.free)?;
+        Ok(ConstrainedSolver {
+            k,
+            fixed: self.fixed,
+            free: self.free,
+            free_index: self.free_index,
+            reduced: self.reduced,
+            value_map: self.value_map,
             factor,
         })
+    }
+}
+
+impl ConstrainedSolver {
+    /// Factorises K with the DOFs in `fixed` removed. `k` must store both triangles
+    /// (as [`crate::fem::StiffnessAssembler`] does) with sorted row indices.
+    pub fn new(k: SparseColMat<usize, f64>, fixed: &[usize]) -> Result<Self, SolveError> {
+        Self::with_ordering(k, fixed, &Ordering::Amd)
+    }
+
+    /// As [`Self::new`] with a chosen fill-reducing ordering of the free DOFs.
+    pub fn with_ordering(
+        k: SparseColMat<usize, f64>,
+        fixed: &[usize],
+        ordering: &Ordering,
+    ) -> Result<Self, SolveError> {
+        ConstrainedPlan::new(k.symbolic(), fixed, ordering)?.factor(k)
     }
 
     fn factor(
@@ -240,13 +293,9 @@ impl ConstrainedSolver {
         let r_vals: Vec<f64> = value_map.iter().map(|&p| vals[p]).collect();
         let mat = faer::sparse::SparseColMatRef::new(reduced.as_ref(), &r_vals);
         let len = symbolic.len_val();
-        let mut values = Vec::new();
-        values
-            .try_reserve_exact(len)
-            .map_err(|_| SolveError::OutOfMemory {
-                bytes: len.saturating_mul(8),
-            })?;
-        values.resize(len, 0.0);
+        let mut values = zeroed_values(len).ok_or(SolveError::OutOfMemory {
+            bytes: len.saturating_mul(8),
+        })?;
         let par = parallelism_for(len);
         let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
         let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
@@ -641,6 +690,26 @@ impl ConstrainedSolver {
     /// Index of `dof` among the free DOFs, if it is free.
     pub fn free_index(&self, dof: usize) -> Option<usize> {
         self.free_index.get(dof).copied().filter(|&i| i != usize::MAX)
+    }
+}
+
+/// `len` zeros from the allocator's zeroed memory (fresh pages from the system for a large
+/// factor: no pass writing the zeros, which faer's factorization overwrites anyway), or `None`
+/// when the memory cannot be had.
+fn zeroed_values(len: usize) -> Option<Vec<f64>> {
+    if len == 0 {
+        return Some(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<f64>(len).ok()?;
+    // SAFETY: the layout has a non-zero size; a non-null result is a zeroed allocation of
+    // `len` f64 (all-zero bits are 0.0) from the global allocator with f64's alignment — what
+    // `Vec::from_raw_parts` requires for a vector of length and capacity `len`.
+    unsafe {
+        let ptr = std::alloc::alloc_zeroed(layout).cast::<f64>();
+        if ptr.is_null() {
+            return None;
+        }
+        Some(Vec::from_raw_parts(ptr, len, len))
     }
 }
 
