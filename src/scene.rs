@@ -118,6 +118,111 @@ pub struct Scene {
     /// "Compare with a measurement"; none by default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measurement: Option<MeasurementScene>,
+    /// Open the solid in the pick-up mode (Chapter 6, Algorithm 2) with these settings: two
+    /// fingertips squeeze it on the table and lift it ([`crate::pickup`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pickup: Option<PickupScene>,
+}
+
+/// Settings of the workbench's pick-up mode saved with a 3D scene: the parameters of
+/// [`crate::pickup::PickupParams`] that the mode exposes (the others keep their defaults) and
+/// the recorded state shown.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct PickupScene {
+    /// Where the fingertips first touch, in the mesh file's frame (m): snapped to the nearest
+    /// surface nodes p_i, p_j (the workbench's two picked points). None: not placed yet.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub at: Option<[[f64; 3]; 2]>,
+    /// Fingertip radius R (m; default 0.01).
+    pub radius: f64,
+    /// Friction at the fingers μ_F (default 0.8) and at the table μ_P (default 0.5).
+    pub mu_finger: f64,
+    pub mu_table: f64,
+    /// Step of the squeeze depth and of the lift (m; default 2.5·10⁻⁴).
+    pub step: f64,
+    /// Squeeze limit (m; default 0.01): the pick-up fails if w(ρ) < m g there.
+    pub max_depth: f64,
+    /// How far the fingers lift the object (m; default 0.005).
+    pub lift: f64,
+    /// The recorded state shown (0 the resting state; None: the last one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shown: Option<usize>,
+}
+
+impl Default for PickupScene {
+    fn default() -> Self {
+        let p = crate::pickup::PickupParams::new([nalgebra::Point3::origin(); 2], 0.01);
+        Self {
+            at: None,
+            radius: p.radius,
+            mu_finger: p.mu_finger,
+            mu_table: p.mu_table,
+            step: p.step,
+            max_depth: p.max_depth,
+            lift: p.lift,
+            shown: None,
+        }
+    }
+}
+
+/// At most this many squeeze and lift steps per pick-up in the workbench: it keeps the
+/// displacement of every recorded state for the slider, so the count bounds its memory.
+pub const MAX_PICKUP_STEPS: f64 = 20_000.0;
+
+impl PickupScene {
+    /// Checks the values the workbench can run with: R, the step, the squeeze limit positive,
+    /// μ and the lift non-negative, all finite, at most [`MAX_PICKUP_STEPS`] steps, and finite
+    /// finger points.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let bad =
+            |what: &str, v: f64, why: &str| Err(SceneError::Invalid(format!("pick-up: {what} {v} {why}")));
+        for (what, v) in [
+            ("fingertip radius", self.radius),
+            ("step", self.step),
+            ("squeeze limit", self.max_depth),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(what, v, "must be positive");
+            }
+        }
+        for (what, v) in [
+            ("finger friction μ_F", self.mu_finger),
+            ("table friction μ_P", self.mu_table),
+            ("lift", self.lift),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(what, v, "must be finite and non-negative");
+            }
+        }
+        let steps = (self.max_depth + self.lift) / self.step;
+        if steps > MAX_PICKUP_STEPS {
+            return Err(SceneError::Invalid(format!(
+                "pick-up: {steps:.0} steps of {} m to the squeeze limit and the lift exceed {MAX_PICKUP_STEPS}",
+                self.step
+            )));
+        }
+        if let Some(at) = &self.at
+            && !at.iter().flatten().all(|x| x.is_finite())
+        {
+            return Err(SceneError::Invalid(format!(
+                "pick-up: finger points {at:?} must be finite"
+            )));
+        }
+        Ok(())
+    }
+
+    /// The core's parameters for finger points `at` (every state's displacement recorded).
+    pub fn params(&self, at: [nalgebra::Point3<f64>; 2]) -> crate::pickup::PickupParams {
+        let mut p = crate::pickup::PickupParams::new(at, self.radius);
+        p.mu_finger = self.mu_finger;
+        p.mu_table = self.mu_table;
+        p.step = self.step;
+        p.max_depth = self.max_depth;
+        p.lift = self.lift;
+        p.record_fields = true;
+        p
+    }
 }
 
 /// A measurement a scene opens with: a CSV of x,y per line (as `fit-material --measured`).
@@ -423,6 +528,7 @@ impl Default for Scene {
             solid: None,
             restoration: None,
             measurement: None,
+            pickup: None,
         }
     }
 }
@@ -497,6 +603,19 @@ impl Scene {
                 ));
             }
             r.validate()?;
+        }
+        if let Some(p) = &self.pickup {
+            if self.solid.is_none() {
+                return Err(SceneError::Invalid(
+                    "pick-up: the scene has no solid to pick up".into(),
+                ));
+            }
+            if self.restoration.is_some() {
+                return Err(SceneError::Invalid(
+                    "a scene opens in one mode: restoration or pick-up, not both".into(),
+                ));
+            }
+            p.validate()?;
         }
         if !(self.view.deformation_scale.is_finite() && self.view.deformation_scale > 0.0) {
             return Err(SceneError::Invalid(format!(

@@ -106,7 +106,7 @@ impl PickCache {
 /// drawn, rebuilt when the solid or its drawn shape changes.
 #[derive(Default)]
 pub struct SolidPickCache {
-    key: Option<(u64, u64, u64)>,
+    key: Option<(u64, u64, u64, Option<u64>)>,
     surface: Option<PickSurface>,
     nodes: PickPoints,
 }
@@ -123,12 +123,15 @@ impl SolidPickCache {
             bench.revision,
             solid.shape_revision,
             settings.exaggeration.to_bits(),
+            super::pickup_mode::view_key(bench),
         );
         if self.key == Some(key) {
             return;
         }
-        let pts = solid.drawn_points(settings.exaggeration);
-        let faces = solid.drawn_faces(settings.clip.as_ref(), &pts);
+        let pts = drawn_solid_points(bench, solid, settings);
+        // The pick-up mode draws the whole surface (no clipping plane).
+        let clip = settings.clip.as_ref().filter(|_| bench.pickup.is_none());
+        let faces = solid.drawn_faces(clip, &pts);
         let g = super::solid_view::solid_geometry(&faces, &pts);
         self.surface = PickSurface::new(&g.positions, &g.indices);
         // The surface nodes that are drawn (a clipping plane hides some; cut faces are inside).
@@ -167,11 +170,24 @@ impl SolidPickCache {
     }
 }
 
+/// Where the solid's nodes are drawn: by the pick-up mode when it is on, else deformed by the
+/// exaggerated sag.
+fn drawn_solid_points(
+    bench: &Workbench,
+    solid: &super::solid::SolidBench,
+    settings: &crate::scene::SolidScene,
+) -> Vec<Point3<f64>> {
+    match super::pickup_mode::drawn_points(bench) {
+        Some(p) => p.to_vec(),
+        None => solid.drawn_points(settings.exaggeration),
+    }
+}
+
 /// The solid's picked point (index into its picks) whose marker is under the ray and not
 /// hidden behind the drawn surface.
 pub fn pick_under(bench: &Workbench, cache: &mut SolidPickCache, ray: &PickRay) -> Option<usize> {
     let (solid, settings) = (bench.solid.as_ref()?, bench.scene.solid.as_ref()?);
-    let pts = solid.drawn_points(settings.exaggeration);
+    let pts = drawn_solid_points(bench, solid, settings);
     let r = f64::from(super::solid_view::pick_marker_radius(&solid.mesh));
     let markers = PickPoints::new(
         solid

@@ -5,6 +5,7 @@ pub mod compare;
 pub mod files;
 pub mod input;
 pub mod picking;
+pub mod pickup_mode;
 pub mod planning;
 pub mod record;
 pub mod restore_mode;
@@ -34,6 +35,7 @@ pub fn plugin(app: &mut App) {
     app.add_plugins(bevy_egui::EguiPlugin::default())
         .add_plugins((state::plugin, view::plugin, ui::plugin, record::plugin))
         .add_plugins(restore_mode::view_plugin)
+        .add_plugins(pickup_mode::view_plugin)
         .add_systems(Update, compare::draw)
         // bevy_egui applies egui's texture updates (new glyphs in the font atlas) to the image
         // assets in `PostProcessOutput`, unordered with the flush of asset events: when the flush

@@ -339,6 +339,9 @@ pub fn apply(b: &mut Workbench, c: &RestoreCommand) {
             };
             let settings = b.scene.restoration.unwrap_or_default();
             let mode = RestoreMode::new(solid.mesh.clone(), solid.fixed.clone());
+            // One mode at a time: the pick-up gives way.
+            b.pickup = None;
+            b.scene.pickup = None;
             b.scene.restoration = Some(settings);
             b.restoration = Some(mode);
             // [`step`] starts the run.

@@ -400,6 +400,10 @@ fn draw_solid_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
     let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
         return;
     };
+    if bench.pickup.is_some() {
+        // The pick-up mode draws the object in its own pose with the fingertips.
+        return;
+    }
     let pts = solid.drawn_points(settings.exaggeration);
     let at = |k: usize| Vec3::new(pts[k].x as f32, pts[k].y as f32, pts[k].z as f32);
     let size = size_of(&solid.mesh);

@@ -67,6 +67,8 @@ pub struct Workbench {
     /// The restoration mode (Chapter 7) on the solid, when active (see
     /// [`super::restore_mode`]).
     pub restoration: Option<super::restore_mode::RestoreMode>,
+    /// The pick-up mode (Chapter 6) on the solid, when active (see [`super::pickup_mode`]).
+    pub pickup: Option<super::pickup_mode::PickupMode>,
     /// "Compare with a measurement": the measured points, their alignment to the drawn
     /// shape and the ν fit ([`super::compare`]).
     pub compare: super::compare::Compare,
@@ -154,6 +156,7 @@ impl Workbench {
             planning: None,
             solid: None,
             restoration: None,
+            pickup: None,
             compare: Default::default(),
             error: None,
             recent: Vec::new(),
@@ -244,6 +247,7 @@ impl Workbench {
             t.push(s);
         }
         t.extend(super::restore_mode::tasks(self));
+        t.extend(super::pickup_mode::tasks(self));
         t
     }
 
@@ -253,7 +257,7 @@ impl Workbench {
             return false;
         }
         if let Some(s) = &self.solid {
-            return s.is_idle() && super::restore_mode::is_idle(self);
+            return s.is_idle() && super::restore_mode::is_idle(self) && super::pickup_mode::is_idle(self);
         }
         super::compare::is_idle(self)
             && self.solver_task.is_none()
@@ -312,6 +316,7 @@ impl Workbench {
             s.cancel();
         }
         self.restoration = None;
+        self.pickup = None;
         self.compare.clear();
         self.info = MeshInfo::of(&mesh);
         self.picker = BoundaryPicker::new(&mesh);
@@ -367,6 +372,7 @@ impl Workbench {
         self.source = source;
         self.solid = Some(solid);
         super::restore_mode::on_solid_changed(self);
+        super::pickup_mode::on_solid_changed(self);
         // The 2D engine and its results are dropped; opening a 2D object prepares them again.
         self.solver = None;
         self.full = None;
@@ -715,6 +721,9 @@ impl Workbench {
                 if let Some(r) = self.restoration.as_mut() {
                     r.cancel();
                 }
+                if let Some(p) = self.pickup.as_mut() {
+                    p.cancel();
+                }
                 if let Some((t, _, _)) = self.opening.take() {
                     t.cancel();
                 }
@@ -750,6 +759,7 @@ impl Workbench {
                 })
             }
             WorkbenchCommand::Restore(c) => super::restore_mode::apply(self, c),
+            WorkbenchCommand::Pickup(c) => super::pickup_mode::apply(self, c),
             WorkbenchCommand::MoveSolidPick { index, node } => {
                 if let Some(solid) = self.solid.as_mut()
                     && let Err(e) = solid.move_pick(*index, *node)
@@ -789,6 +799,7 @@ impl Workbench {
             self.error = Some(format!("gravity solve failed: {e}"));
         }
         super::restore_mode::step(self);
+        super::pickup_mode::step(self);
         if let Some(p) = self.planning.as_mut() {
             match p.poll() {
                 Ok(true) => self.sync_planning(),
@@ -962,6 +973,7 @@ impl Workbench {
     /// Advances the depth animation by `dt` seconds.
     pub fn advance(&mut self, dt: f64) {
         super::restore_mode::advance(self, dt);
+        super::pickup_mode::advance(self, dt);
         if self.planning.as_mut().is_some_and(|p| p.advance(dt)) {
             self.sync_planning();
         }
@@ -1064,6 +1076,8 @@ pub enum WorkbenchCommand {
     PickSolidNode(usize),
     /// The restoration mode of the solid (Chapter 7).
     Restore(super::restore_mode::RestoreCommand),
+    /// The pick-up mode of the solid (Chapter 6).
+    Pickup(super::pickup_mode::PickupCommand),
     /// Move the solid's picked point `index` (oldest first) to surface node `node`.
     MoveSolidPick {
         index: usize,

@@ -245,6 +245,7 @@ fn panels(
     }
 
     right_width += super::restore_mode::side_panel(&mut root, &bench);
+    right_width += super::pickup_mode::side_panel(&mut root, &bench, &mut out);
 
     let left = egui::Panel::left("controls").default_size(300.0).show(&mut root, |ui| {
         egui::ScrollArea::vertical().show(ui, |ui| {
@@ -308,12 +309,15 @@ fn panels(
             ui.separator();
             ui.label(egui::RichText::new(&bench.source).strong());
             if bench.solid.is_some() {
-                if !super::restore_mode::panel(ui, &bench, &mut out) {
+                if !super::restore_mode::panel(ui, &bench, &mut out)
+                    && !super::pickup_mode::panel(ui, &bench, &mut out)
+                {
                     // The direction from the target to the camera: a clipping normal "facing the view".
                     let toward_eye = st.orbit.transform().rotation * Vec3::Z;
                     let clip = solid_panel(ui, &bench, &legend, toward_eye, &mut out);
                     layout.clip = clip.map(|r| logical(r, to_logical));
                     super::restore_mode::entry(ui, &bench, &mut out);
+                    super::pickup_mode::entry(ui, &bench, &mut out);
                 }
                 ui.separator();
                 record_panel(ui, &bench, &mut st, &mut layout, to_logical, start_dir.as_deref());

@@ -1114,3 +1114,21 @@ pub fn pickup(
     report.states = states;
     Ok(report)
 }
+
+/// The pose in which [`pickup`] puts `mesh` on the table: the resting triangle (`triangle`, or
+/// the default one) and the rigid transform from the mesh file's frame that lays it on z = 0
+/// (what [`Pickup::resting_triangle`] and [`Pickup::pose`] report after a run). The workbench
+/// draws the object in this pose before running.
+pub fn resting_pose(
+    mesh: &TetMesh3d,
+    triangle: Option<usize>,
+) -> Result<(usize, Isometry3<f64>), PickupError> {
+    let count = mesh.surface_triangles().len();
+    let tri = match triangle {
+        Some(i) if i >= count => return Err(PickupError::NoSuchTriangle { index: i, count }),
+        Some(i) => i,
+        None => default_resting_triangle(mesh)?,
+    };
+    let (_, pose) = level_on(mesh, tri).map_err(PickupError::NoRestingTriangle)?;
+    Ok((tri, pose))
+}
