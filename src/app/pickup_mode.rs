@@ -606,11 +606,11 @@ pub fn step(b: &mut Workbench) {
     if outcome.is_some() {
         mode.keep_shown = false;
     }
+    let finished = matches!(outcome, Some(Ok(())));
     let message = match outcome {
-        None => None,
-        Some(Ok(())) => None,
         Some(Err(PickupError::Cancelled)) => Some("pick-up cancelled".to_string()),
         Some(Err(e)) => Some(format!("pick-up refused: {e}")),
+        _ => None,
     };
     if mode.due && !mode.is_running() {
         mode.due = false;
@@ -622,16 +622,10 @@ pub fn step(b: &mut Workbench) {
     }
     match message {
         Some(m) => b.error = Some(m),
-        None => {
-            if outcome_ok(&b.pickup) && b.error.as_deref().is_some_and(|e| e.starts_with("pick-up")) {
-                b.error = None;
-            }
-        }
+        // A finished run clears an earlier pick-up message (not other errors).
+        None if finished && b.error.as_deref().is_some_and(|e| e.starts_with("pick-up")) => b.error = None,
+        None => {}
     }
-}
-
-fn outcome_ok(mode: &Option<PickupMode>) -> bool {
-    mode.as_ref().is_some_and(|m| m.run.is_some() && !m.is_running())
 }
 
 /// Advances *Play* by `dt` seconds.
@@ -935,7 +929,11 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
         if !mode.is_running() && mode.placement.is_some() {
             ui.label("not run yet");
         }
-        update_rects(ui, |r| *r = rects);
+        update_rects(ui, |r| {
+            r.run = rects.run;
+            r.play = rects.play;
+            r.exit = rects.exit;
+        });
         return true;
     };
     ui.separator();
@@ -1017,7 +1015,11 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
         ui.colored_label(RED, "slip");
         ui.small("· cones: friction cones at the contacts (axis: the body's normal, half-angle atan μ) · yellow: contact forces · spheres: the fingertips");
     });
-    update_rects(ui, |r| *r = rects);
+    update_rects(ui, |r| {
+        r.run = rects.run;
+        r.play = rects.play;
+        r.exit = rects.exit;
+    });
     true
 }
 
@@ -1458,9 +1460,60 @@ fn sync_view(
     }
 }
 
-/// A friction cone: apex `p`, unit `axis`, half-angle atan μ, generators of length `len`.
-fn draw_cone(gizmos: &mut Gizmos<PickupGizmos>, p: Vec3, axis: Vec3, mu: f32, len: f32, color: Color) {
-    let half = mu.atan();
+/// How a contact of the shown state is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactMark {
+    pub node: usize,
+    pub body: Body,
+    pub status: Status,
+    /// [`STICK`] or [`SLIP`].
+    pub color: Color,
+    /// Where it is drawn: the node in the shown state.
+    pub at: Point3<f64>,
+    /// The body's unit normal at the node, pointing into the body: the axis of the drawn cone
+    /// (the force on the object lies in the cone about the opposite direction).
+    pub axis: Vector3<f64>,
+    /// Half-angle of the friction cone, atan μ of the body.
+    pub half_angle: f64,
+    /// The force the body exerts on the node (N).
+    pub force: Vector3<f64>,
+}
+
+/// The contacts of the shown state as drawn (empty before a run).
+pub fn contact_marks(mode: &PickupMode, shown: Option<usize>) -> Vec<ContactMark> {
+    let (Some(run), Some(i)) = (&mode.run, mode.shown_index(shown)) else {
+        return Vec::new();
+    };
+    let centres = run.finger_centres(i);
+    let s = &run.inputs.settings;
+    run.state(i)
+        .contacts
+        .active()
+        .map(|p| {
+            let at = mode.points[p.node];
+            let (axis, mu) = match p.body.finger() {
+                Some(f) => (
+                    (centres[f] - at).try_normalize(0.0).unwrap_or(-Vector3::z()),
+                    s.mu_finger,
+                ),
+                None => (-Vector3::z(), s.mu_table),
+            };
+            ContactMark {
+                node: p.node,
+                body: p.body,
+                status: p.status,
+                color: if p.status == Status::Slip { SLIP } else { STICK },
+                at,
+                axis,
+                half_angle: mu.atan(),
+                force: p.force,
+            }
+        })
+        .collect()
+}
+
+/// A friction cone: apex `p`, unit `axis`, half-angle `half`, generators of length `len`.
+fn draw_cone(gizmos: &mut Gizmos<PickupGizmos>, p: Vec3, axis: Vec3, half: f32, len: f32, color: Color) {
     let rot = Quat::from_rotation_arc(Vec3::Z, axis);
     let (c, s) = (half.cos(), half.sin());
     for k in 0..8 {
@@ -1480,49 +1533,38 @@ fn draw_contacts(bench: Res<Workbench>, mut gizmos: Gizmos<PickupGizmos>) {
         return;
     };
     let size = size_of(&mode.mesh);
-    let at = |k: usize| {
-        let p = mode.points[k];
-        Vec3::new(p.x as f32, p.y as f32, p.z as f32)
-    };
-    let (Some(run), Some(i)) = (&mode.run, mode.shown_index(settings.shown)) else {
+    let v3 = |p: Vector3<f64>| Vec3::new(p.x as f32, p.y as f32, p.z as f32);
+    let Some(run) = &mode.run else {
         if let Some(nodes) = mode.placement {
             for (k, node) in nodes.iter().enumerate() {
+                let at = v3(mode.points[*node].coords);
                 gizmos
-                    .sphere(Isometry3d::from_translation(at(*node)), 0.012 * size, PICKS[k])
+                    .sphere(Isometry3d::from_translation(at), 0.012 * size, PICKS[k])
                     .resolution(12);
             }
         }
         return;
     };
-    let state = run.state(i);
-    let centres = run.finger_centres(i);
-    let mu = [run.inputs.settings.mu_finger, run.inputs.settings.mu_table].map(|m| m as f32);
     let arrow = 0.15 * size / run.max_force.max(f64::MIN_POSITIVE) as f32;
-    for p in state.contacts.active() {
-        let x = at(p.node);
-        let table = p.body == Body::Table;
-        // The body's normal at the node, pointing into the body (the cone opens into it).
-        let into = match p.body.finger() {
-            Some(f) => {
-                let c = centres[f];
-                (Vec3::new(c.x as f32, c.y as f32, c.z as f32) - x).normalize_or(Vec3::NEG_Z)
-            }
-            None => Vec3::NEG_Z,
+    for m in contact_marks(mode, settings.shown) {
+        let x = v3(m.at.coords);
+        let (dot, cone) = if m.body == Body::Table {
+            (0.004, 0.035)
+        } else {
+            (0.007, 0.09)
         };
-        let color = if p.status == Status::Slip { SLIP } else { STICK };
-        let (dot, cone) = if table { (0.004, 0.035) } else { (0.007, 0.09) };
         gizmos
-            .sphere(Isometry3d::from_translation(x), dot * size, color)
+            .sphere(Isometry3d::from_translation(x), dot * size, m.color)
             .resolution(8);
         draw_cone(
             &mut gizmos,
             x,
-            into,
-            mu[usize::from(table)],
+            v3(m.axis),
+            m.half_angle as f32,
             cone * size,
-            color.with_alpha(0.55),
+            m.color.with_alpha(0.55),
         );
-        let f = Vec3::new(p.force.x as f32, p.force.y as f32, p.force.z as f32) * arrow;
+        let f = v3(m.force) * arrow;
         if f.length() > 1e-4 * size {
             gizmos.arrow(x - f, x, FORCE);
         }
