@@ -804,7 +804,7 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
                     .range(-0.99..=0.499),
             )
             .changed();
-        ui.label("ρ (kg/m³)");
+        ui.label("density (kg/m³)");
         let speed = (m.density * 0.01).max(0.1);
         changed |= ui
             .add(egui::DragValue::new(&mut m.density).speed(speed).range(0.0..=1e5))
@@ -1048,7 +1048,7 @@ pub fn side_panel(root: &mut egui::Ui, bench: &Workbench, out: &mut MessageWrite
             liftable_plot(ui, run, shown);
             ui.separator();
             ui.heading("Events");
-            timeline_panel(ui, run, shown, out);
+            timeline_panel(ui, run, shown, mode.playing, out);
         })
         .response
         .rect
@@ -1129,6 +1129,7 @@ fn timeline_panel(
     ui: &mut egui::Ui,
     run: &PickupRun,
     shown: usize,
+    playing: bool,
     out: &mut MessageWriter<WorkbenchCommand>,
 ) {
     let res = &run.result;
@@ -1219,6 +1220,10 @@ fn timeline_panel(
                 .show(ui, |ui| {
                     for r in rows {
                         let b = ui.selectable_label(r.state == shown, row_text(r));
+                        if playing && r.state == shown {
+                            // Playing: the list follows the shown state.
+                            b.scroll_to_me(None);
+                        }
                         if ui.clip_rect().contains_rect(b.rect) {
                             rects.rows.push((r.state, b.rect));
                         }

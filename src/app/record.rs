@@ -30,12 +30,17 @@ pub enum Track {
     Orbit { turns: f32 },
     /// A solid's sag drawn growing from nothing to `exaggeration` × its true size.
     Sag { exaggeration: f64 },
+    /// The pick-up mode's recorded states in order, rest → squeeze → lift.
+    PickupStates,
 }
 
 impl Track {
-    /// The scene's own animation: the planned path in the planning mode, else the squeeze.
+    /// The scene's own animation: the pick-up's states in the pick-up mode, a solid's sag, the
+    /// planned path in the planning mode, else the squeeze.
     pub fn for_scene(bench: &Workbench) -> Vec<Track> {
-        if let Some(s) = bench.solid.as_ref().and(bench.scene.solid.as_ref()) {
+        if bench.pickup.is_some() {
+            vec![Track::PickupStates]
+        } else if let Some(s) = bench.solid.as_ref().and(bench.scene.solid.as_ref()) {
             vec![Track::Sag {
                 exaggeration: s.exaggeration,
             }]
@@ -59,6 +64,19 @@ impl Track {
             // Exaggerations must be positive: frame 0 shows a millionth of the sag.
             Track::Sag { exaggeration } => {
                 bench.apply(&WorkbenchCommand::SetExaggeration(exaggeration * t.max(1e-6)))
+            }
+            Track::PickupStates => {
+                let n = bench
+                    .pickup
+                    .as_ref()
+                    .and_then(|m| m.run.as_ref())
+                    .map_or(0, |r| r.result.states.len());
+                if n > 0 {
+                    let i = (t * (n - 1) as f64).round() as usize;
+                    bench.apply(&WorkbenchCommand::Pickup(
+                        super::pickup_mode::PickupCommand::SetShown(i),
+                    ));
+                }
             }
         }
     }
@@ -254,6 +272,8 @@ struct Restore {
     depth: f64,
     plan_t: Option<f64>,
     exaggeration: Option<f64>,
+    /// The pick-up state shown.
+    pickup_shown: Option<usize>,
     orbit: OrbitCamera,
 }
 
@@ -317,6 +337,10 @@ impl Recorder {
                 depth: bench.scene.depth,
                 plan_t: bench.planning.as_ref().map(|p| p.settings.t),
                 exaggeration: bench.scene.solid.as_ref().map(|s| s.exaggeration),
+                pickup_shown: bench
+                    .pickup
+                    .as_ref()
+                    .and_then(|m| m.shown_index(bench.scene.pickup.and_then(|p| p.shown))),
                 orbit: *orbit,
             },
             settings,
@@ -343,6 +367,11 @@ fn restore(job: &Job, bench: &mut Workbench, orbit: &mut OrbitCamera) {
     }
     if let Some(x) = job.restore.exaggeration {
         bench.apply(&WorkbenchCommand::SetExaggeration(x));
+    }
+    if let Some(i) = job.restore.pickup_shown {
+        bench.apply(&WorkbenchCommand::Pickup(
+            super::pickup_mode::PickupCommand::SetShown(i),
+        ));
     }
     *orbit = job.restore.orbit;
 }
