@@ -373,7 +373,8 @@ fn bad_parameters_are_refused_with_a_message() {
     let mut app = app();
     send(&mut app, WorkbenchCommand::Open(scene_path("pickup_foam_cube")));
     let good = bench(&app).scene.pickup.unwrap();
-    let cases: [(&str, fn(&mut PickupScene)); 6] = [
+    type Change = fn(&mut PickupScene);
+    let cases: [(&str, Change); 6] = [
         ("fingertip radius", |s| s.radius = -0.01),
         ("fingertip radius", |s| s.radius = f64::NAN),
         ("finger friction", |s| s.mu_finger = -0.1),
@@ -436,8 +437,10 @@ fn pick_up_settings_save_and_reload_and_invalid_scenes_are_refused() {
     let mut bad = Scene::load(&scene_path("pickup_jelly")).unwrap();
     bad.restoration = Some(Default::default());
     assert!(bad.validate().unwrap_err().to_string().contains("one mode"));
-    let mut bad = Scene::default();
-    bad.pickup = Some(PickupScene::default());
+    let bad = Scene {
+        pickup: Some(PickupScene::default()),
+        ..Scene::default()
+    };
     assert!(bad.validate().unwrap_err().to_string().contains("no solid"));
     // The restoration mode replaces the pick-up mode.
     send(&mut app, WorkbenchCommand::Open(scene_path("pickup_foam_cube")));

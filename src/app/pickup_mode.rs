@@ -1338,11 +1338,11 @@ fn setup_view(
         PickupPart::Table,
     ));
     let sphere = meshes.add(Sphere::new(1.0).mesh().uv(48, 24));
-    for k in 0..2 {
+    for (k, color) in PICKS.iter().enumerate() {
         commands.spawn((
             Mesh3d(sphere.clone()),
             MeshMaterial3d(materials.add(StandardMaterial {
-                base_color: PICKS[k].with_alpha(0.3),
+                base_color: color.with_alpha(0.3),
                 alpha_mode: AlphaMode::Blend,
                 perceptual_roughness: 0.3,
                 ..default()
