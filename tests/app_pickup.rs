@@ -409,6 +409,10 @@ fn bad_parameters_are_refused_with_a_message() {
         e.starts_with("pick-up refused") && e.contains("through the table"),
         "{e}"
     );
+    // The panel shows it too, in place of the report.
+    let mode = bench(&app).pickup.as_ref().unwrap();
+    assert!(mode.run.is_none());
+    assert_eq!(mode.last_error.as_deref(), Some(e.as_str()));
     // The mode needs a solid.
     send(
         &mut app,

@@ -244,6 +244,8 @@ pub struct PickupMode {
     pub points: Vec<Point3<f64>>,
     /// Bumped when the drawn shape changes (a new run, another state, another placement).
     pub revision: u64,
+    /// Why the last run ended without a report (an error of the core, or Cancel).
+    pub last_error: Option<String>,
     /// A run is due (entering the mode with both points placed).
     due: bool,
     /// The scene's shown state applies to the first run only.
@@ -306,6 +308,7 @@ impl PickupMode {
             playing: false,
             play_pos: 0.0,
             revision: 0,
+            last_error: None,
             due: false,
             keep_shown: false,
             requested: None,
@@ -591,6 +594,7 @@ pub fn step(b: &mut Workbench) {
             settings.at = Some([v[x], v[y]].map(|p| [p.x, p.y, p.z]));
         }
         mode.run = None;
+        mode.last_error = None;
         mode.playing = false;
         settings.shown = None;
         mode.refresh(None);
@@ -607,11 +611,18 @@ pub fn step(b: &mut Workbench) {
         mode.keep_shown = false;
     }
     let finished = matches!(outcome, Some(Ok(())));
-    let message = match outcome {
+    let message = match &outcome {
         Some(Err(PickupError::Cancelled)) => Some("pick-up cancelled".to_string()),
+        // The contact solves stopped (or a state failed its check): not the input's fault.
+        Some(Err(e @ (PickupError::Contact(_) | PickupError::Verification { .. }))) => {
+            Some(format!("pick-up failed: {e}"))
+        }
         Some(Err(e)) => Some(format!("pick-up refused: {e}")),
         _ => None,
     };
+    if outcome.is_some() {
+        mode.last_error = message.clone();
+    }
     if mode.due && !mode.is_running() {
         mode.due = false;
         if let Some(w) = wanted(b)
@@ -927,7 +938,14 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
 
     let Some(run) = &mode.run else {
         if !mode.is_running() && mode.placement.is_some() {
-            ui.label("not run yet");
+            match &mode.last_error {
+                Some(e) => {
+                    ui.colored_label(RED, format!("no report: {e}"));
+                }
+                None => {
+                    ui.label("not run yet");
+                }
+            }
         }
         update_rects(ui, |r| {
             r.run = rects.run;
