@@ -672,11 +672,12 @@ impl SqueezeSolver {
         let n = self.mesh.num_vertices();
         let mut u = match &self.core {
             Core::Compliance(cc) => match cc.block.columns() {
-                Some(full) => columns_field(full, &cc.bindex, sq),
+                // The rigid part in the same pass (nothing left for the loop below).
+                Some(full) => return Ok(columns_field(full, &cc.bindex, sq, cc.modes.basis())),
                 None => cc.block.pseudo_inverse().apply(&squeeze_load(sq, n))?,
             },
             Core::Bem(bc) => match bc.full() {
-                Some(full) => columns_field(full.as_ref(), &bc.bindex, sq),
+                Some(full) => return Ok(columns_field(full.as_ref(), &bc.bindex, sq, bc.modes.basis())),
                 None => Self::bem_field(bc, self.mesh.vertices(), &squeeze_load(sq, n))?,
             },
             Core::Spectral { ut, .. } => {
@@ -840,14 +841,36 @@ fn pair_response(
 }
 
 /// The squeeze's deformation (rigid part aside) from all-node columns of unit loads.
-fn columns_field(full: MatRef<'_, f64>, bindex: &[usize], sq: &Squeeze) -> Vec<f64> {
+fn columns_field(full: MatRef<'_, f64>, bindex: &[usize], sq: &Squeeze, basis: &[Vec<f64>]) -> Vec<f64> {
     let (bi, bj) = (bindex[sq.still], bindex[sq.moving]);
-    // One pass over the four columns (the same sums, in the same order, as one pass each).
-    let [c0, c1, c2, c3] = [2 * bi, 2 * bi + 1, 2 * bj, 2 * bj + 1].map(|j| full.col(j));
+    // One pass over the four columns and the three rigid modes (the same sums, in the same
+    // order, as one pass each).
+    let [c0, c1, c2, c3] = [2 * bi, 2 * bi + 1, 2 * bj, 2 * bj + 1].map(|j| full.col(j).try_as_col_major());
     let [w0, w1, w2, w3] = [sq.r.x, sq.r.y, -sq.r.x, -sq.r.y].map(|w| sq.f * w);
-    (0..full.nrows())
-        .map(|i| w0 * c0[i] + w1 * c1[i] + w2 * c2[i] + w3 * c3[i])
-        .collect()
+    let [n0, n1, n2] = sq.null;
+    let rows = full.nrows();
+    match (c0, c1, c2, c3, basis) {
+        (Some(c0), Some(c1), Some(c2), Some(c3), [b0, b1, b2])
+            if [b0, b1, b2].iter().all(|b| b.len() == rows) =>
+        {
+            let (c0, c1, c2, c3) = (c0.as_slice(), c1.as_slice(), c2.as_slice(), c3.as_slice());
+            (0..rows)
+                .map(|i| {
+                    (w0 * c0[i] + w1 * c1[i] + w2 * c2[i] + w3 * c3[i])
+                        + (n0 * b0[i] + n1 * b1[i] + n2 * b2[i])
+                })
+                .collect()
+        }
+        _ => {
+            let [c0, c1, c2, c3] = [2 * bi, 2 * bi + 1, 2 * bj, 2 * bj + 1].map(|j| full.col(j));
+            (0..rows)
+                .map(|i| {
+                    let rigid: f64 = basis.iter().zip(sq.null).map(|(b, y)| y * b[i]).sum();
+                    (w0 * c0[i] + w1 * c1[i] + w2 * c2[i] + w3 * c3[i]) + rigid
+                })
+                .collect()
+        }
+    }
 }
 
 /// The nodal load of a squeeze (2n entries): the two finger forces.
