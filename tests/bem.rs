@@ -276,6 +276,7 @@ fn area_contact_runs_on_the_bem_engine() {
         depth: 0.01,
         step: None,
         tolerance: None,
+        newton_iterations: None,
     };
     let mut forces = Vec::new();
     for kind in [EngineKind::Compliance, EngineKind::Bem] {

@@ -64,6 +64,7 @@ fn top_bottom(
         depth,
         step,
         tolerance: None,
+        newton_iterations: None,
     };
     (solver, params)
 }
@@ -223,6 +224,7 @@ fn light_contact_half_width_matches_hertz() {
         depth: 0.001,
         step: None,
         tolerance: None,
+        newton_iterations: None,
     };
     let r = AreaSqueeze::new(&solver, params).unwrap().run().unwrap();
     let s = &r.final_state;

@@ -336,6 +336,7 @@ fn area_contact_converges_for_stiff_materials() {
         depth: 2e-3,
         step: None,
         tolerance: None,
+        newton_iterations: None,
     };
     let r = AreaSqueeze::new(&s, params).unwrap().run().unwrap();
     let f = r.final_state.finger_force(2).norm();
@@ -346,4 +347,56 @@ fn area_contact_converges_for_stiff_materials() {
         "{:?}",
         r.final_state.contacts.len()
     );
+}
+
+#[test]
+fn a_newton_failure_halves_the_step_instead_of_aborting_the_squeeze() {
+    use softgrasp::contact::{AreaSqueeze, AreaSqueezeParams, ContactError};
+    let mesh = Arc::new(square(0.05, 0.005));
+    let s = SqueezeSolver::new(mesh, &Material::foam(), EngineKind::Compliance).unwrap();
+    let still = s.snap(Point2::new(-0.05, 0.01)).unwrap();
+    let moving = s.snap(Point2::new(0.05, -0.015)).unwrap();
+    let depth = 5e-3;
+    let params = |step: f64, newton: Option<usize>| AreaSqueezeParams {
+        still,
+        moving,
+        radius: 0.03,
+        mu: 0.3,
+        depth,
+        step: Some(step),
+        tolerance: Some(depth / 1e5),
+        newton_iterations: newton,
+    };
+    let reference = AreaSqueeze::new(&s, params(depth / 100.0, None))
+        .unwrap()
+        .run()
+        .unwrap();
+    assert_eq!(reference.step_halvings, 0);
+    // One step to the whole depth, four Newton iterations per solve: after the contacts start
+    // sliding, Newton cannot follow the whole step that fast, so the squeeze halves it until it
+    // can — and ends where the squeeze in small steps ends. (Before, the first failure aborted
+    // the run with NoConvergence.)
+    let halved = AreaSqueeze::new(&s, params(depth, Some(4)))
+        .unwrap()
+        .run()
+        .expect("a Newton failure must halve the step, not abort the squeeze");
+    assert!(halved.step_halvings > 0);
+    assert!(reference.success && halved.success);
+    let (a, b) = (
+        reference.final_state.finger_force(2),
+        halved.final_state.finger_force(2),
+    );
+    assert!((a - b).norm() <= 1e-6 * a.norm(), "{a} against {b}");
+    assert_eq!(
+        reference.final_state.contacts.len(),
+        halved.final_state.contacts.len()
+    );
+    // Zero iterations is refused.
+    assert!(matches!(
+        AreaSqueeze::new(&s, params(depth, Some(0))),
+        Err(ContactError::Invalid {
+            name: "newton_iterations",
+            ..
+        })
+    ));
 }

@@ -922,6 +922,7 @@ impl Workbench {
             depth: target,
             step: None,
             tolerance: None,
+            newton_iterations: None,
         };
         self.area_task = Some(BackgroundTask::spawn(
             "area-contact squeeze (events)",

@@ -108,6 +108,7 @@ pub fn run(a: &AreaArgs) -> anyhow::Result<()> {
         depth: a.depth,
         step: a.step,
         tolerance: None,
+        newton_iterations: None,
     };
     let mut squeeze = AreaSqueeze::new(&solver, params)?;
     if a.barrett {

@@ -95,6 +95,8 @@ pub struct AreaSqueezeParams {
     pub step: Option<f64>,
     /// Tolerance to which event depths are located (m); default step / 1000.
     pub tolerance: Option<f64>,
+    /// Newton iterations per solve before a step is halved (default 40).
+    pub newton_iterations: Option<usize>,
 }
 
 /// The state at one depth.
@@ -147,6 +149,8 @@ pub struct AreaSqueezeResult {
     pub history: Vec<(f64, f64)>,
     /// The state at every accepted step and right after every event, by increasing depth.
     pub states: Vec<ContactState>,
+    /// Steps halved because Newton's method did not converge on the full step.
+    pub step_halvings: usize,
 }
 
 impl AreaSqueezeResult {
@@ -200,6 +204,14 @@ impl<'a> AreaSqueeze<'a> {
             p.depth > 0.0,
             "the squeeze depth must be positive",
         )?;
+        if let Some(its) = p.newton_iterations {
+            check(
+                "newton_iterations",
+                its as f64,
+                its > 0,
+                "at least one Newton iteration is needed",
+            )?;
+        }
         if p.still == p.moving {
             return Err(GraspError::CoincidentFingers { node: p.still }.into());
         }
@@ -316,7 +328,7 @@ impl<'a> AreaSqueeze<'a> {
         let alpha = (self.rotation)(d);
         let mut x = x0.clone();
         let rscale = self.p.radius;
-        for _iter in 0..40 {
+        for _iter in 0..self.p.newton_iterations.unwrap_or(NEWTON_ITERATIONS) {
             let mut r = DVector::zeros(nx);
             let mut jac = DMatrix::zeros(nx, nx);
             // Equilibrium: Nᵀ f = 0 (rows 0..3).
@@ -532,6 +544,7 @@ impl<'a> AreaSqueeze<'a> {
         let mut states = vec![state.clone()];
         let mut d = 0.0;
         let mut guard = 0usize;
+        let mut halvings = 0usize;
         while d < self.p.depth - 1e-15 {
             guard += 1;
             if guard > 100_000 {
@@ -547,7 +560,10 @@ impl<'a> AreaSqueeze<'a> {
                 let d1 = (d + step).min(self.p.depth);
                 match self.solve(&contacts, d1, &x) {
                     Ok(x1) => break (d1, x1),
-                    Err(ContactError::NoConvergence { .. }) if step > tol => step *= 0.5,
+                    Err(ContactError::NoConvergence { .. }) if step > tol => {
+                        step *= 0.5;
+                        halvings += 1;
+                    }
                     Err(e) => return Err(e),
                 }
             };
@@ -657,6 +673,7 @@ impl<'a> AreaSqueeze<'a> {
                         work,
                         history,
                         states,
+                        step_halvings: halvings,
                     });
                 }
             }
@@ -670,6 +687,7 @@ impl<'a> AreaSqueeze<'a> {
             work,
             history,
             states,
+            step_halvings: halvings,
         })
     }
 
@@ -700,6 +718,8 @@ impl<'a> AreaSqueeze<'a> {
 /// Newton's tolerance on the contact residual, forces relative to the largest contact force
 /// and positions relative to the tip radius.
 const NEWTON_TOL: f64 = 1e-12;
+/// Newton iterations per solve by default.
+const NEWTON_ITERATIONS: usize = 40;
 
 fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;

@@ -326,6 +326,7 @@ impl SolidProblem {
                 depth,
                 step: None,
                 tolerance: None,
+                newton_iterations: None,
             },
         )?;
         let r = sq.run()?;
