@@ -11,83 +11,19 @@ use std::time::{Duration, Instant};
 use bevy::input::ButtonState;
 use bevy::input::mouse::MouseButtonInput;
 use bevy::prelude::*;
-use bevy::render::RenderPlugin;
-use bevy::render::settings::WgpuSettings;
-use bevy::time::TimeUpdateStrategy;
-use bevy::window::{CursorMoved, ExitCondition, PrimaryWindow, WindowEvent, WindowResolution};
+use bevy::window::{CursorMoved, WindowEvent};
 use softgrasp::app::ui::UiLayout;
 use softgrasp::app::view::{self, HomeView, OrbitCamera, WorkbenchCamera};
 use softgrasp::app::{Workbench, WorkbenchCommand};
+
+#[path = "common/windowed_app.rs"]
+mod windowed_app;
+use windowed_app::{app_on, settle, single_threaded, thread_cpu_ms, window};
 
 /// The workbench on the default scene in a `w × h` (logical) window at `scale` physical
 /// pixels per logical pixel.
 fn app(w: u32, h: u32, scale: f32) -> App {
     app_on(Workbench::default_scene(), w, h, scale)
-}
-
-/// The workbench on `bench` (see [`app`]).
-fn app_on(bench: Workbench, w: u32, h: u32, scale: f32) -> App {
-    let mut app = App::new();
-    app.insert_resource(bench);
-    app.add_plugins(
-        DefaultPlugins
-            .set(WindowPlugin {
-                primary_window: Some(Window {
-                    resolution: WindowResolution::new((w as f32 * scale) as u32, (h as f32 * scale) as u32)
-                        .with_scale_factor_override(scale),
-                    ..default()
-                }),
-                exit_condition: ExitCondition::DontExit,
-                ..default()
-            })
-            .set(RenderPlugin {
-                render_creation: WgpuSettings {
-                    backends: None,
-                    ..default()
-                }
-                .into(),
-                ..default()
-            })
-            .disable::<bevy::winit::WinitPlugin>()
-            .disable::<bevy::log::LogPlugin>(),
-    )
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(16)))
-    .add_plugins(softgrasp::app::plugin);
-    app.finish();
-    app.cleanup();
-    frames(&mut app, 5);
-    settle(&mut app);
-    app
-}
-
-fn frames(app: &mut App, n: usize) {
-    for _ in 0..n {
-        app.update();
-    }
-}
-
-/// Updates until the background work is done and the last commands are applied.
-fn settle(app: &mut App) {
-    let start = Instant::now();
-    loop {
-        frames(app, 3);
-        if app.world().resource::<Workbench>().is_idle() {
-            frames(app, 2);
-            return;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "background work did not finish"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-fn window(app: &mut App) -> Entity {
-    app.world_mut()
-        .query_filtered::<Entity, With<PrimaryWindow>>()
-        .single(app.world())
-        .unwrap()
 }
 
 /// What winit does on a cursor move: set the window's cursor and send `CursorMoved` (also as
@@ -842,19 +778,6 @@ fn a_double_click_focuses_the_point_and_standard_views_show_the_solid_from_the_a
 
 // ---- The GUI never blocks: a frame-time probe through the workbench's stages ----
 
-/// CPU time of the calling thread (ms): what a frame computes on the main thread, whatever
-/// else the machine is doing (the background tasks run on their own threads).
-fn thread_cpu_ms() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid pointer.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
-    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
-}
-
 /// The worst and mean main-thread CPU time per frame of each stage.
 #[derive(Default)]
 struct FrameProbe {
@@ -885,26 +808,6 @@ impl FrameProbe {
         }
         self.stages.push((stage, worst, total / n as f64, n));
     }
-}
-
-/// All main schedules on the main thread, so its CPU time is the whole frame's compute.
-fn single_threaded(app: &mut App) {
-    use bevy::ecs::schedule::SingleThreadedExecutor;
-    app.edit_schedule(First, |s| {
-        s.set_executor(SingleThreadedExecutor::new());
-    });
-    app.edit_schedule(PreUpdate, |s| {
-        s.set_executor(SingleThreadedExecutor::new());
-    });
-    app.edit_schedule(Update, |s| {
-        s.set_executor(SingleThreadedExecutor::new());
-    });
-    app.edit_schedule(PostUpdate, |s| {
-        s.set_executor(SingleThreadedExecutor::new());
-    });
-    app.edit_schedule(Last, |s| {
-        s.set_executor(SingleThreadedExecutor::new());
-    });
 }
 
 #[test]

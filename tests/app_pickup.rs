@@ -7,7 +7,6 @@
 use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use nalgebra::Point3;
 use softgrasp::app::pickup_mode::{PLAY_SECONDS, PickupCommand, PickupLayout, SLIP, STICK, contact_marks};
 use softgrasp::app::state::{Workbench, WorkbenchCommand};
@@ -16,6 +15,8 @@ use softgrasp::scene::{PickupScene, Scene};
 
 #[path = "common/headless_app.rs"]
 mod headless_app;
+#[path = "common/windowed_app.rs"]
+mod windowed_app;
 use headless_app::{app, bench, send, settle};
 
 fn scene_path(name: &str) -> std::path::PathBuf {
@@ -460,76 +461,18 @@ fn pick_up_settings_save_and_reload_and_invalid_scenes_are_refused() {
 // ---- the real app, driven by window input ----
 
 mod input {
+    use super::windowed_app::{self, frames, probe, settle as settle_frames, single_threaded, window};
     use super::*;
     use bevy::input::ButtonState;
     use bevy::input::mouse::MouseButtonInput;
-    use bevy::render::RenderPlugin;
-    use bevy::render::settings::WgpuSettings;
-    use bevy::window::{CursorMoved, ExitCondition, PrimaryWindow, WindowEvent, WindowResolution};
+
+    use bevy::window::{CursorMoved, WindowEvent};
     use softgrasp::app::pickup_mode::PickupPart;
     use softgrasp::app::solid_view::SolidSurface;
     use softgrasp::app::view::WorkbenchCamera;
 
     fn app_on(bench: Workbench) -> App {
-        let mut app = App::new();
-        app.insert_resource(bench);
-        app.add_plugins(
-            DefaultPlugins
-                .set(WindowPlugin {
-                    primary_window: Some(Window {
-                        resolution: WindowResolution::new(1400, 860).with_scale_factor_override(1.0),
-                        ..default()
-                    }),
-                    exit_condition: ExitCondition::DontExit,
-                    ..default()
-                })
-                .set(RenderPlugin {
-                    render_creation: WgpuSettings {
-                        backends: None,
-                        ..default()
-                    }
-                    .into(),
-                    ..default()
-                })
-                .disable::<bevy::winit::WinitPlugin>()
-                .disable::<bevy::log::LogPlugin>(),
-        )
-        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(16)))
-        .add_plugins(softgrasp::app::plugin);
-        app.finish();
-        app.cleanup();
-        frames(&mut app, 5);
-        settle_frames(&mut app);
-        app
-    }
-
-    fn frames(app: &mut App, n: usize) {
-        for _ in 0..n {
-            app.update();
-        }
-    }
-
-    fn settle_frames(app: &mut App) {
-        let start = Instant::now();
-        loop {
-            frames(app, 3);
-            if app.world().resource::<Workbench>().is_idle() {
-                frames(app, 2);
-                return;
-            }
-            assert!(
-                start.elapsed() < Duration::from_secs(120),
-                "background work did not finish"
-            );
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-
-    fn window(app: &mut App) -> Entity {
-        app.world_mut()
-            .query_filtered::<Entity, With<PrimaryWindow>>()
-            .single(app.world())
-            .unwrap()
+        windowed_app::app_on(bench, 1400, 860, 1.0)
     }
 
     fn send_move(app: &mut App, pos: Vec2) {
@@ -713,52 +656,11 @@ mod input {
         );
     }
 
-    /// CPU time of the calling thread (ms): what a frame computes on the main thread.
-    fn thread_cpu_ms() -> f64 {
-        let mut ts = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: clock_gettime writes one timespec through a valid pointer.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
-        ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
-    }
-
-    /// Runs frames until idle (at least `min`), returns the worst and mean main-thread CPU ms.
-    fn probe(app: &mut App, min: usize, between: impl Fn(&mut App, usize)) -> (f64, f64, usize) {
-        let start = Instant::now();
-        let (mut worst, mut total, mut n) = (0.0_f64, 0.0, 0);
-        while n < min || !app.world().resource::<Workbench>().is_idle() {
-            between(app, n);
-            let t = thread_cpu_ms();
-            app.update();
-            let dt = thread_cpu_ms() - t;
-            worst = worst.max(dt);
-            total += dt;
-            n += 1;
-            assert!(start.elapsed() < Duration::from_secs(120), "did not finish");
-            std::thread::sleep(Duration::from_millis(4));
-        }
-        (worst, total / n as f64, n)
-    }
-
     #[test]
     fn no_frame_of_the_pick_up_mode_computes_for_more_than_50_ms_on_the_main_thread() {
-        use bevy::ecs::schedule::{ScheduleLabel, SingleThreadedExecutor};
         let mut app = app_on(Workbench::default_scene());
         // All main schedules on the main thread: its CPU time is the whole frame's compute.
-        for label in [
-            First.intern(),
-            PreUpdate.intern(),
-            Update.intern(),
-            PostUpdate.intern(),
-            Last.intern(),
-        ] {
-            app.edit_schedule(label, |s| {
-                s.set_executor(SingleThreadedExecutor::new());
-            });
-        }
+        single_threaded(&mut app);
         let send = |a: &mut App, c: WorkbenchCommand| {
             a.world_mut().write_message(c);
         };
