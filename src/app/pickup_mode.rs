@@ -274,20 +274,6 @@ impl Drop for PickupMode {
     }
 }
 
-/// Area-weighted outward normals of the surface at every node of `mesh` at positions `x`.
-fn surface_normals(mesh: &TetMesh3d, x: &[Point3<f64>]) -> Vec<Vector3<f64>> {
-    let mut n = vec![Vector3::zeros(); x.len()];
-    for t in mesh.surface_triangles() {
-        let a = (x[t[1]] - x[t[0]]).cross(&(x[t[2]] - x[t[0]]));
-        for &v in t {
-            n[v] += a;
-        }
-    }
-    n.into_iter()
-        .map(|v| v.try_normalize(0.0).unwrap_or_else(Vector3::z))
-        .collect()
-}
-
 impl PickupMode {
     /// The mode on `mesh` (file frame) with fingertips at `placement`; nothing runs yet.
     pub fn new(mesh: Arc<TetMesh3d>, placement: Option<[usize; 2]>) -> Self {
@@ -296,7 +282,7 @@ impl PickupMode {
             .map_err(|e| e.to_string());
         let iso = pose.as_ref().map_or(Isometry3::identity(), |p| *p);
         let posed: Vec<Point3<f64>> = mesh.vertices().iter().map(|p| iso * p).collect();
-        let normals = surface_normals(&mesh, &posed);
+        let normals = crate::pickup::surface_normals(&mesh, &posed);
         Self {
             points: posed.clone(),
             mesh,

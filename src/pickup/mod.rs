@@ -324,8 +324,9 @@ impl Pickup {
     }
 }
 
-/// Area-weighted outward normals of the surface at every node, for vertices `x`.
-fn surface_normals(mesh: &TetMesh3d, x: &[Point3<f64>]) -> Vec<Vector3<f64>> {
+/// Area-weighted outward normals of the surface at every node, for vertices `x` (+z where a
+/// node has no surface area).
+pub fn surface_normals(mesh: &TetMesh3d, x: &[Point3<f64>]) -> Vec<Vector3<f64>> {
     let mut n = vec![Vector3::zeros(); x.len()];
     for t in mesh.surface_triangles() {
         let a = (x[t[1]] - x[t[0]]).cross(&(x[t[2]] - x[t[0]]));
@@ -734,13 +735,7 @@ pub fn pickup(
         .map_err(crate::fem::FemError::from)
         .map_err(ContactError::from)?;
     // The resting pose.
-    let count = mesh.surface_triangles().len();
-    let tri = match params.resting_triangle {
-        Some(i) if i >= count => return Err(PickupError::NoSuchTriangle { index: i, count }),
-        Some(i) => i,
-        None => default_resting_triangle(mesh)?,
-    };
-    let (posed, pose) = level_on(mesh, tri).map_err(PickupError::NoRestingTriangle)?;
+    let (tri, posed, pose) = posed_on(mesh, params.resting_triangle)?;
     let v = posed.vertices();
     let (lo, hi) = posed.bounding_box();
     let diag = (hi - lo).norm();
@@ -1123,12 +1118,21 @@ pub fn resting_pose(
     mesh: &TetMesh3d,
     triangle: Option<usize>,
 ) -> Result<(usize, Isometry3<f64>), PickupError> {
+    posed_on(mesh, triangle).map(|(tri, _, pose)| (tri, pose))
+}
+
+/// The resting triangle (`triangle`, or the default under the centre of mass), the mesh
+/// turned so that it lies on z = 0, and the transform from the file's frame.
+fn posed_on(
+    mesh: &TetMesh3d,
+    triangle: Option<usize>,
+) -> Result<(usize, TetMesh3d, Isometry3<f64>), PickupError> {
     let count = mesh.surface_triangles().len();
     let tri = match triangle {
         Some(i) if i >= count => return Err(PickupError::NoSuchTriangle { index: i, count }),
         Some(i) => i,
         None => default_resting_triangle(mesh)?,
     };
-    let (_, pose) = level_on(mesh, tri).map_err(PickupError::NoRestingTriangle)?;
-    Ok((tri, pose))
+    let (posed, pose) = level_on(mesh, tri).map_err(PickupError::NoRestingTriangle)?;
+    Ok((tri, posed, pose))
 }
