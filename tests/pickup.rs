@@ -401,3 +401,134 @@ fn the_default_resting_triangle_of_a_curved_mesh_is_a_hull_facet() {
     }
     assert!(posed.iter().all(|q| q.z > -1e-12));
 }
+
+/// A foam cube on the table pressed from +x by one fingertip, its contact model built with
+/// the candidates' compliance computed by `method`, stepped to 1.5 mm; the states on the way.
+fn pressed_cube(
+    method: softgrasp::solve::ComplianceMethod,
+) -> (ContactModel, Vec<softgrasp::pickup::ContactState>) {
+    let mesh = foam_cube(0.00625);
+    let v = mesh.vertices();
+    let candidates: Vec<usize> = mesh
+        .surface_nodes()
+        .iter()
+        .copied()
+        .filter(|&k| {
+            v[k].z < 1e-12
+                || (v[k].x > 0.025 - 1e-12 && (v[k] - Point3::new(0.025, 0.0, 0.025)).norm() < 0.012)
+        })
+        .collect();
+    let options = softgrasp::solve::ComplianceOptions {
+        method,
+        ..Default::default()
+    };
+    let model = ContactModel::with_compliance(&mesh, &foam(), 0.8, 0.5, &candidates, &options).unwrap();
+    let radius = 0.01;
+    let at = |d: f64| Bodies {
+        table: true,
+        fingers: [Some(Point3::new(0.025 + radius - d, 0.0, 0.025)), None],
+        radius,
+    };
+    let mut state = model.initial_state(at(0.0));
+    state.gamma = 1.0;
+    state = model.solve(&state, at(0.0), 1.0, 0.002).unwrap();
+    let mut states = vec![state.clone()];
+    for k in 1..=6 {
+        state = model.solve(&state, at(2.5e-4 * k as f64), 1.0, 0.002).unwrap();
+        states.push(state.clone());
+    }
+    (model, states)
+}
+
+fn assert_same_states(
+    a: &[softgrasp::pickup::ContactState],
+    b: &[softgrasp::pickup::ContactState],
+    tol: f64,
+    what: &str,
+) {
+    assert_eq!(a.len(), b.len());
+    for (k, (sa, sb)) in a.iter().zip(b).enumerate() {
+        let scale = sa.pairs.iter().map(|p| p.force.norm()).fold(1e-12, f64::max);
+        for pa in sa.active() {
+            let pb = sb
+                .pairs
+                .iter()
+                .find(|q| q.node == pa.node && q.body == pa.body)
+                .unwrap_or_else(|| panic!("{what}: state {k}: pair ({}, {:?}) missing", pa.node, pa.body));
+            assert_eq!(
+                pa.status, pb.status,
+                "{what}: state {k}: status of node {} on {:?}",
+                pa.node, pa.body
+            );
+            let d = (pa.force - pb.force).norm() / scale;
+            assert!(
+                d < tol,
+                "{what}: state {k}: node {} on {:?}: forces differ by {d:e} relative",
+                pa.node,
+                pa.body
+            );
+        }
+        assert_eq!(
+            sa.active().count(),
+            sb.active().count(),
+            "{what}: state {k}: active pairs"
+        );
+    }
+}
+
+#[test]
+fn the_schur_complement_compliance_gives_the_contact_states_of_one_solve_per_dof() {
+    use softgrasp::solve::ComplianceMethod;
+    let (schur, a) = pressed_cube(ComplianceMethod::Schur);
+    let (solves, b) = pressed_cube(ComplianceMethod::Solves);
+    assert!(a.last().unwrap().active().any(|p| p.body == Body::Finger1));
+    // The Newton tolerance (1e-10 of the force scale) bounds the difference, not the compliance.
+    assert_same_states(&a, &b, 1e-8, "schur vs solves");
+    let (ua, ub) = (
+        schur.field(a.last().unwrap()).unwrap(),
+        solves.field(b.last().unwrap()).unwrap(),
+    );
+    let umax = ub.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let d = ua.iter().zip(&ub).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(d < 1e-8 * umax, "fields differ by {d:e} (max {umax:e})");
+}
+
+#[test]
+fn a_predicted_start_gives_the_state_of_a_plain_start() {
+    use softgrasp::solve::ComplianceMethod;
+    let (model, states) = pressed_cube(ComplianceMethod::Schur);
+    let radius = 0.01;
+    let at = |d: f64| Bodies {
+        table: true,
+        fingers: [Some(Point3::new(0.025 + radius - d, 0.0, 0.025)), None],
+        radius,
+    };
+    let prev = &states[4];
+    let plain = model.solve(prev, at(1.75e-3), 1.0, 0.002).unwrap();
+    // Guesses: a linear extrapolation, a far-off one (forces tripled) and a non-finite one.
+    let mut extrapolated = prev.clone();
+    for p in &mut extrapolated.pairs {
+        if let Some(q) = states[3]
+            .pairs
+            .iter()
+            .find(|q| q.node == p.node && q.body == p.body)
+        {
+            p.force += (p.force - q.force) * 2.0;
+        }
+    }
+    let mut far = prev.clone();
+    for p in &mut far.pairs {
+        p.force *= 3.0;
+    }
+    let mut nan = prev.clone();
+    nan.rigid[0] = f64::NAN;
+    if let Some(p) = nan.pairs.first_mut() {
+        p.force.x = f64::NAN;
+    }
+    for (what, guess) in [("extrapolated", &extrapolated), ("far", &far), ("nan", &nan)] {
+        let s = model
+            .solve_from(prev, at(1.75e-3), 1.0, 0.002, Some(guess))
+            .unwrap();
+        assert_same_states(std::slice::from_ref(&plain), std::slice::from_ref(&s), 1e-8, what);
+    }
+}

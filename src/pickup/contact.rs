@@ -27,7 +27,9 @@ use nalgebra::{Point3, Vector3};
 use crate::fem::{SolidMaterial, assemble_stiffness, gravity_loads};
 use crate::gravity::down;
 use crate::mesh::TetMesh3d;
-use crate::solve::{RigidModes3d, SolveError, SparsePseudoInverse};
+use crate::solve::{
+    ComplianceMethod, ComplianceOptions, NodeCompliance, RigidModes3d, SolveError, SparsePseudoInverse,
+};
 
 /// A rigid body the solid can touch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
@@ -227,7 +229,7 @@ pub struct ContactModel {
 }
 
 /// The factorised Newton matrix of the last solve and its pair set.
-type Lu = faer::linalg::solvers::PartialPivLu<f64>;
+type Lu = faer::linalg::solvers::PartialPivLu<f32>;
 
 #[derive(Default)]
 struct LuCache(std::sync::Mutex<Option<CachedLu>>);
@@ -240,7 +242,7 @@ impl LuCache {
         self.0.lock().ok()?.take()
     }
 
-    fn put(&self, key: Vec<(usize, Body)>, lu: faer::linalg::solvers::PartialPivLu<f64>) {
+    fn put(&self, key: Vec<(usize, Body)>, lu: Lu) {
         if let Ok(mut g) = self.0.lock() {
             *g = Some((key, lu));
         }
@@ -253,14 +255,26 @@ fn forcing(r: f64) -> f64 {
     (0.1 * r).clamp(1e-13, 1e-2)
 }
 
-/// A dense LU of an earlier Newton matrix used as a preconditioner for the current one:
-/// `map[i]` is the old position of the current unknown i (pairs matched by (node, body), the
+/// A dense LU of an earlier Newton matrix used as a preconditioner for the current one, held
+/// in single precision (half the memory traffic of each application; BiCGSTAB works on the
+/// double-precision matrix and residual, so the step keeps its accuracy): `map[i]` is the old position of the current unknown i (pairs matched by (node, body), the
 /// six rigid unknowns last), `usize::MAX` for unknowns the old matrix did not have.
 struct StaleLu {
     key: Vec<(usize, Body)>,
     lu: Lu,
+    /// The pair set the map is for.
+    now: Vec<(usize, Body)>,
     map: Vec<usize>,
     old_dim: usize,
+}
+
+/// One Newton linearization of the pairs' Alart–Curnier residuals: J = A + B [W N] with
+/// 3 × 3 blocks per pair, and the branch each pair was evaluated on.
+#[derive(Default)]
+struct Linearization {
+    a: Vec<nalgebra::Matrix3<f64>>,
+    b: Vec<nalgebra::Matrix3<f64>>,
+    branch: Vec<Status>,
 }
 
 impl std::fmt::Debug for StaleLu {
@@ -291,15 +305,31 @@ impl StaleLu {
         (2 * found >= nn).then_some(Self {
             key: old,
             lu,
+            now: now.to_vec(),
             map,
             old_dim: 3 * no + 6,
         })
     }
 
+    /// The same factorization mapped onto the pair set `now`.
+    fn remap(self, now: &[(usize, Body)]) -> Option<Self> {
+        if self.now == now {
+            Some(self)
+        } else {
+            Self::new(self.key, self.lu, now)
+        }
+    }
+
     /// Solves J x = rhs by BiCGSTAB with this preconditioner to the relative tolerance `eta`
     /// (an inexact Newton step); `None` if it does not converge within a few iterations (then a
     /// fresh factorization is cheaper).
-    fn solve(&self, j: faer::MatRef<'_, f64>, rhs: faer::MatRef<'_, f64>, eta: f64) -> Option<Mat<f64>> {
+    fn solve(
+        &self,
+        j: faer::MatRef<'_, f64>,
+        rhs: faer::MatRef<'_, f64>,
+        eta: f64,
+        max_iters: usize,
+    ) -> Option<(Mat<f64>, usize)> {
         use faer::dyn_stack::{MemBuffer, MemStack};
         use faer::matrix_free::{IdentityPrecond, bicgstab::BicgParams};
         let dim = j.nrows();
@@ -309,7 +339,7 @@ impl StaleLu {
             // (With `Zero`, faer 0.24's BiCGSTAB leaves its first residual unset.)
             initial_guess: faer::matrix_free::InitialGuessStatus::MaybeNonZero,
             rel_tolerance: eta,
-            max_iters: 10,
+            max_iters,
             ..Default::default()
         };
         let req = faer::matrix_free::bicgstab::bicgstab_scratch(IdentityPrecond { dim }, right, j, 1, par);
@@ -329,27 +359,40 @@ impl StaleLu {
         match out {
             Ok(info) if (0..dim).all(|i| x[(i, 0)].is_finite()) => {
                 KRYLOV.fetch_add(info.iter_count, std::sync::atomic::Ordering::Relaxed);
-                Some(x)
+                Some((x, info.iter_count))
             }
             _ => {
-                KRYLOV.fetch_add(10, std::sync::atomic::Ordering::Relaxed);
+                KRYLOV.fetch_add(max_iters, std::sync::atomic::Ordering::Relaxed);
                 None
             }
         }
     }
 
     fn precondition(&self, mut v: faer::MatMut<'_, f64>) {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::lu::partial_pivoting::solve;
+        // Sequential: at these sizes threads cost more than they save.
+        let par = faer::Par::Seq;
+        let mut mem = MemBuffer::new(solve::solve_in_place_scratch::<usize, f32>(self.old_dim, 1, par));
         for col in 0..v.ncols() {
-            let mut old = Mat::<f64>::zeros(self.old_dim, 1);
+            let mut old = Mat::<f32>::zeros(self.old_dim, 1);
             for (i, &o) in self.map.iter().enumerate() {
                 if o != usize::MAX {
-                    old[(o, 0)] = v[(i, col)];
+                    old[(o, 0)] = v[(i, col)] as f32;
                 }
             }
-            self.lu.solve_in_place(old.as_mut());
+            solve::solve_in_place_with_conj(
+                self.lu.L(),
+                self.lu.U(),
+                self.lu.P(),
+                faer::Conj::No,
+                old.as_mut(),
+                par,
+                MemStack::new(&mut mem),
+            );
             for (i, &o) in self.map.iter().enumerate() {
                 if o != usize::MAX {
-                    v[(i, col)] = old[(o, 0)];
+                    v[(i, col)] = old[(o, 0)] as f64;
                 }
             }
         }
@@ -408,12 +451,20 @@ pub static ITERATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::Atomi
 /// BiCGSTAB iterations of the Newton steps.
 pub static KRYLOV: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
+/// BiCGSTAB iterations allowed per Newton step before a fresh factorization.
+const KRYLOV_MAX: usize = 10;
+
+/// A Newton step whose BiCGSTAB solve took more iterations than this refactorises at the next
+/// step (a single-precision LU of the reduced Jacobian costs about five iterations).
+const KRYLOV_REFACTOR: usize = 6;
+
 /// Relative tolerance of the Newton solve (on forces, relative to the weight).
 const NEWTON_TOL: f64 = 1e-10;
 
 impl ContactModel {
     /// Assembles and factorises K of `mesh` once, and computes the compliance of the
-    /// `candidates` (surface nodes that may touch a body).
+    /// `candidates` (surface nodes that may touch a body) from that factorization
+    /// ([`NodeCompliance`] with its default options).
     pub fn new(
         mesh: &TetMesh3d,
         material: &SolidMaterial,
@@ -421,8 +472,56 @@ impl ContactModel {
         mu_table: f64,
         candidates: &[usize],
     ) -> Result<Self, ContactError> {
+        Self::with_compliance(
+            mesh,
+            material,
+            mu_finger,
+            mu_table,
+            candidates,
+            &ComplianceOptions::default(),
+        )
+    }
+
+    /// [`new`](Self::new) with the candidates' compliance computed as `options` say: by the
+    /// Schur complement of one factorization with the candidates ordered last (the default),
+    /// or by one solve per candidate DOF ([`ComplianceMethod::Solves`], also the fallback when
+    /// the Schur complement's dense work exceeds `options.budget_bytes`).
+    pub fn with_compliance(
+        mesh: &TetMesh3d,
+        material: &SolidMaterial,
+        mu_finger: f64,
+        mu_table: f64,
+        candidates: &[usize],
+        options: &ComplianceOptions,
+    ) -> Result<Self, ContactError> {
+        let surface = mesh.surface_nodes();
+        let mut initial: Vec<usize> = Vec::with_capacity(candidates.len());
+        for &v in candidates {
+            if v >= mesh.num_vertices() || surface.binary_search(&v).is_err() {
+                return Err(ContactError::NotOnSurface(v));
+            }
+            if !initial.contains(&v) {
+                initial.push(v);
+            }
+        }
         let k = assemble_stiffness(mesh, material)?;
-        let pinv = SparsePseudoInverse::new(k, mesh.vertices())?;
+        // The candidates' compliance from one factorization with their DOFs ordered last (the
+        // Schur complement, `NodeCompliance`); when its dense work exceeds the budget, or when
+        // asked, one solve per DOF with a plain factorization instead.
+        let schur = if options.method == ComplianceMethod::Schur && !initial.is_empty() {
+            match NodeCompliance::<3>::new(k.clone(), mesh.vertices(), &initial, options) {
+                Ok(nc) => Some(nc.into_parts()),
+                Err(SolveError::ComplianceTooLarge { .. }) => None,
+                Err(e) => return Err(e.into()),
+            }
+        } else {
+            None
+        };
+        let (w, pinv) = match schur {
+            Some(parts) => parts,
+            None => (Mat::zeros(0, 0), SparsePseudoInverse::new(k, mesh.vertices())?),
+        };
+        let from_schur = w.nrows() == 3 * initial.len() && !initial.is_empty();
         let modes = pinv.rigid_modes().clone();
         let gravity = gravity_loads(mesh, material, down::<3>())?;
         let weight = -gravity.iter().skip(2).step_by(3).sum::<f64>();
@@ -448,7 +547,16 @@ impl ContactModel {
             r: 1.0,
             lu_cache: LuCache::default(),
         };
-        model.add_candidates(candidates)?;
+        if from_schur {
+            for (i, &v) in initial.iter().enumerate() {
+                model.index[v] = i;
+            }
+            model.candidates = initial;
+            model.w = w;
+            model.set_augmentation();
+        } else {
+            model.add_candidates(&initial)?;
+        }
         Ok(model)
     }
 
@@ -531,9 +639,15 @@ impl ContactModel {
             }
         }
         self.w = w;
-        let diag: f64 = (0..3 * m).map(|i| self.w[(i, i)]).sum::<f64>() / (3 * m) as f64;
-        self.r = if diag > 0.0 { 1.0 / diag } else { 1.0 };
+        self.set_augmentation();
         Ok(())
+    }
+
+    /// The augmentation r: the inverse mean diagonal compliance of the candidates.
+    fn set_augmentation(&mut self) {
+        let m = self.w.nrows();
+        let diag: f64 = (0..m).map(|i| self.w[(i, i)]).sum::<f64>() / m.max(1) as f64;
+        self.r = if diag > 0.0 { 1.0 / diag } else { 1.0 };
     }
 
     /// Displacement of candidate node `ci` (candidate index) for pair forces `f` on the pairs'
@@ -614,6 +728,20 @@ impl ContactModel {
         gamma: f64,
         band: f64,
     ) -> Result<ContactState, ContactError> {
+        self.solve_from(prev, bodies, gamma, band, None)
+    }
+
+    /// [`solve`](Self::solve) with Newton started from the forces and rigid coefficients of
+    /// `guess` (a predicted state, e.g. extrapolated along the path) instead of `prev`'s.
+    /// The solution is the same to the solver's tolerance; a good guess saves iterations.
+    pub fn solve_from(
+        &self,
+        prev: &ContactState,
+        bodies: Bodies,
+        gamma: f64,
+        band: f64,
+        guess: Option<&ContactState>,
+    ) -> Result<ContactState, ContactError> {
         let prev_u: Vec<Vector3<f64>> = {
             let nodes: Vec<usize> = prev.pairs.iter().map(|p| self.index[p.node]).collect();
             let forces: Vec<Vector3<f64>> = prev.pairs.iter().map(|p| p.force).collect();
@@ -642,7 +770,7 @@ impl ContactModel {
                 }
             }
         }
-        self.newton(prev, bodies, gamma, pairs)
+        self.newton(prev, bodies, gamma, pairs, guess)
     }
 
     fn newton(
@@ -651,6 +779,7 @@ impl ContactModel {
         bodies: Bodies,
         gamma: f64,
         pairs: Vec<(usize, Body, Vector3<f64>, Vector3<f64>)>,
+        guess: Option<&ContactState>,
     ) -> Result<ContactState, ContactError> {
         let np = pairs.len();
         let dim = 3 * np + 6;
@@ -671,8 +800,24 @@ impl ContactModel {
             .iter()
             .map(|&c| self.modes.rows(self.candidates[c]))
             .collect();
-        let mut f: Vec<Vector3<f64>> = pairs.iter().map(|p| p.3).collect();
-        let mut b = prev.rigid;
+        let mut f: Vec<Vector3<f64>> = match guess {
+            Some(g) => {
+                let given: std::collections::HashMap<(usize, Body), Vector3<f64>> =
+                    g.pairs.iter().map(|p| ((p.node, p.body), p.force)).collect();
+                pairs
+                    .iter()
+                    .map(|p| {
+                        let f = given.get(&(self.candidates[p.0], p.1)).copied().unwrap_or(p.3);
+                        if f.iter().all(|x| x.is_finite()) { f } else { p.3 }
+                    })
+                    .collect()
+            }
+            None => pairs.iter().map(|p| p.3).collect(),
+        };
+        let mut b = match guess {
+            Some(g) if g.rigid.iter().all(|x| x.is_finite()) => g.rigid,
+            _ => prev.rigid,
+        };
         let r = self.r;
         // Residual and (optionally) Jacobian at (f, b).
         // The compliance, gravity field and rigid rows gathered for the pairs' nodes, so that
@@ -685,7 +830,15 @@ impl ContactModel {
             .collect();
         let pair_u = |f: &[Vector3<f64>], b: &[f64; 6]| -> Vec<Vector3<f64>> {
             let fv = Mat::<f64>::from_fn(3 * np, 1, |i, _| f[i / 3][i % 3]);
-            let wf = &wsub * &fv;
+            let mut wf = Mat::<f64>::zeros(3 * np, 1);
+            faer::linalg::matmul::matmul(
+                wf.as_mut(),
+                faer::Accum::Replace,
+                wsub.as_ref(),
+                fv.as_ref(),
+                1.0,
+                faer::Par::Seq,
+            );
             (0..np)
                 .map(|p| {
                     Vector3::from_fn(|a, _| {
@@ -784,21 +937,26 @@ impl ContactModel {
                 mu: self.mu(body),
             }
         };
+        // The residual at (f, b) and, when asked, the pairs' linearization: J = A + B [W N]
+        // with A, B block diagonal (3 × 3 per pair) and the branch each pair was evaluated on.
         let eval = |f: &[Vector3<f64>],
                     b: &[f64; 6],
-                    jac: Option<&mut Mat<f64>>,
+                    lin: Option<&mut Linearization>,
                     forced: Option<&[Status]>|
          -> Vec<f64> {
             let mut res = vec![0.0; dim];
-            let mut a_blocks = Vec::with_capacity(np);
-            let mut b_blocks = Vec::with_capacity(np);
             let us = pair_u(f, b);
-            let want_jac = jac.is_some();
+            let mut lin = lin;
+            if let Some(l) = lin.as_deref_mut() {
+                l.a.clear();
+                l.b.clear();
+                l.branch.clear();
+            }
             for p in 0..np {
                 let l = local(p, &f[p], &us[p]);
                 let branch = forced.map(|s| s[p]).unwrap_or_else(|| l.natural());
                 let (rp, a_blk, mut b_blk) = ac_residual(&l, branch, r);
-                if want_jac && pairs[p].1 != Body::Table {
+                if lin.is_some() && pairs[p].1 != Body::Table && branch != Status::Free {
                     // On a sphere the normal turns with the node: differentiate the local
                     // residual in u numerically (same branch) for Newton's quadratic rate.
                     let h = 1e-7 * bodies.radius;
@@ -818,8 +976,11 @@ impl ContactModel {
                 for i in 0..3 {
                     res[3 * p + i] = rp[i];
                 }
-                a_blocks.push(a_blk);
-                b_blocks.push(b_blk);
+                if let Some(l) = lin.as_deref_mut() {
+                    l.a.push(a_blk);
+                    l.b.push(b_blk);
+                    l.branch.push(branch);
+                }
             }
             // Equilibrium rows: Σ N_cᵀ f + γ NᵀG = 0 (scaled by √n to force units).
             for m in 0..6 {
@@ -831,56 +992,105 @@ impl ContactModel {
                 }
                 res[3 * np + m] = s * eq_scale;
             }
-            if let Some(j) = jac {
-                j.fill(0.0);
-                for p in 0..np {
-                    let (a_blk, b_blk) = (&a_blocks[p], &b_blocks[p]);
+            res
+        };
+        // The Newton system reduced to the pairs in contact: on the free branch the residual
+        // of a pair is its force (A = I, B = 0), so its step is −f_p and only the other pairs
+        // and the six rigid unknowns remain, with the free steps moved to the right-hand side.
+        // Returns the reduced matrix, its right-hand side and the pairs kept.
+        let reduced = |lin: &Linearization, res: &[f64]| -> (Mat<f64>, Mat<f64>, Vec<usize>) {
+            let act: Vec<usize> = (0..np).filter(|&p| lin.branch[p] != Status::Free).collect();
+            let na = act.len();
+            let rd = 3 * na + 6;
+            let mut j = Mat::<f64>::zeros(rd, rd);
+            let mut rhs = Mat::<f64>::zeros(rd, 1);
+            // W (−δf_free) = W f_free for the right-hand side.
+            let mut g = Mat::<f64>::zeros(3 * np, 1);
+            let mut any_free = false;
+            for p in 0..np {
+                if lin.branch[p] == Status::Free {
+                    any_free = true;
                     for a in 0..3 {
-                        for c in 0..3 {
-                            j[(3 * p + a, 3 * p + c)] += a_blk[(a, c)];
-                        }
+                        g[(3 * p + a, 0)] = res[3 * p + a];
                     }
-                    // B_p W[c(p), ·]
-                    if b_blk.iter().any(|&x| x != 0.0) {
-                        for col in 0..3 * np {
-                            let w = [wsub[(3 * p, col)], wsub[(3 * p + 1, col)], wsub[(3 * p + 2, col)]];
-                            for a in 0..3 {
-                                j[(3 * p + a, col)] +=
-                                    b_blk[(a, 0)] * w[0] + b_blk[(a, 1)] * w[1] + b_blk[(a, 2)] * w[2];
-                            }
-                        }
-                    }
-                    for a in 0..3 {
-                        for m in 0..6 {
-                            let mut s = 0.0;
-                            for e in 0..3 {
-                                s += b_blk[(a, e)] * rows[p][e][m];
-                            }
-                            j[(3 * p + a, 3 * np + m)] = s;
-                        }
+                }
+            }
+            let mut wg = Mat::<f64>::zeros(3 * np, 1);
+            if any_free {
+                faer::linalg::matmul::matmul(
+                    wg.as_mut(),
+                    faer::Accum::Replace,
+                    wsub.as_ref(),
+                    g.as_ref(),
+                    1.0,
+                    faer::Par::Seq,
+                );
+            }
+            for (ii, &p) in act.iter().enumerate() {
+                let bp = &lin.b[p];
+                let w3 = Vector3::new(wg[(3 * p, 0)], wg[(3 * p + 1, 0)], wg[(3 * p + 2, 0)]);
+                let corr = bp * w3;
+                for a in 0..3 {
+                    rhs[(3 * ii + a, 0)] = -res[3 * p + a] + corr[a];
+                    for c in 0..3 {
+                        j[(3 * ii + a, 3 * ii + c)] = lin.a[p][(a, c)];
                     }
                     for m in 0..6 {
+                        let mut s = 0.0;
+                        for e in 0..3 {
+                            s += bp[(a, e)] * rows[p][e][m];
+                        }
+                        j[(3 * ii + a, 3 * na + m)] = s;
+                        j[(3 * na + m, 3 * ii + a)] = rows[p][a][m] * eq_scale;
+                    }
+                }
+            }
+            for m in 0..6 {
+                let mut s = -res[3 * np + m];
+                for p in 0..np {
+                    if lin.branch[p] == Status::Free {
                         for a in 0..3 {
-                            j[(3 * np + m, 3 * p + a)] = rows[p][a][m] * eq_scale;
+                            s += rows[p][a][m] * res[3 * p + a] * eq_scale;
+                        }
+                    }
+                }
+                rhs[(3 * na + m, 0)] = s;
+            }
+            // B_p W[p, kept]: column by column over contiguous slices.
+            let nonzero: Vec<bool> = act.iter().map(|&p| lin.b[p].iter().any(|&x| x != 0.0)).collect();
+            for (jj, &q) in act.iter().enumerate() {
+                for c in 0..3 {
+                    let wcol = wsub.col(3 * q + c);
+                    let mut jcol = j.col_mut(3 * jj + c);
+                    for (ii, &p) in act.iter().enumerate() {
+                        if !nonzero[ii] {
+                            continue;
+                        }
+                        let bp = &lin.b[p];
+                        let w = [wcol[3 * p], wcol[3 * p + 1], wcol[3 * p + 2]];
+                        for a in 0..3 {
+                            jcol[3 * ii + a] += bp[(a, 0)] * w[0] + bp[(a, 1)] * w[1] + bp[(a, 2)] * w[2];
                         }
                     }
                 }
             }
-            res
+            (j, rhs, act)
         };
         let norm_inf = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        // Semismooth Newton with the exact generalised Jacobian each iteration, its systems
-        // solved by BiCGSTAB (faer) preconditioned with the last LU factorization (of this or an
-        // earlier solve, pairs matched by (node, body); new pairs get the identity): a status
-        // change or a new pair perturbs the Jacobian by a few rows, so a handful of Krylov
-        // iterations replace a dense refactorization. A fresh LU is computed when the Krylov
-        // solve does not converge quickly.
+        // Semismooth Newton with the exact generalised Jacobian each iteration, reduced to the
+        // pairs off the free branch, its systems solved by BiCGSTAB (faer) preconditioned with
+        // the last LU factorization (of this or an earlier solve, pairs matched by (node,
+        // body); new pairs get the identity): a status change or a new pair perturbs the
+        // Jacobian by a few rows, so a handful of Krylov iterations replace a dense
+        // refactorization. A fresh LU is computed when the Krylov solve does not converge
+        // quickly, or at the next step after a slow one.
         let key: Vec<(usize, Body)> = pairs.iter().map(|p| (self.candidates[p.0], p.1)).collect();
         let mut precond: Option<StaleLu> = self
             .lu_cache
             .take()
             .and_then(|(old, lu)| StaleLu::new(old, lu, &key));
-        let mut jac = Mat::<f64>::zeros(dim, dim);
+        let mut lin = Linearization::default();
+        let mut refactor = false;
         // At a kink of the semismooth functions Newton may only creep; then the branches are
         // frozen (a smooth system, solved by plain Newton) and checked afterwards.
         let mut forced: Option<Vec<Status>> = None;
@@ -942,20 +1152,63 @@ impl ContactModel {
             }
             iterations += 1;
             ITERATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            eval(&f, &b, Some(&mut jac), forced.as_deref());
-            let rhs = Mat::<f64>::from_fn(dim, 1, |i, _| -res[i]);
-            let mut step = precond
-                .as_ref()
-                .and_then(|pc| pc.solve(jac.as_ref(), rhs.as_ref(), forcing(norm_inf(&res) / scale)));
-            if step.is_none() {
+            eval(&f, &b, Some(&mut lin), forced.as_deref());
+            let (jr, rhs, act) = reduced(&lin, &res);
+            let act_key: Vec<(usize, Body)> = act.iter().map(|&p| key[p]).collect();
+            precond = precond.and_then(|pc| pc.remap(&act_key)).filter(|_| !refactor);
+            let reduced_step = precond.as_ref().and_then(|pc| {
+                pc.solve(
+                    jr.as_ref(),
+                    rhs.as_ref(),
+                    forcing(norm_inf(&res) / scale),
+                    KRYLOV_MAX,
+                )
+            });
+            // A preconditioner that needed many iterations is replaced at the next iteration.
+            refactor = reduced_step.as_ref().is_some_and(|(_, k)| *k > KRYLOV_REFACTOR);
+            let mut reduced_step = reduced_step.map(|(x, _)| x);
+            if reduced_step.is_none() {
                 FACTORIZATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let lu = jac.partial_piv_lu();
-                let mut x = rhs.clone();
-                lu.solve_in_place(x.as_mut());
-                precond = StaleLu::new(key.clone(), lu, &key);
-                step = Some(x);
+                let lu =
+                    Mat::<f32>::from_fn(jr.nrows(), jr.ncols(), |i, j| jr[(i, j)] as f32).partial_piv_lu();
+                precond = StaleLu::new(act_key.clone(), lu, &act_key);
+                reduced_step = precond
+                    .as_ref()
+                    .and_then(|pc| {
+                        pc.solve(
+                            jr.as_ref(),
+                            rhs.as_ref(),
+                            forcing(norm_inf(&res) / scale),
+                            KRYLOV_MAX,
+                        )
+                    })
+                    .map(|(x, _)| x);
+                if reduced_step.is_none() {
+                    let mut x = rhs.clone();
+                    jr.partial_piv_lu().solve_in_place(x.as_mut());
+                    reduced_step = Some(x);
+                }
             }
-            let step = step.expect("solved above");
+            let Some(xr) = reduced_step else {
+                return Err(ContactError::NotHeld { pairs: np });
+            };
+            // The whole step: −f on the free pairs, the reduced solution on the others.
+            let mut step = Mat::<f64>::zeros(dim, 1);
+            for p in 0..np {
+                if lin.branch[p] == Status::Free {
+                    for a in 0..3 {
+                        step[(3 * p + a, 0)] = -res[3 * p + a];
+                    }
+                }
+            }
+            for (ii, &p) in act.iter().enumerate() {
+                for a in 0..3 {
+                    step[(3 * p + a, 0)] = xr[(3 * ii + a, 0)];
+                }
+            }
+            for m in 0..6 {
+                step[(3 * np + m, 0)] = xr[(3 * act.len() + m, 0)];
+            }
             if (0..dim).any(|i| !step[(i, 0)].is_finite()) {
                 return Err(ContactError::NotHeld { pairs: np });
             }

@@ -513,9 +513,54 @@ struct Driver<'a> {
     band: f64,
     gap_tol: f64,
     progress: Option<&'a Progress>,
+    /// The last two accepted states of the march with their parameters (for the predictor).
+    trail: Option<[(f64, ContactState); 2]>,
+}
+
+/// The state `a + w (b − a)`: forces matched by (node, body) (a pair missing on one side has
+/// zero force there) and rigid coefficients blended; `a`'s bodies and statuses.
+fn blend(a: &ContactState, b: &ContactState, w: f64) -> ContactState {
+    let mut out = a.clone();
+    out.pairs.clear();
+    let from_b: std::collections::HashMap<(usize, Body), Vector3<f64>> =
+        b.pairs.iter().map(|p| ((p.node, p.body), p.force)).collect();
+    for p in &a.pairs {
+        let fb = from_b.get(&(p.node, p.body)).copied().unwrap_or_default();
+        out.pairs.push(Pair {
+            force: p.force + (fb - p.force) * w,
+            ..*p
+        });
+    }
+    for p in &b.pairs {
+        if !a.pairs.iter().any(|q| q.node == p.node && q.body == p.body) {
+            out.pairs.push(Pair {
+                force: p.force * w,
+                ..*p
+            });
+        }
+    }
+    for (m, x) in out.rigid.iter_mut().enumerate() {
+        *x += (b.rigid[m] - *x) * w;
+    }
+    out
 }
 
 impl Driver<'_> {
+    /// The predicted state at `t1` from `prev` at `t0`: linear extrapolation through the state
+    /// accepted before it when the march goes on from there (same weight scale), else none.
+    fn predict(&self, prev: &ContactState, t0: f64, t1: f64) -> Option<ContactState> {
+        let [(ta, a), (tb, b)] = self.trail.as_ref()?;
+        if *tb != t0 || b != prev || a.gamma != b.gamma || tb == ta {
+            return None;
+        }
+        Some(blend(a, b, (t1 - ta) / (tb - ta)))
+    }
+
+    /// Records the accepted step from `from` at `t0` to `to` at `t1`.
+    fn accepted(&mut self, from: &ContactState, t0: f64, to: &ContactState, t1: f64) {
+        self.trail = Some([(t0, from.clone()), (t1, to.clone())]);
+    }
+
     /// Solves one step from `prev` to `bodies`, adding candidates for untracked penetrations.
     fn solve(
         &mut self,
@@ -523,9 +568,20 @@ impl Driver<'_> {
         bodies: Bodies,
         gamma: f64,
     ) -> Result<(ContactState, Vec<f64>), PickupError> {
+        self.solve_from(prev, bodies, gamma, None)
+    }
+
+    /// [`solve`](Self::solve) with Newton started from `guess`.
+    fn solve_from(
+        &mut self,
+        prev: &ContactState,
+        bodies: Bodies,
+        gamma: f64,
+        guess: Option<&ContactState>,
+    ) -> Result<(ContactState, Vec<f64>), PickupError> {
         let mut band = self.band;
         for _ in 0..6 {
-            let s = self.model.solve(prev, bodies, gamma, band)?;
+            let s = self.model.solve_from(prev, bodies, gamma, band, guess)?;
             let u = self.model.field(&s)?;
             let hits = self.model.untracked_penetrations(&s, &u, self.gap_tol);
             if hits.is_empty() {
@@ -542,7 +598,7 @@ impl Driver<'_> {
                 self.model.add_candidates(&new)?;
             }
         }
-        let s = self.model.solve(prev, bodies, gamma, band)?;
+        let s = self.model.solve_from(prev, bodies, gamma, band, guess)?;
         let u = self.model.field(&s)?;
         Ok((s, u))
     }
@@ -588,6 +644,30 @@ impl Driver<'_> {
         ),
         PickupError,
     > {
+        let (lo, from, s, u, t, ev) = self.advance_located(prev, t0, t1, at)?;
+        self.accepted(&from, lo, &s, t);
+        Ok((from, s, u, t, ev))
+    }
+
+    /// [`advance`](Self::advance), also returning the parameter of the state it was solved from.
+    #[allow(clippy::type_complexity)]
+    fn advance_located(
+        &mut self,
+        prev: &ContactState,
+        t0: f64,
+        t1: f64,
+        at: &dyn Fn(f64) -> Bodies,
+    ) -> Result<
+        (
+            f64,
+            ContactState,
+            ContactState,
+            Vec<f64>,
+            f64,
+            Vec<(usize, Body, EventKind)>,
+        ),
+        PickupError,
+    > {
         if self.progress.is_some_and(|p| p.is_cancelled()) {
             return Err(PickupError::Cancelled);
         }
@@ -595,7 +675,8 @@ impl Driver<'_> {
         let mut t1 = t1;
         let mut halvings = 0;
         let (s1, u1) = loop {
-            match self.solve(prev, at(t1), prev.gamma) {
+            let guess = self.predict(prev, t0, t1);
+            match self.solve_from(prev, at(t1), prev.gamma, guess.as_ref()) {
                 Ok(x) => break x,
                 Err(PickupError::Contact(ContactError::NoConvergence { .. })) if halvings < 6 => {
                     halvings += 1;
@@ -605,7 +686,7 @@ impl Driver<'_> {
             }
         };
         if changes(prev, &s1).is_empty() {
-            return Ok((prev.clone(), s1, u1, t1, Vec::new()));
+            return Ok((t0, prev.clone(), s1, u1, t1, Vec::new()));
         }
         let tol = EVENT_TOLERANCE * self.params.step;
         let (mut lo, mut hi) = (t0, t1);
@@ -614,7 +695,8 @@ impl Driver<'_> {
             let mid = 0.5 * (lo + hi);
             // Locating an event is a refinement: a solve that does not converge ends it with
             // the event located as far as it got.
-            let (sm, um) = match self.solve(&base, at(mid), prev.gamma) {
+            let guess = blend(&base, &hit, (mid - lo) / (hi - lo));
+            let (sm, um) = match self.solve_from(&base, at(mid), prev.gamma, Some(&guess)) {
                 Ok(x) => x,
                 Err(PickupError::Contact(ContactError::NoConvergence { .. })) => break,
                 Err(e) => return Err(e),
@@ -623,18 +705,18 @@ impl Driver<'_> {
                 // No event yet: go on from the state at mid.
                 lo = mid;
                 base = sm;
-                let (sh, uh) = match self.solve(&base, at(hi), prev.gamma) {
+                let (sh, uh) = match self.solve_from(&base, at(hi), prev.gamma, Some(&hit)) {
                     Ok(x) => x,
                     Err(PickupError::Contact(ContactError::NoConvergence { .. })) => {
                         // Accept the event-free state at mid; the march goes on from there.
                         let u_mid = self.model.field(&base)?;
-                        return Ok((base.clone(), base, u_mid, mid, Vec::new()));
+                        return Ok((lo, base.clone(), base, u_mid, mid, Vec::new()));
                     }
                     Err(e) => return Err(e),
                 };
                 if changes(&base, &sh).is_empty() {
                     // The event vanished on the finer path: accept hi without it.
-                    return Ok((base, sh, uh, hi, Vec::new()));
+                    return Ok((lo, base, sh, uh, hi, Vec::new()));
                 }
                 hit = sh;
                 hit_u = uh;
@@ -645,7 +727,7 @@ impl Driver<'_> {
             }
         }
         let ev = changes(&base, &hit);
-        Ok((base, hit, hit_u, hi, ev))
+        Ok((lo, base, hit, hit_u, hi, ev))
     }
 }
 
@@ -786,6 +868,7 @@ pub fn pickup(
         band: 0.05 * height,
         gap_tol: 1e-9 * diag,
         progress,
+        trail: None,
     };
     let _ = driver.mesh;
     // Step 2: the resting configuration.

@@ -245,6 +245,12 @@ impl<const D: usize> NodeCompliance<D> {
         self.c
     }
 
+    /// The block C and the factorization, for callers that go on solving with it (the
+    /// pick-up's contact model adds candidate nodes and computes fields with it).
+    pub fn into_parts(self) -> (Mat<f64>, SparsePseudoInverse<D>) {
+        (self.c, self.pinv)
+    }
+
     /// The entry of K⁺ between DOF `ca` of node `a` and DOF `cb` of node `b`, both in the set
     /// (`None` otherwise, or for a component ≥ D).
     pub fn entry(&self, a: usize, ca: usize, b: usize, cb: usize) -> Option<f64> {
