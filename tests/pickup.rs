@@ -532,3 +532,25 @@ fn a_predicted_start_gives_the_state_of_a_plain_start() {
         assert_same_states(std::slice::from_ref(&plain), std::slice::from_ref(&s), 1e-8, what);
     }
 }
+
+#[test]
+fn the_coarse_built_in_sphere_rests_on_its_facet_and_is_lifted() {
+    // 367 vertices: it touches the table at its resting triangle's corners alone, where every
+    // table pair starts on the free branch (Newton's system was singular: "the contacts do not
+    // hold the object in place").
+    let sphere = softgrasp::scene::builtin_solid("sphere").unwrap();
+    assert_eq!(sphere.num_vertices(), 367);
+    let mut p = PickupParams::new(
+        [Point3::new(-0.05, 0.0, 0.05), Point3::new(0.05, 0.0, 0.05)],
+        0.02,
+    );
+    p.verify = true;
+    let r = pickup(&sphere, &SolidMaterial::sphere(), &p, None).unwrap();
+    assert!(
+        r.rest_table_contacts >= 3,
+        "{} table contacts at rest",
+        r.rest_table_contacts
+    );
+    assert!(r.success, "{}", r.reason);
+    assert!(r.lifted_height > 0.0);
+}

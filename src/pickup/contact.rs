@@ -1099,9 +1099,24 @@ impl ContactModel {
             let us = pair_u(f, b);
             (0..np).map(|p| local(p, &f[p], &us[p]).natural()).collect()
         };
+        // A guess's statuses, for a restart with its branches frozen when the natural ones give
+        // a singular system (every pair of a just-touching object on the free branch: nothing
+        // resists its rigid motions yet).
+        let mut restart: Option<(Vec<Status>, Vec<Vector3<f64>>, [f64; 6])> = guess.map(|g| {
+            let st = pairs
+                .iter()
+                .map(|p| {
+                    g.pairs
+                        .iter()
+                        .find(|q| q.node == self.candidates[p.0] && q.body == p.1)
+                        .map_or(Status::Free, |q| q.status)
+                })
+                .collect();
+            (st, f.clone(), b)
+        });
         let mut res = eval(&f, &b, None, None);
         let mut iterations = 0;
-        loop {
+        'newton: loop {
             if norm_inf(&res) <= NEWTON_TOL * scale {
                 match &forced {
                     None => break,
@@ -1210,6 +1225,11 @@ impl ContactModel {
                 step[(3 * np + m, 0)] = xr[(3 * act.len() + m, 0)];
             }
             if (0..dim).any(|i| !step[(i, 0)].is_finite()) {
+                if let Some((st, f0, b0)) = restart.take().filter(|_| forced.is_none()) {
+                    (forced, f, b) = (Some(st), f0, b0);
+                    res = eval(&f, &b, None, forced.as_deref());
+                    continue 'newton;
+                }
                 return Err(ContactError::NotHeld { pairs: np });
             }
             let trial = |alpha: f64| {
@@ -1236,7 +1256,13 @@ impl ContactModel {
                 let r1 = rt.iter().map(|x| x * x).sum::<f64>();
                 if r1 <= (1.0 - 1e-4 * alpha) * r0 || alpha < 1e-6 {
                     if alpha < 1e-6 && r1 > r0 && r1.sqrt() / scale > 1e3 {
-                        // A singular system makes no progress: the object is not held.
+                        // A singular system makes no progress: the object is not held (unless
+                        // the guess's branches, frozen, hold it: then Newton goes on from there).
+                        if let Some((st, f0, b0)) = restart.take().filter(|_| forced.is_none()) {
+                            (forced, f, b) = (Some(st), f0, b0);
+                            res = eval(&f, &b, None, forced.as_deref());
+                            continue 'newton;
+                        }
                         return Err(ContactError::NotHeld { pairs: np });
                     }
                     f = ft;

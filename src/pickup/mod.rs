@@ -561,17 +561,8 @@ impl Driver<'_> {
         self.trail = Some([(t0, from.clone()), (t1, to.clone())]);
     }
 
-    /// Solves one step from `prev` to `bodies`, adding candidates for untracked penetrations.
-    fn solve(
-        &mut self,
-        prev: &ContactState,
-        bodies: Bodies,
-        gamma: f64,
-    ) -> Result<(ContactState, Vec<f64>), PickupError> {
-        self.solve_from(prev, bodies, gamma, None)
-    }
-
-    /// [`solve`](Self::solve) with Newton started from `guess`.
+    /// Solves one step from `prev` to `bodies`, Newton started from `guess` (else `prev`),
+    /// adding candidates for untracked penetrations.
     fn solve_from(
         &mut self,
         prev: &ContactState,
@@ -879,9 +870,48 @@ pub fn pickup(
     };
     let mut zero = driver.model.initial_state(rest_bodies);
     zero.gamma = 0.0;
-    // The weight at once; if Newton cannot settle the table contacts that way (nodes exactly
-    // at the kink g = f_N = 0), the weight applied gradually in 4, 16, 64 steps.
-    let mut settled = driver.solve(&zero, rest_bodies, 1.0);
+    // The weight carried by the resting triangle's corners (in proportion to the barycentric
+    // coordinates of the centre of mass's projection), a start for Newton when from zero
+    // forces every table pair is on the free branch and nothing resists the rigid motions.
+    let carried = |scale: f64| -> ContactState {
+        let corners = posed.surface_triangles()[tri];
+        let p: Vec<Point3<f64>> = corners.iter().map(|&k| posed.vertices()[k]).collect();
+        let com = posed.centroid();
+        let area = |a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>| {
+            (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y)
+        };
+        let whole = area(&p[0], &p[1], &p[2]);
+        let mut lambda = [
+            area(&com, &p[1], &p[2]) / whole,
+            area(&p[0], &com, &p[2]) / whole,
+            area(&p[0], &p[1], &com) / whole,
+        ];
+        if lambda.iter().any(|l| !l.is_finite() || *l < 0.0) {
+            lambda = [1.0 / 3.0; 3];
+        }
+        let mut s = zero.clone();
+        s.gamma = scale;
+        s.pairs = corners
+            .iter()
+            .zip(lambda)
+            .map(|(&node, l)| Pair {
+                node,
+                body: Body::Table,
+                status: Status::Stick,
+                force: Vector3::new(0.0, 0.0, scale * weight * l),
+                relative: posed.vertices()[node].coords,
+                gap: 0.0,
+            })
+            .collect();
+        s
+    };
+    // The weight at once (from zero forces; from the corners carrying it when that start
+    // leaves the object unheld); if Newton cannot settle the table contacts that way (nodes
+    // exactly at the kink g = f_N = 0), the weight applied gradually in 4, 16, 64 steps.
+    let mut settled = driver.solve_from(&zero, rest_bodies, 1.0, None);
+    if matches!(settled, Err(PickupError::Contact(ContactError::NotHeld { .. }))) {
+        settled = driver.solve_from(&zero, rest_bodies, 1.0, Some(&carried(1.0)));
+    }
     for n in [4, 16, 64] {
         if !matches!(
             settled,
@@ -890,9 +920,11 @@ pub fn pickup(
             break;
         }
         let mut s = (zero.clone(), Vec::new());
+        let first = carried(1.0 / n as f64);
         settled = (1..=n)
             .try_for_each(|k| {
-                s = driver.solve(&s.0, rest_bodies, k as f64 / n as f64)?;
+                let guess = (k == 1).then_some(&first);
+                s = driver.solve_from(&s.0, rest_bodies, k as f64 / n as f64, guess)?;
                 Ok::<(), PickupError>(())
             })
             .map(|()| s);
