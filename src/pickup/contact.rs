@@ -268,6 +268,9 @@ struct StaleLu {
     old_dim: usize,
 }
 
+/// A Newton restart: frozen branches, forces and rigid coefficients.
+type Restart = (Vec<Status>, Vec<Vector3<f64>>, [f64; 6]);
+
 /// One Newton linearization of the pairs' Alart–Curnier residuals: J = A + B [W N] with
 /// 3 × 3 blocks per pair, and the branch each pair was evaluated on.
 #[derive(Default)]
@@ -1102,7 +1105,7 @@ impl ContactModel {
         // A guess's statuses, for a restart with its branches frozen when the natural ones give
         // a singular system (every pair of a just-touching object on the free branch: nothing
         // resists its rigid motions yet).
-        let mut restart: Option<(Vec<Status>, Vec<Vector3<f64>>, [f64; 6])> = guess.map(|g| {
+        let mut restart: Option<Restart> = guess.map(|g| {
             let st = pairs
                 .iter()
                 .map(|p| {
