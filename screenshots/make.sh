@@ -65,6 +65,6 @@ run animate assets/scenes/default_mid_squeeze.json -o docs/figures/squeeze_defau
 # A 3D animation: the jelly's sag growing to the scene's exaggeration while the view turns.
 run animate assets/scenes/jelly.json -o docs/figures/jelly_sag.gif \
   --frames 24 --fps 12 --downscale 2 --orbit 0.25
-# The pick-up of the jelly: every third recorded state, rest → squeeze → lift.
+# The pick-up of the jelly: every second recorded state, rest → squeeze → lift.
 run animate assets/scenes/pickup_jelly.json -o docs/figures/pickup_jelly.gif \
-  --frames 37 --fps 8 --downscale 2
+  --frames 39 --fps 8 --downscale 2

@@ -108,8 +108,9 @@ fn opening_pickup_jelly_runs_in_the_background_and_shows_the_core_result() {
     assert_eq!(res.finger_nodes.to_vec(), solid.picked);
     // Every recorded state keeps its displacement; the scene's shown state is shown.
     assert!(res.states.iter().all(|s| s.displacement.is_some()));
-    assert_eq!(shown(&app), 60);
-    assert_eq!(res.states[60].phase, Phase::Lift);
+    let k = shown(&app);
+    assert_eq!(Some(k), settings.shown);
+    assert_eq!(res.states[k].phase, Phase::Lift);
 
     // The same pick-up as the core's on the same mesh and parameters.
     let core = pickup(
@@ -129,7 +130,7 @@ fn opening_pickup_jelly_runs_in_the_background_and_shows_the_core_result() {
     }
     // The drawn shape is the posed mesh moved by the shown state's displacement, and the
     // fingertips are the state's.
-    let u = res.states[60].displacement.as_ref().unwrap();
+    let u = res.states[k].displacement.as_ref().unwrap();
     let x = res.mesh.vertices();
     let worst = (0..x.len())
         .map(|k| (mode.points[k] - x[k]) - nalgebra::Vector3::new(u[3 * k], u[3 * k + 1], u[3 * k + 2]))
@@ -137,9 +138,9 @@ fn opening_pickup_jelly_runs_in_the_background_and_shows_the_core_result() {
         .fold(0.0, f64::max);
     assert!(worst < 1e-12, "{worst}");
     let tips = mode
-        .finger_centres(Some(60), settings.radius)
+        .finger_centres(Some(k), settings.radius)
         .expect("tips are drawn");
-    assert_eq!(tips[0], res.states[60].contacts.bodies.fingers[0].unwrap());
+    assert_eq!(tips[0], res.states[k].contacts.bodies.fingers[0].unwrap());
     // The timeline accounts for every event, each at the state it leads to.
     let total: usize = run.timeline.iter().map(|r| r.count()).sum();
     assert_eq!(total, res.events.len());
@@ -691,10 +692,18 @@ mod input {
                 }
             }),
         ));
+        let recorded = app
+            .world()
+            .resource::<Workbench>()
+            .pickup
+            .as_ref()
+            .and_then(|m| m.run.as_ref())
+            .map_or(0, |r| r.result.states.len());
+        assert!(recorded > 10, "{recorded} states recorded");
         stages.push((
             "scrub the slider over every state",
-            probe(&mut app, 111, |a, n| {
-                send(a, WorkbenchCommand::Pickup(PickupCommand::SetShown(n % 111)));
+            probe(&mut app, recorded, |a, n| {
+                send(a, WorkbenchCommand::Pickup(PickupCommand::SetShown(n % recorded)));
             }),
         ));
         stages.push((

@@ -268,6 +268,17 @@ struct StaleLu {
     old_dim: usize,
 }
 
+/// `m` rounded to single precision, column by column.
+fn single_precision(m: faer::MatRef<'_, f64>) -> Mat<f32> {
+    let mut out = Mat::<f32>::zeros(m.nrows(), m.ncols());
+    for j in 0..m.ncols() {
+        for (o, x) in out.col_mut(j).iter_mut().zip(m.col(j).iter()) {
+            *o = *x as f32;
+        }
+    }
+    out
+}
+
 /// A Newton restart: frozen branches, forces and rigid coefficients.
 type Restart = (Vec<Status>, Vec<Vector3<f64>>, [f64; 6]);
 
@@ -825,9 +836,17 @@ impl ContactModel {
         // Residual and (optionally) Jacobian at (f, b).
         // The compliance, gravity field and rigid rows gathered for the pairs' nodes, so that
         // u = W f + γ K⁺G + N b is one dense product per evaluation.
-        let wsub = Mat::<f64>::from_fn(3 * np, 3 * np, |i, j| {
-            self.w[(3 * nodes[i / 3] + i % 3, 3 * nodes[j / 3] + j % 3)]
-        });
+        let dofs: Vec<usize> = nodes
+            .iter()
+            .flat_map(|&c| [3 * c, 3 * c + 1, 3 * c + 2])
+            .collect();
+        let mut wsub = Mat::<f64>::zeros(3 * np, 3 * np);
+        for (j, &dj) in dofs.iter().enumerate() {
+            let src = self.w.col(dj);
+            for (dst, &di) in wsub.col_mut(j).iter_mut().zip(&dofs) {
+                *dst = src[di];
+            }
+        }
         let base: Vec<f64> = (0..3 * np)
             .map(|i| gamma * self.kg[3 * self.candidates[nodes[i / 3]] + i % 3])
             .collect();
@@ -1187,8 +1206,7 @@ impl ContactModel {
             let mut reduced_step = reduced_step.map(|(x, _)| x);
             if reduced_step.is_none() {
                 FACTORIZATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let lu =
-                    Mat::<f32>::from_fn(jr.nrows(), jr.ncols(), |i, j| jr[(i, j)] as f32).partial_piv_lu();
+                let lu = single_precision(jr.as_ref()).partial_piv_lu();
                 precond = StaleLu::new(act_key.clone(), lu, &act_key);
                 reduced_step = precond
                     .as_ref()

@@ -679,7 +679,9 @@ impl Driver<'_> {
         if changes(prev, &s1).is_empty() {
             return Ok((t0, prev.clone(), s1, u1, t1, Vec::new()));
         }
-        let tol = EVENT_TOLERANCE * self.params.step;
+        // (With a margin for rounding: a whole step t1 − t0 of `step` computed from parameters
+        // like 0.0035 and 0.004 can exceed `step` by an ulp and would be bisected for nothing.)
+        let tol = EVENT_TOLERANCE * self.params.step * (1.0 + 1e-9);
         let (mut lo, mut hi) = (t0, t1);
         let (mut base, mut hit, mut hit_u) = (prev.clone(), s1, u1);
         while hi - lo > tol {
