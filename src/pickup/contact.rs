@@ -850,17 +850,21 @@ impl ContactModel {
         let base: Vec<f64> = (0..3 * np)
             .map(|i| gamma * self.kg[3 * self.candidates[nodes[i / 3]] + i % 3])
             .collect();
-        let pair_u = |f: &[Vector3<f64>], b: &[f64; 6]| -> Vec<Vector3<f64>> {
-            let fv = Mat::<f64>::from_fn(3 * np, 1, |i, _| f[i / 3][i % 3]);
-            let mut wf = Mat::<f64>::zeros(3 * np, 1);
+        // W x for the pairs' DOFs (sequential: at these sizes threads cost more than they save).
+        let w_times = |x: &Mat<f64>| -> Mat<f64> {
+            let mut y = Mat::<f64>::zeros(3 * np, 1);
             faer::linalg::matmul::matmul(
-                wf.as_mut(),
+                y.as_mut(),
                 faer::Accum::Replace,
                 wsub.as_ref(),
-                fv.as_ref(),
+                x.as_ref(),
                 1.0,
                 faer::Par::Seq,
             );
+            y
+        };
+        let pair_u = |f: &[Vector3<f64>], b: &[f64; 6]| -> Vec<Vector3<f64>> {
+            let wf = w_times(&Mat::<f64>::from_fn(3 * np, 1, |i, _| f[i / 3][i % 3]));
             (0..np)
                 .map(|p| {
                     Vector3::from_fn(|a, _| {
@@ -1037,17 +1041,11 @@ impl ContactModel {
                     }
                 }
             }
-            let mut wg = Mat::<f64>::zeros(3 * np, 1);
-            if any_free {
-                faer::linalg::matmul::matmul(
-                    wg.as_mut(),
-                    faer::Accum::Replace,
-                    wsub.as_ref(),
-                    g.as_ref(),
-                    1.0,
-                    faer::Par::Seq,
-                );
-            }
+            let wg = if any_free {
+                w_times(&g)
+            } else {
+                Mat::<f64>::zeros(3 * np, 1)
+            };
             for (ii, &p) in act.iter().enumerate() {
                 let bp = &lin.b[p];
                 let w3 = Vector3::new(wg[(3 * p, 0)], wg[(3 * p + 1, 0)], wg[(3 * p + 2, 0)]);

@@ -505,6 +505,16 @@ fn changes(before: &ContactState, after: &ContactState) -> Vec<(usize, Body, Eve
     out
 }
 
+/// One step of the march: the state it was solved from, the accepted state, its field, its
+/// parameter and the events at it.
+type Advance = (
+    ContactState,
+    ContactState,
+    Vec<f64>,
+    f64,
+    Vec<(usize, Body, EventKind)>,
+);
+
 /// The stepping machinery shared by the squeeze and the lift.
 struct Driver<'a> {
     model: ContactModel,
@@ -618,47 +628,26 @@ impl Driver<'_> {
     /// the first event (located by bisection to [`EVENT_TOLERANCE`] of the step). Returns the
     /// state it was solved from (`prev`, or an event-free state on the way), the accepted
     /// state, its field, its parameter and the events at it.
-    #[allow(clippy::type_complexity)]
     fn advance(
         &mut self,
         prev: &ContactState,
         t0: f64,
         t1: f64,
         at: &dyn Fn(f64) -> Bodies,
-    ) -> Result<
-        (
-            ContactState,
-            ContactState,
-            Vec<f64>,
-            f64,
-            Vec<(usize, Body, EventKind)>,
-        ),
-        PickupError,
-    > {
-        let (lo, from, s, u, t, ev) = self.advance_located(prev, t0, t1, at)?;
-        self.accepted(&from, lo, &s, t);
-        Ok((from, s, u, t, ev))
+    ) -> Result<Advance, PickupError> {
+        let (lo, step) = self.advance_located(prev, t0, t1, at)?;
+        self.accepted(&step.0, lo, &step.1, step.3);
+        Ok(step)
     }
 
     /// [`advance`](Self::advance), also returning the parameter of the state it was solved from.
-    #[allow(clippy::type_complexity)]
     fn advance_located(
         &mut self,
         prev: &ContactState,
         t0: f64,
         t1: f64,
         at: &dyn Fn(f64) -> Bodies,
-    ) -> Result<
-        (
-            f64,
-            ContactState,
-            ContactState,
-            Vec<f64>,
-            f64,
-            Vec<(usize, Body, EventKind)>,
-        ),
-        PickupError,
-    > {
+    ) -> Result<(f64, Advance), PickupError> {
         if self.progress.is_some_and(|p| p.is_cancelled()) {
             return Err(PickupError::Cancelled);
         }
@@ -677,7 +666,7 @@ impl Driver<'_> {
             }
         };
         if changes(prev, &s1).is_empty() {
-            return Ok((t0, prev.clone(), s1, u1, t1, Vec::new()));
+            return Ok((t0, (prev.clone(), s1, u1, t1, Vec::new())));
         }
         // (With a margin for rounding: a whole step t1 − t0 of `step` computed from parameters
         // like 0.0035 and 0.004 can exceed `step` by an ulp and would be bisected for nothing.)
@@ -703,13 +692,13 @@ impl Driver<'_> {
                     Err(PickupError::Contact(ContactError::NoConvergence { .. })) => {
                         // Accept the event-free state at mid; the march goes on from there.
                         let u_mid = self.model.field(&base)?;
-                        return Ok((lo, base.clone(), base, u_mid, mid, Vec::new()));
+                        return Ok((lo, (base.clone(), base, u_mid, mid, Vec::new())));
                     }
                     Err(e) => return Err(e),
                 };
                 if changes(&base, &sh).is_empty() {
                     // The event vanished on the finer path: accept hi without it.
-                    return Ok((lo, base, sh, uh, hi, Vec::new()));
+                    return Ok((lo, (base, sh, uh, hi, Vec::new())));
                 }
                 hit = sh;
                 hit_u = uh;
@@ -720,7 +709,7 @@ impl Driver<'_> {
             }
         }
         let ev = changes(&base, &hit);
-        Ok((lo, base, hit, hit_u, hi, ev))
+        Ok((lo, (base, hit, hit_u, hi, ev)))
     }
 }
 
