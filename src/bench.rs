@@ -10,7 +10,9 @@ use faer::sparse::linalg::solvers::SymbolicLlt;
 use crate::fem::{Material, SolidMaterial, StiffnessAssembler, gravity_loads};
 use crate::gravity::{self, Support};
 use crate::mesh::{MeshError, MeshOptions, Shape, SolidShape, TetMesh3d, TetMeshError, TriMesh2d};
-use crate::solve::{ConstrainedSolver, Ordering, SolveError, SparsePseudoInverse};
+use crate::solve::{
+    ConstrainedPlan, ConstrainedSolver, Ordering, Precision, SolveError, SparsePseudoInverse,
+};
 
 /// Errors of a benchmark run.
 #[derive(Debug, thiserror::Error)]
@@ -165,6 +167,19 @@ pub struct Fem3dBenchRow {
     pub numeric_s: f64,
     /// One solve K Δ = G (gravity, base fixed).
     pub solve_s: f64,
+    /// The precision `softgrasp gravity` factorises this mesh's K in: "double", or "mixed"
+    /// for factors of at least [`gravity::MIXED_MIN_FACTOR_NNZ`] entries.
+    pub precision: &'static str,
+    /// Numeric Cholesky factorization in single precision ([`Precision::Mixed`]).
+    pub mixed_numeric_s: f64,
+    /// One solve K Δ = G with the single-precision factor, refined in double to
+    /// [`crate::solve::MIXED_REL_TOL`].
+    pub mixed_solve_s: f64,
+    /// Refinement iterations of that solve (conjugate gradients preconditioned by the f32
+    /// factor).
+    pub mixed_refinement_iterations: usize,
+    /// max |Δ_mixed − Δ_double| / max |Δ_double|.
+    pub mixed_rel_difference: f64,
 }
 
 /// Times pattern, assembly, symbolic and numeric factorization and one gravity solve of
@@ -206,7 +221,19 @@ pub fn fem3d_bench_mesh(mesh: &TetMesh3d, reps: usize) -> Result<Fem3dBenchRow, 
     let load = gravity_loads(mesh, &material, gravity::down::<3>())?;
     let zeros = vec![0.0; dofs.len()];
     let (solve_s, u) = best_of(reps, || solver.solve(&load, &zeros));
-    u?;
+    let u = u?.displacement;
+    let mut mixed =
+        ConstrainedPlan::new(k.symbolic(), &dofs, &ordering)?.factor_with(k.clone(), Precision::Mixed)?;
+    let (mixed_numeric_s, r) = best_of(reps, || mixed.refactor(k.clone()));
+    r?;
+    let (mixed_solve_s, v) = best_of(reps, || mixed.solve(&load, &zeros));
+    let v = v?.displacement;
+    let mut free: Vec<f64> = mixed.free_dofs().iter().map(|&d| load[d]).collect();
+    let mixed_refinement_iterations = mixed.solve_free_in_place(
+        faer::MatMut::from_column_major_slice_mut(&mut free, mixed.free_dofs().len(), 1),
+    )?;
+    let scale = u.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let diff = u.iter().zip(&v).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     Ok(Fem3dBenchRow {
         vertices: mesh.num_vertices(),
         tetrahedra: mesh.num_tets(),
@@ -220,6 +247,15 @@ pub fn fem3d_bench_mesh(mesh: &TetMesh3d, reps: usize) -> Result<Fem3dBenchRow, 
         symbolic_s,
         numeric_s,
         solve_s,
+        precision: if solver.factor_nnz() >= gravity::MIXED_MIN_FACTOR_NNZ {
+            "mixed"
+        } else {
+            "double"
+        },
+        mixed_numeric_s,
+        mixed_solve_s,
+        mixed_refinement_iterations,
+        mixed_rel_difference: if scale > 0.0 { diff / scale } else { diff },
     })
 }
 

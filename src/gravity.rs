@@ -10,7 +10,7 @@
 use nalgebra::{Point, SVector};
 
 use crate::fem::{Element, FeMesh, FemError, MaterialOf, StiffnessAssembler, gravity_loads};
-use crate::solve::{ConstrainedPlan, ConstrainedSolver, Ordering, SolveError};
+use crate::solve::{ConstrainedPlan, ConstrainedSolver, Ordering, Precision, SolveError};
 
 /// Standard gravity (m/s²).
 pub const G: f64 = 9.81;
@@ -252,30 +252,64 @@ pub fn down<const D: usize>() -> SVector<f64, D> {
     g
 }
 
+/// Factors with at least this many entries are factorised in single precision with each solve
+/// refined in double ([`Precision::Mixed`]); smaller ones in double. Below it the f32 kernels
+/// gain little (the 1,085-vertex jelly's 0.5 M-entry factor), above it they take about 0.6 of
+/// the f64 time (the 20.8k-vertex Gmsh cube: 46 M entries, 1.6 s against 2.7 s).
+pub const MIXED_MIN_FACTOR_NNZ: usize = 4_000_000;
+
 impl GravitySolver {
     /// Assembles K of `mesh` for `material` and factorises it with every DOF of the `fixed`
-    /// nodes prescribed (to zero).
+    /// nodes prescribed (to zero): in mixed precision when the factor has at least
+    /// [`MIXED_MIN_FACTOR_NNZ`] entries, else in double.
     pub fn new<const D: usize, M: FeMesh<D>>(
         mesh: &M,
         material: &MaterialOf<D, M>,
         fixed: &[usize],
     ) -> Result<Self, GravityError> {
+        Self::with_precision(mesh, material, fixed, None)
+    }
+
+    /// As [`Self::new`] with the factorization's precision chosen (`None`: by the factor's
+    /// size, as [`Self::new`]). Solves give the f64 answer either way.
+    pub fn with_precision<const D: usize, M: FeMesh<D>>(
+        mesh: &M,
+        material: &MaterialOf<D, M>,
+        fixed: &[usize],
+        precision: Option<Precision>,
+    ) -> Result<Self, GravityError> {
         let fixed = Support::Nodes(fixed.to_vec()).nodes(mesh.vertices())?;
-        let assembler = StiffnessAssembler::new(mesh)?;
         let dofs: Vec<usize> = fixed
             .iter()
             .flat_map(|&v| (0..D).map(move |c| D * v + c))
             .collect();
-        // The ordering and the symbolic analysis need only the pattern: they run while the
-        // values are assembled.
-        let (k, plan) = rayon::join(
-            || assembler.assemble(mesh, material),
+        // The ordering needs only the node graph (from the elements): it runs while the
+        // pattern is built, and the symbolic analysis while the values are assembled.
+        let (assembler, ordering) = rayon::join(
+            || StiffnessAssembler::new(mesh),
             || {
-                let ordering = Ordering::for_mesh(mesh.vertices(), assembler.pattern().as_ref());
-                ConstrainedPlan::new(assembler.pattern().as_ref(), &dofs, &ordering)
+                if D < 3 {
+                    return Ordering::Amd;
+                }
+                let adjacency = crate::solve::element_adjacency(
+                    mesh.vertices().len(),
+                    (0..mesh.num_elements()).map(|e| mesh.element(e)),
+                );
+                Ordering::for_node_graph(mesh.vertices(), &adjacency)
             },
         );
-        let solver = plan?.factor(k?)?;
+        let assembler = assembler?;
+        let (k, plan) = rayon::join(
+            || assembler.assemble(mesh, material),
+            || ConstrainedPlan::new(assembler.pattern().as_ref(), &dofs, &ordering),
+        );
+        let plan = plan?;
+        let precision = precision.unwrap_or(if plan.factor_nnz() >= MIXED_MIN_FACTOR_NNZ {
+            Precision::Mixed
+        } else {
+            Precision::Double
+        });
+        let solver = plan.factor_with(k?, precision)?;
         Ok(Self {
             assembler,
             solver,

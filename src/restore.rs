@@ -576,7 +576,8 @@ impl<'a, const D: usize, M: FeMesh<D>> GravityMap<'a, D, M> {
     fn solve_at(&mut self, delta: &[f64], y: &mut [f64]) -> Option<()> {
         let cs = self.solver.constrained();
         if self.factored_at == delta {
-            cs.solve_free_in_place(faer::MatMut::from_column_major_slice_mut(y, y.len(), 1));
+            cs.solve_free_in_place(faer::MatMut::from_column_major_slice_mut(y, y.len(), 1))
+                .ok()?;
             return Some(());
         }
         let k = self.matrix_at(delta)?;
@@ -596,7 +597,8 @@ impl<'a, const D: usize, M: FeMesh<D>> GravityMap<'a, D, M> {
         self.stats.factorizations += 1;
         self.factored_at.copy_from_slice(delta);
         let cs = self.solver.constrained();
-        cs.solve_free_in_place(faer::MatMut::from_column_major_slice_mut(y, y.len(), 1));
+        cs.solve_free_in_place(faer::MatMut::from_column_major_slice_mut(y, y.len(), 1))
+            .ok()?;
         Some(())
     }
 }

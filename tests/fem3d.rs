@@ -7,7 +7,8 @@ use softgrasp::fem::{SolidMaterial, StiffnessAssembler, assemble_stiffness, grav
 use softgrasp::gravity::{self, GravityError, GravitySolver, Support};
 use softgrasp::mesh::{SolidShape, TetMesh3d};
 use softgrasp::solve::{
-    ConstrainedSolver, RigidModes3d, SolveError, SparsePseudoInverse, SpectralDecomposition,
+    ConstrainedSolver, MIXED_MAX_ITERS, Precision, RigidModes3d, SolveError, SparsePseudoInverse,
+    SpectralDecomposition, element_adjacency, node_adjacency,
 };
 
 fn boxed(extent: [f64; 3], size: f64) -> TetMesh3d {
@@ -386,4 +387,100 @@ fn a_nearby_stiffness_is_solved_with_the_old_factor_as_a_fresh_factorization_wou
         solver.solve_nearby(&k2, &bad, &prescribed, 1e-12, 50),
         Err(SolveError::NonFinite { .. })
     ));
+}
+
+fn max_rel_difference(a: &[f64], b: &[f64]) -> f64 {
+    let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+}
+
+#[test]
+fn a_mixed_precision_factor_gives_the_double_precision_answer() {
+    let mesh = boxed([0.1, 0.1, 0.1], 0.01);
+    let material = foam();
+    let fixed = Support::BasePlane.nodes(mesh.vertices()).unwrap();
+    let double = GravitySolver::with_precision(&mesh, &material, &fixed, Some(Precision::Double)).unwrap();
+    let mut mixed = GravitySolver::with_precision(&mesh, &material, &fixed, Some(Precision::Mixed)).unwrap();
+    assert_eq!(double.constrained().precision(), Precision::Double);
+    assert_eq!(mixed.constrained().precision(), Precision::Mixed);
+    let (a, b) = (
+        double.solve(&mesh, &material).unwrap(),
+        mixed.solve(&mesh, &material).unwrap(),
+    );
+    assert!(max_rel_difference(&b.displacement, &a.displacement) < 1e-10);
+    assert!(max_rel_difference(&b.reactions, &a.reactions) < 1e-8);
+    // The refinement converged in a few iterations (no fallback to an f64 factor).
+    let cs = mixed.constrained();
+    let mut rhs: Vec<f64> = (0..cs.free_dofs().len())
+        .map(|i| ((i * 7919) % 101) as f64 - 50.0)
+        .collect();
+    let orig = rhs.clone();
+    let its = cs
+        .solve_free_in_place(faer::MatMut::from_column_major_slice_mut(&mut rhs, orig.len(), 1))
+        .unwrap();
+    assert!((1..MIXED_MAX_ITERS).contains(&its), "{its} refinement iterations");
+    let mut exact = orig.clone();
+    double
+        .constrained()
+        .solve_free_in_place(faer::MatMut::from_column_major_slice_mut(
+            &mut exact,
+            orig.len(),
+            1,
+        ))
+        .unwrap();
+    assert!(max_rel_difference(&rhs, &exact) < 1e-10);
+    // The dense trailing block comes from an f64 factorization made on demand.
+    let t = 30;
+    let (lm, ld) = (
+        cs.trailing_factor(t).unwrap(),
+        double.constrained().trailing_factor(t).unwrap(),
+    );
+    let scale = (0..t).map(|i| ld[(i, i)].abs()).fold(0.0, f64::max);
+    for j in 0..t {
+        for i in j..t {
+            assert!((lm[(i, j)] - ld[(i, j)]).abs() <= 1e-12 * scale);
+        }
+    }
+    // A refactorization keeps the precision.
+    let stiffer = SolidMaterial {
+        young: 3.0 * material.young,
+        ..material
+    };
+    mixed.refactor(&mesh, &stiffer).unwrap();
+    assert_eq!(mixed.constrained().precision(), Precision::Mixed);
+    let c = mixed.solve(&mesh, &stiffer).unwrap();
+    assert!((c.max_displacement * 3.0 - a.max_displacement).abs() < 1e-10 * a.max_displacement);
+}
+
+#[test]
+fn a_stiffness_too_ill_conditioned_for_single_precision_is_still_solved_to_double_accuracy() {
+    // Nearly incompressible, with one layer of tiny elements: κ(K) far beyond 1/ε_f32, so the
+    // f32 factor either meets a non-positive pivot or cannot precondition the refinement.
+    let mesh = boxed([0.1, 0.1, 0.002], 0.002);
+    let material = SolidMaterial::new(5.0e4, 0.499_999, 30.0).unwrap();
+    let fixed = Support::BasePlane.nodes(mesh.vertices()).unwrap();
+    let double = GravitySolver::with_precision(&mesh, &material, &fixed, Some(Precision::Double)).unwrap();
+    let mixed = GravitySolver::with_precision(&mesh, &material, &fixed, Some(Precision::Mixed)).unwrap();
+    let (a, b) = (
+        double.solve(&mesh, &material).unwrap(),
+        mixed.solve(&mesh, &material).unwrap(),
+    );
+    let cs = mixed.constrained();
+    let mut rhs = vec![1.0; cs.free_dofs().len()];
+    let n = rhs.len();
+    let its = cs
+        .solve_free_in_place(faer::MatMut::from_column_major_slice_mut(&mut rhs, n, 1))
+        .unwrap();
+    // Either the f32 factorization was refused or the refinement gave up for the f64 factor.
+    assert!(cs.precision() == Precision::Double || its == MIXED_MAX_ITERS);
+    assert!(max_rel_difference(&b.displacement, &a.displacement) < 1e-8);
+}
+
+#[test]
+fn the_node_graph_from_the_elements_is_the_stiffness_pattern_graph() {
+    let mesh = SolidShape::Sphere { radius: 0.05 }.mesh(0.01).unwrap();
+    let asm = StiffnessAssembler::new(&mesh).unwrap();
+    let from_pattern = node_adjacency(asm.pattern().as_ref(), 3);
+    let from_elements = element_adjacency(mesh.num_vertices(), mesh.tets().iter().map(|t| &t[..]));
+    assert_eq!(from_pattern, from_elements);
 }

@@ -107,16 +107,24 @@ def main() -> None:
             [exe, "bench", "fem3d", "--mesh", str(msh), "--reps", "1", "--json"], check=True, capture_output=True
         )
         row = json.loads(bench.stdout)["rows"][0]
+    # The factorization and solve `softgrasp gravity` runs: single precision refined in double
+    # for large factors ("mixed"), double otherwise.
+    mixed = row.get("precision") == "mixed"
+    factor_and_solve = (
+        row["mixed_numeric_s"] + row["mixed_solve_s"] if mixed else row["numeric_s"] + row["solve_s"]
+    )
     report = {
         "skfem_pardiso": python,
         "softgrasp": {
             "whole_process_s": whole,
-            "factor_and_solve_s": row["numeric_s"] + row["solve_s"],
+            "precision": row.get("precision", "double"),
+            "factor_and_solve_s": factor_and_solve,
+            "double_factor_and_solve_s": row["numeric_s"] + row["solve_s"],
             "bench_row": row,
             "max_displacement": ours["max_displacement"],
         },
         "whole_ratio": python["whole_s"] / whole,
-        "solve_ratio": python["pardiso_solve_s"] / (row["numeric_s"] + row["solve_s"]),
+        "solve_ratio": python["pardiso_solve_s"] / factor_and_solve,
     }
     print(json.dumps(report, indent=2))
 

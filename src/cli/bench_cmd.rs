@@ -723,7 +723,7 @@ fn fem3d_bench(
         return Ok(());
     }
     outln!(
-        "{:>9} {:>9} {:>9} {:>11} {:>11} {:>10} {:>11} {:>11} {:>11} {:>11}",
+        "{:>9} {:>9} {:>9} {:>11} {:>11} {:>10} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11} {:>6} {:>8}",
         "vertices",
         "tets",
         "dofs",
@@ -733,11 +733,15 @@ fn fem3d_bench(
         "assembly_s",
         "symbolic_s",
         "numeric_s",
-        "solve_s"
+        "solve_s",
+        "f32 num_s",
+        "f32 solve_s",
+        "refine",
+        "gravity"
     );
     for r in &report.rows {
         outln!(
-            "{:>9} {:>9} {:>9} {:>11} {:>11} {:>10.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e}",
+            "{:>9} {:>9} {:>9} {:>11} {:>11} {:>10.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>6} {:>8}",
             r.vertices,
             r.tetrahedra,
             r.dofs,
@@ -747,7 +751,11 @@ fn fem3d_bench(
             r.assembly_s,
             r.symbolic_s,
             r.numeric_s,
-            r.solve_s
+            r.solve_s,
+            r.mixed_numeric_s,
+            r.mixed_solve_s,
+            r.mixed_refinement_iterations,
+            r.precision
         );
     }
     if let Some(e) = &report.exponents {

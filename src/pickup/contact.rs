@@ -633,7 +633,7 @@ impl ContactModel {
                 }
             }
         }
-        self.pinv.apply_unchecked_in_place(rhs.as_mut());
+        self.pinv.apply_unchecked_in_place(rhs.as_mut())?;
         let mut w = Mat::<f64>::zeros(3 * m, 3 * m);
         for i in 0..3 * old {
             for j in 0..3 * old {
@@ -706,7 +706,7 @@ impl ContactModel {
         if load.iter().any(|&x| x != 0.0) {
             let mut m = load.clone();
             self.pinv
-                .apply_unchecked_in_place(faer::MatMut::from_column_major_slice_mut(&mut m, n3, 1));
+                .apply_unchecked_in_place(faer::MatMut::from_column_major_slice_mut(&mut m, n3, 1))?;
             u = m;
         }
         for (ui, g) in u.iter_mut().zip(&self.kg) {

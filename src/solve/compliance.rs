@@ -193,7 +193,7 @@ impl<const D: usize> NodeCompliance<D> {
             }
             ComplianceMethod::Solves => {
                 let pinv = SparsePseudoInverse::new(k, vertices)?;
-                let (c, full) = solves_compliance(&pinv, nodes, fits);
+                let (c, full) = solves_compliance(&pinv, nodes, fits)?;
                 if fits {
                     let _ = columns.set(full);
                 }
@@ -300,12 +300,16 @@ impl<const D: usize> NodeCompliance<D> {
     pub fn columns(&self) -> Option<MatRef<'_, f64>> {
         self.columns
             .get_or_init(|| {
-                self.columns_fit().then(|| match self.method {
-                    ComplianceMethod::Schur => self.schur_columns(),
-                    ComplianceMethod::Solves => solves_compliance(&self.pinv, &self.nodes, true)
-                        .1
-                        .unwrap_or_else(|| Mat::zeros(0, 0)),
-                })
+                self.columns_fit()
+                    .then(|| match self.method {
+                        // (A failed solve leaves the columns unstored: the field then takes one
+                        // solve, which reports the error.)
+                        ComplianceMethod::Schur => self.schur_columns().ok(),
+                        ComplianceMethod::Solves => solves_compliance(&self.pinv, &self.nodes, true)
+                            .ok()
+                            .and_then(|(_, full)| full),
+                    })
+                    .flatten()
             })
             .as_ref()
             .map(|m| m.as_ref())
@@ -349,7 +353,7 @@ impl<const D: usize> NodeCompliance<D> {
     /// The columns by one backward substitution: the pinned columns G E_S are
     /// Pᵀ L⁻ᵀ [0; L₂₂⁻¹] on the free DOFs (zero on pinned ones), then
     /// K⁺ E_S = G E_S − W N_Sᵀ − N (W_Sᵀ − M N_Sᵀ).
-    fn schur_columns(&self) -> Mat<f64> {
+    fn schur_columns(&self) -> Result<Mat<f64>, SolveError> {
         let solver = self.pinv.constrained();
         let (nd, ns) = (solver.num_dofs(), self.c.ncols());
         let set_dofs = self.set_dofs();
@@ -359,7 +363,7 @@ impl<const D: usize> NodeCompliance<D> {
         let mut y = Mat::<f64>::zeros(t, t);
         faer::linalg::triangular_inverse::invert_lower_triangular(
             y.as_mut(),
-            solver.trailing_factor(t).as_ref(),
+            solver.trailing_factor(t)?.as_ref(),
             par,
         );
         let order = solver.elimination_order();
@@ -375,7 +379,7 @@ impl<const D: usize> NodeCompliance<D> {
                     rhs[(m - t + r, jc)] = y[(r, p)];
                 }
             }
-            solver.solve_lt_in_place(rhs.as_mut());
+            solver.solve_lt_in_place(rhs.as_mut())?;
             for jc in 0..width {
                 let j = tail[p0 + jc].0;
                 for (q, &f) in order.iter().enumerate() {
@@ -384,7 +388,7 @@ impl<const D: usize> NodeCompliance<D> {
             }
             p0 += width;
         }
-        let rigid = RigidPart::new(&self.pinv, &set_dofs);
+        let rigid = RigidPart::new(&self.pinv, &set_dofs)?;
         // − W N_Sᵀ
         matmul(
             cols.as_mut(),
@@ -405,7 +409,7 @@ impl<const D: usize> NodeCompliance<D> {
             par,
         );
         matmul(cols.as_mut(), Accum::Add, rigid.n.as_ref(), b.as_ref(), -1.0, par);
-        cols
+        Ok(cols)
     }
 
     fn set_dofs(&self) -> Vec<usize> {
@@ -454,7 +458,7 @@ struct RigidPart {
 }
 
 impl RigidPart {
-    fn new<const D: usize>(pinv: &SparsePseudoInverse<D>, set_dofs: &[usize]) -> Self {
+    fn new<const D: usize>(pinv: &SparsePseudoInverse<D>, set_dofs: &[usize]) -> Result<Self, SolveError> {
         let solver = pinv.constrained();
         let basis = pinv.rigid_modes().basis();
         let (nd, r) = (solver.num_dofs(), basis.len());
@@ -465,7 +469,7 @@ impl RigidPart {
                 x[(fi, col)] = b[d];
             }
         }
-        solver.solve_free_in_place(x.as_mut());
+        solver.solve_free_in_place(x.as_mut())?;
         let mut w = Mat::<f64>::zeros(nd, r);
         let mut n = Mat::<f64>::zeros(nd, r);
         for (col, b) in basis.iter().enumerate() {
@@ -480,7 +484,7 @@ impl RigidPart {
         let ns = set_dofs.len();
         let w_s = Mat::from_fn(ns, r, |i, j| w[(set_dofs[i], j)]);
         let n_s = Mat::from_fn(ns, r, |i, j| n[(set_dofs[i], j)]);
-        Self { w, n, w_s, n_s, m }
+        Ok(Self { w, n, w_s, n_s, m })
     }
 }
 
@@ -503,7 +507,7 @@ fn schur_compliance<const D: usize>(
     // G_SS on the free set DOFs: Σ⁻¹ = L₂₂⁻ᵀ L₂₂⁻¹ (lower triangle), by faer's dense kernels.
     let mut sinv = Mat::<f64>::zeros(t, t);
     {
-        let l22 = solver.trailing_factor(t);
+        let l22 = solver.trailing_factor(t)?;
         let req = faer::linalg::cholesky::llt::inverse::inverse_scratch::<f64>(t, par);
         let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
             bytes: req.size_bytes(),
@@ -526,7 +530,7 @@ fn schur_compliance<const D: usize>(
     }
     drop(sinv);
     // C = G_SS − A N_Sᵀ − N_S Aᵀ with A = W_S − ½ N_S M (= G_SS − W_S N_Sᵀ − N_S W_Sᵀ + N_S M N_Sᵀ).
-    let rigid = RigidPart::new(pinv, set_dofs);
+    let rigid = RigidPart::new(pinv, set_dofs)?;
     let mut a = rigid.w_s.clone();
     matmul(
         a.as_mut(),
@@ -562,7 +566,7 @@ fn solves_compliance<const D: usize>(
     pinv: &SparsePseudoInverse<D>,
     nodes: &[usize],
     keep_columns: bool,
-) -> (Mat<f64>, Option<Mat<f64>>) {
+) -> Result<(Mat<f64>, Option<Mat<f64>>), SolveError> {
     let nd = pinv.constrained().num_dofs();
     let nb = D * nodes.len();
     let mut c = Mat::<f64>::zeros(nb, nb);
@@ -584,11 +588,11 @@ fn solves_compliance<const D: usize>(
                 }
             }
         }
-        pinv.apply_unchecked_in_place(rhs.as_mut());
+        pinv.apply_unchecked_in_place(rhs.as_mut())?;
         gather::<D>(&rhs, nodes, start, &mut c, full.as_mut().map(|f| f.as_mut()));
         start += cols;
     }
-    (c, full)
+    Ok((c, full))
 }
 
 /// Copies solved columns `start..` into C (rows of the set's nodes) and, if given, the full

@@ -1,6 +1,6 @@
 //! Sparse Cholesky solves of K Δ = F with some DOFs prescribed (Dirichlet constraints).
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
@@ -41,9 +41,20 @@ impl Ordering {
         if D < 3 {
             return Ordering::Amd;
         }
-        let adjacency = super::node_adjacency(pattern, D);
-        let order = super::metis_nested_dissection(&adjacency, &[])
-            .unwrap_or_else(|| super::nested_dissection(vertices, &adjacency, &[]));
+        Self::for_node_graph(vertices, &super::node_adjacency(pattern, D))
+    }
+
+    /// As [`Self::for_mesh`] from the node graph `adjacency` (e.g. [`super::element_adjacency`]
+    /// of the mesh's elements: the same graph as the stiffness pattern's, without the pattern).
+    pub fn for_node_graph<const D: usize>(
+        vertices: &[nalgebra::Point<f64, D>],
+        adjacency: &[Vec<usize>],
+    ) -> Self {
+        if D < 3 {
+            return Ordering::Amd;
+        }
+        let order = super::metis_nested_dissection(adjacency, &[])
+            .unwrap_or_else(|| super::nested_dissection(vertices, adjacency, &[]));
         Ordering::Custom(super::node_order_to_dofs(&order, D))
     }
 
@@ -88,12 +99,45 @@ impl Ordering {
     }
 }
 
+/// The floating-point precision of the numeric Cholesky factorization.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Precision {
+    /// L Lᵀ in f64; a solve is one forward and one backward substitution.
+    #[default]
+    Double,
+    /// L Lᵀ in f32 — about 0.6 of the time and half the memory of the f64 factorization of a
+    /// large 3D stiffness (on the 20.8k-vertex Gmsh cube: 1.6 s against 2.7 s, 184 MB against
+    /// 368 MB) — with every solve refined in f64: conjugate gradients on K (f64) preconditioned
+    /// by the f32 factor, to a relative residual of [`MIXED_REL_TOL`], the accuracy of the f64
+    /// solve (mixed-precision iterative refinement, as in MUMPS and PARDISO). A right-hand side
+    /// whose refinement does not converge within [`MIXED_MAX_ITERS`] (K so ill-conditioned
+    /// that single precision cannot precondition it) is solved with an f64 factorization
+    /// made then, once, and kept; a K whose f32 factorization meets a non-positive pivot is
+    /// factorised in f64 from the start ([`ConstrainedSolver::precision`] then says
+    /// `Double`).
+    Mixed,
+}
+
+/// The relative residual ‖b − K x‖ / ‖b‖ a mixed-precision solve is refined to.
+pub const MIXED_REL_TOL: f64 = 1e-12;
+
+/// Refinement iterations (each one f32 solve and one f64 product with K) before a
+/// mixed-precision solve falls back to an f64 factorization.
+pub const MIXED_MAX_ITERS: usize = 20;
+
+/// The factor's values in their precision.
+#[derive(Debug, Clone)]
+enum Values {
+    Double(Vec<f64>),
+    Single(Vec<f32>),
+}
+
 /// A sparse L Lᵀ factorization whose symbolic part (ordering, elimination tree, supernodes) is
 /// shared and reused by numeric refactorizations.
 #[derive(Debug, Clone)]
 struct Factor {
     symbolic: Arc<SymbolicCholesky<usize>>,
-    values: Vec<f64>,
+    values: Values,
 }
 
 /// Factors with fewer entries than this are factorised and solved on one thread: below it the
@@ -112,16 +156,53 @@ fn parallelism_for(nnz: usize) -> faer::Par {
 }
 
 impl Factor {
-    fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
-        let par = parallelism_for(self.values.len());
-        let req = self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
-        let mut mem = MemBuffer::new(req);
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            rhs,
-            par,
-            MemStack::new(&mut mem),
-        );
+    fn precision(&self) -> Precision {
+        match self.values {
+            Values::Double(_) => Precision::Double,
+            Values::Single(_) => Precision::Mixed,
+        }
+    }
+
+    /// The f64 values, if the factor is in f64.
+    fn double(&self) -> Option<&[f64]> {
+        match &self.values {
+            Values::Double(v) => Some(v),
+            Values::Single(_) => None,
+        }
+    }
+
+    /// Applies (L Lᵀ)⁻¹ in the factor's precision: the exact solve of an f64 factor, the
+    /// preconditioner of a mixed-precision one.
+    fn apply_in_place(&self, mut rhs: MatMut<'_, f64>) {
+        let par = parallelism_for(self.symbolic.len_val());
+        match &self.values {
+            Values::Double(values) => {
+                let req = self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par);
+                let mut mem = MemBuffer::new(req);
+                LltRef::new(&self.symbolic, values).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    par,
+                    MemStack::new(&mut mem),
+                );
+            }
+            Values::Single(values) => {
+                let mut single = Mat::<f32>::from_fn(rhs.nrows(), rhs.ncols(), |i, j| rhs[(i, j)] as f32);
+                let req = self.symbolic.solve_in_place_scratch::<f32>(rhs.ncols(), par);
+                let mut mem = MemBuffer::new(req);
+                LltRef::new(&self.symbolic, values).solve_in_place_with_conj(
+                    Conj::No,
+                    single.as_mut(),
+                    par,
+                    MemStack::new(&mut mem),
+                );
+                for j in 0..rhs.ncols() {
+                    for i in 0..rhs.nrows() {
+                        rhs[(i, j)] = f64::from(single[(i, j)]);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -151,6 +232,11 @@ pub struct ConstrainedSolver {
     /// For each stored entry of the reduced lower triangle, its index in `k`'s values.
     value_map: Vec<usize>,
     factor: Factor,
+    /// For a mixed-precision factor: the f64 factorization of the same K, made the first time
+    /// a refinement fails to converge or an f64 factor is asked for.
+    double: OnceLock<Result<Factor, SolveError>>,
+    /// The precision asked for (refactorizations ask again).
+    requested: Precision,
 }
 
 /// The symbolic half of a [`ConstrainedSolver`]: the free DOFs, the reduced pattern and the
@@ -240,15 +326,30 @@ impl ConstrainedPlan {
         self.symbolic.len_val()
     }
 
-    /// The numeric factorization of `k` (with the planned pattern).
+    /// The numeric factorization of `k` (with the planned pattern), in f64.
     pub fn factor(self, k: SparseColMat<usize, f64>) -> Result<ConstrainedSolver, SolveError> {
+        self.factor_with(k, Precision::Double)
+    }
+
+    /// The numeric factorization of `k` (with the planned pattern) in `precision`.
+    pub fn factor_with(
+        self,
+        k: SparseColMat<usize, f64>,
+        precision: Precision,
+    ) -> Result<ConstrainedSolver, SolveError> {
         if k.symbolic().col_ptr() != self.pattern.col_ptr()
             || k.symbolic().row_idx() != self.pattern.row_idx()
         {
             return Err(SolveError::PatternMismatch);
         }
-        let factor =
-            ConstrainedSolver::factor(&k, &self.reduced, &self.value_map, &self.symbolic, &self.free)?;
+        let factor = ConstrainedSolver::factor(
+            &k,
+            &self.reduced,
+            &self.value_map,
+            &self.symbolic,
+            &self.free,
+            precision,
+        )?;
         Ok(ConstrainedSolver {
             k,
             fixed: self.fixed,
@@ -257,6 +358,8 @@ impl ConstrainedPlan {
             reduced: self.reduced,
             value_map: self.value_map,
             factor,
+            double: OnceLock::new(),
+            requested: precision,
         })
     }
 }
@@ -283,6 +386,7 @@ impl ConstrainedSolver {
         value_map: &[usize],
         symbolic: &Arc<SymbolicCholesky<usize>>,
         free: &[usize],
+        precision: Precision,
     ) -> Result<Factor, SolveError> {
         let vals = k.val();
         if vals.iter().any(|v| !v.is_finite()) {
@@ -290,41 +394,57 @@ impl ConstrainedSolver {
                 what: "stiffness matrix",
             });
         }
-        let r_vals: Vec<f64> = value_map.iter().map(|&p| vals[p]).collect();
-        let mat = faer::sparse::SparseColMatRef::new(reduced.as_ref(), &r_vals);
-        let len = symbolic.len_val();
-        let mut values = zeroed_values(len).ok_or(SolveError::OutOfMemory {
-            bytes: len.saturating_mul(8),
-        })?;
-        let par = parallelism_for(len);
-        let req = symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
-        let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
-            bytes: req.size_bytes(),
-        })?;
-        symbolic
-            .factorize_numeric_llt(
-                &mut values,
-                mat,
-                Side::Lower,
-                Default::default(),
-                par,
-                MemStack::new(&mut mem),
-                Default::default(),
-            )
-            .map_err(|e| {
-                let faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } = e;
-                SolveError::NotPositiveDefinite {
-                    dof: symbolic
-                        .perm()
-                        .and_then(|p| p.arrays().0.get(index).copied())
-                        .and_then(|i| free.get(i).copied())
-                        .unwrap_or(index),
+        let values = match precision {
+            Precision::Double => {
+                let r_vals: Vec<f64> = value_map.iter().map(|&p| vals[p]).collect();
+                Values::Double(numeric_factor(reduced, &r_vals, symbolic, free)?)
+            }
+            Precision::Mixed => {
+                let r_vals: Vec<f32> = value_map.iter().map(|&p| vals[p] as f32).collect();
+                match numeric_factor(reduced, &r_vals, symbolic, free) {
+                    Ok(values) => Values::Single(values),
+                    // K too ill-conditioned for a single-precision factorization (a pivot
+                    // rounded to ≤ 0): factorise in double.
+                    Err(SolveError::NotPositiveDefinite { .. }) => {
+                        drop(r_vals);
+                        let r_vals: Vec<f64> = value_map.iter().map(|&p| vals[p]).collect();
+                        Values::Double(numeric_factor(reduced, &r_vals, symbolic, free)?)
+                    }
+                    Err(e) => return Err(e),
                 }
-            })?;
+            }
+        };
         Ok(Factor {
             symbolic: symbolic.clone(),
             values,
         })
+    }
+
+    /// The precision of the held factorization (`Double` for a mixed-precision request whose
+    /// f32 factorization failed).
+    pub fn precision(&self) -> Precision {
+        self.factor.precision()
+    }
+
+    /// The f64 factor: the held one, or for a mixed-precision solver the f64 factorization of
+    /// the same K (made on first use, then kept).
+    fn double_factor(&self) -> Result<&Factor, SolveError> {
+        if self.factor.double().is_some() {
+            return Ok(&self.factor);
+        }
+        self.double
+            .get_or_init(|| {
+                Self::factor(
+                    &self.k,
+                    &self.reduced,
+                    &self.value_map,
+                    &self.factor.symbolic,
+                    &self.free,
+                    Precision::Double,
+                )
+            })
+            .as_ref()
+            .map_err(Clone::clone)
     }
 
     /// Replaces K by a matrix with the same sparsity pattern and refactorises, reusing the
@@ -337,7 +457,9 @@ impl ConstrainedSolver {
             &self.value_map,
             &self.factor.symbolic,
             &self.free,
+            self.requested,
         )?;
+        self.double = OnceLock::new();
         self.k = k;
         Ok(())
     }
@@ -502,7 +624,7 @@ impl ConstrainedSolver {
     pub fn solve(&self, load: &[f64], fixed_values: &[f64]) -> Result<ConstrainedSolution, SolveError> {
         self.check_load(load, fixed_values)?;
         let mut rhs = self.free_rhs(&self.k, load, fixed_values);
-        self.solve_free_in_place(MatMut::from_column_major_slice_mut(&mut rhs, self.free.len(), 1));
+        self.solve_free_in_place(MatMut::from_column_major_slice_mut(&mut rhs, self.free.len(), 1))?;
         Ok(self.solution(&self.k, load, fixed_values, &rhs))
     }
 
@@ -540,10 +662,6 @@ impl ConstrainedSolver {
         rel_tol: f64,
         max_iters: usize,
     ) -> Result<Option<(Vec<f64>, usize)>, SolveError> {
-        use faer::matrix_free::InitialGuessStatus;
-        use faer::matrix_free::conjugate_gradient::{
-            CgParams, conjugate_gradient, conjugate_gradient_scratch,
-        };
         self.check_pattern(k)?;
         let m = self.free.len();
         if rhs.len() != m {
@@ -557,6 +675,26 @@ impl ConstrainedSolver {
                 what: "stiffness matrix or right-hand side",
             });
         }
+        self.conjugate_gradients(k, rhs, rel_tol, max_iters)
+    }
+
+    /// Conjugate gradients on K'_ff x = b (`k` = K', b = `rhs` on the free DOFs) preconditioned
+    /// by the held factor in its precision, from x = 0: the solution and the iterations, or
+    /// `None` when the relative residual, recomputed at the end from K' x, is not below
+    /// `rel_tol` after `max_iters` iterations (or the iterate is not finite).
+    fn conjugate_gradients(
+        &self,
+        k: &SparseColMat<usize, f64>,
+        rhs: &[f64],
+        rel_tol: f64,
+        max_iters: usize,
+    ) -> Result<Option<(Vec<f64>, usize)>, SolveError> {
+        use faer::matrix_free::InitialGuessStatus;
+        use faer::matrix_free::LinOp;
+        use faer::matrix_free::conjugate_gradient::{
+            CgParams, conjugate_gradient, conjugate_gradient_scratch,
+        };
+        let m = self.free.len();
         let op = FreeOperator { solver: self, k };
         let pre = FactorPrecond { solver: self };
         let par = faer::Par::Seq;
@@ -575,7 +713,7 @@ impl ConstrainedSolver {
         })?;
         let mut x = Mat::<f64>::zeros(m, 1);
         let b = faer::MatRef::from_column_major_slice(rhs, m, 1);
-        match conjugate_gradient(
+        let iterations = match conjugate_gradient(
             x.as_mut(),
             &pre,
             &op,
@@ -585,11 +723,26 @@ impl ConstrainedSolver {
             par,
             MemStack::new(&mut mem),
         ) {
-            Ok(info) if (0..m).all(|i| x[(i, 0)].is_finite()) => {
-                Ok(Some(((0..m).map(|i| x[(i, 0)]).collect(), info.iter_count)))
-            }
-            _ => Ok(None),
+            Ok(info) => info.iter_count,
+            Err(_) => return Ok(None),
+        };
+        // The true residual, not CG's recurrence: the answer is accepted on what K' x gives.
+        let mut kx = Mat::<f64>::zeros(m, 1);
+        op.apply(
+            kx.as_mut(),
+            x.as_ref(),
+            par,
+            MemStack::new(&mut MemBuffer::new(faer::dyn_stack::StackReq::EMPTY)),
+        );
+        let (mut r2, mut b2) = (0.0, 0.0);
+        for (i, &bi) in rhs.iter().enumerate() {
+            r2 += (bi - kx[(i, 0)]).powi(2);
+            b2 += bi * bi;
         }
+        if !(r2.is_finite() && r2 <= (rel_tol * rel_tol) * b2 * 4.0) {
+            return Ok(None);
+        }
+        Ok(Some(((0..m).map(|i| x[(i, 0)]).collect(), iterations)))
     }
 
     fn check_pattern(&self, k: &SparseColMat<usize, f64>) -> Result<(), SolveError> {
@@ -602,9 +755,56 @@ impl ConstrainedSolver {
     }
 
     /// Solves K_ff X = B in place for right-hand sides given on the free DOFs only
-    /// (rows in the order of [`Self::free_dofs`]).
-    pub fn solve_free_in_place(&self, rhs: MatMut<'_, f64>) {
-        self.factor.solve_in_place(rhs);
+    /// (rows in the order of [`Self::free_dofs`]). With an f64 factor, one substitution per
+    /// column; with a mixed-precision one ([`Precision::Mixed`]), each column refined to
+    /// [`MIXED_REL_TOL`] (falling back to an f64 factorization when it does not converge).
+    /// Returns the most refinement iterations a column took: 0 for an f64 factor,
+    /// [`MIXED_MAX_ITERS`] when a column fell back to the f64 factor.
+    ///
+    /// # Errors
+    /// [`SolveError::NonFinite`] for a non-finite right-hand side; for a mixed-precision factor
+    /// whose refinement fails, the errors of the f64 factorization (memory, positivity).
+    pub fn solve_free_in_place(&self, mut rhs: MatMut<'_, f64>) -> Result<usize, SolveError> {
+        if self.factor.double().is_some() {
+            self.factor.apply_in_place(rhs);
+            return Ok(0);
+        }
+        let m = self.free.len();
+        if rhs.nrows() != m {
+            return Err(SolveError::DimensionMismatch {
+                expected: m,
+                got: rhs.nrows(),
+            });
+        }
+        let mut most = 0;
+        let mut column = vec![0.0; m];
+        for j in 0..rhs.ncols() {
+            for (i, c) in column.iter_mut().enumerate() {
+                *c = rhs[(i, j)];
+            }
+            if column.iter().any(|v| !v.is_finite()) {
+                return Err(SolveError::NonFinite {
+                    what: "right-hand side",
+                });
+            }
+            let x = match self.conjugate_gradients(&self.k, &column, MIXED_REL_TOL, MIXED_MAX_ITERS)? {
+                Some((x, its)) => {
+                    most = most.max(its);
+                    x
+                }
+                None => {
+                    let mut x = column.clone();
+                    self.double_factor()?
+                        .apply_in_place(MatMut::from_column_major_slice_mut(&mut x, m, 1));
+                    most = most.max(MIXED_MAX_ITERS);
+                    x
+                }
+            };
+            for (i, v) in x.into_iter().enumerate() {
+                rhs[(i, j)] = v;
+            }
+        }
+        Ok(most)
     }
 
     /// The last `t` rows and columns of the Cholesky factor L (in elimination order) as a dense
@@ -613,15 +813,21 @@ impl ConstrainedSolver {
     /// Schur complement S = K_BB − K_BI K_II⁻¹ K_IB of K restricted to the free DOFs on B:
     /// (K_ff⁻¹)_BB = S⁻¹ = L₂₂⁻ᵀ L₂₂⁻¹. Reads faer's supernodal or simplicial storage.
     ///
+    /// For a mixed-precision solver this is the f64 factor's block (factorised on first use).
+    ///
+    /// # Errors
+    /// Those of the f64 factorization of a mixed-precision solver.
+    ///
     /// # Panics
     /// If `t` exceeds the number of free DOFs.
-    pub fn trailing_factor(&self, t: usize) -> Mat<f64> {
+    pub fn trailing_factor(&self, t: usize) -> Result<Mat<f64>, SolveError> {
         let m = self.free.len();
         assert!(t <= m, "trailing block of {t} rows in a factor of {m}");
         let off = m - t;
         let mut l = Mat::<f64>::zeros(t, t);
-        let values = &self.factor.values;
-        match self.factor.symbolic.raw() {
+        let factor = self.double_factor()?;
+        let values = factor.double().unwrap_or(&[]);
+        match factor.symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(sym) => {
                 let llt = SupernodalLltRef::new(sym, values);
                 for s in 0..sym.n_supernodes() {
@@ -653,18 +859,23 @@ impl ConstrainedSolver {
                 }
             }
         }
-        l
+        Ok(l)
     }
 
     /// Solves Lᵀ X = B in place, B given in elimination order (row i is the free DOF
-    /// [`Self::elimination_order`]`()[i]`): the backward half of a solve.
+    /// [`Self::elimination_order`]`()[i]`): the backward half of a solve (with the f64 factor,
+    /// factorised on first use for a mixed-precision solver).
+    ///
+    /// # Errors
+    /// Those of the f64 factorization of a mixed-precision solver.
     ///
     /// # Panics
     /// If `rhs` does not have one row per free DOF.
-    pub fn solve_lt_in_place(&self, rhs: MatMut<'_, f64>) {
+    pub fn solve_lt_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), SolveError> {
         let par = faer::get_global_parallelism();
-        let values = &self.factor.values;
-        match self.factor.symbolic.raw() {
+        let factor = self.double_factor()?;
+        let values = factor.double().unwrap_or(&[]);
+        match factor.symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(sym) => {
                 let req = sym.solve_in_place_scratch::<f64>(rhs.ncols(), par);
                 let mut mem = MemBuffer::new(req);
@@ -685,6 +896,7 @@ impl ConstrainedSolver {
                 );
             }
         }
+        Ok(())
     }
 
     /// Index of `dof` among the free DOFs, if it is free.
@@ -693,24 +905,71 @@ impl ConstrainedSolver {
     }
 }
 
+/// A float whose all-zero bit pattern is 0.0 (f32, f64): a factor's values can come from zeroed
+/// memory.
+trait ZeroBits: faer::traits::ComplexField + Copy {}
+impl ZeroBits for f32 {}
+impl ZeroBits for f64 {}
+
 /// `len` zeros from the allocator's zeroed memory (fresh pages from the system for a large
 /// factor: no pass writing the zeros, which faer's factorization overwrites anyway), or `None`
 /// when the memory cannot be had.
-fn zeroed_values(len: usize) -> Option<Vec<f64>> {
+fn zeroed_values<T: ZeroBits>(len: usize) -> Option<Vec<T>> {
     if len == 0 {
         return Some(Vec::new());
     }
-    let layout = std::alloc::Layout::array::<f64>(len).ok()?;
+    let layout = std::alloc::Layout::array::<T>(len).ok()?;
     // SAFETY: the layout has a non-zero size; a non-null result is a zeroed allocation of
-    // `len` f64 (all-zero bits are 0.0) from the global allocator with f64's alignment — what
-    // `Vec::from_raw_parts` requires for a vector of length and capacity `len`.
+    // `len` T (f32 or f64, whose all-zero bits are 0.0) from the global allocator with T's
+    // alignment — what `Vec::from_raw_parts` requires for a vector of length and capacity `len`.
     unsafe {
-        let ptr = std::alloc::alloc_zeroed(layout).cast::<f64>();
+        let ptr = std::alloc::alloc_zeroed(layout).cast::<T>();
         if ptr.is_null() {
             return None;
         }
         Some(Vec::from_raw_parts(ptr, len, len))
     }
+}
+
+/// The numeric L Lᵀ factorization of the reduced lower triangle with values `r_vals` (in the
+/// precision of T) on `symbolic`.
+fn numeric_factor<T: ZeroBits>(
+    reduced: &SymbolicSparseColMat<usize>,
+    r_vals: &[T],
+    symbolic: &SymbolicCholesky<usize>,
+    free: &[usize],
+) -> Result<Vec<T>, SolveError> {
+    let mat = faer::sparse::SparseColMatRef::new(reduced.as_ref(), r_vals);
+    let len = symbolic.len_val();
+    let mut values = zeroed_values::<T>(len).ok_or(SolveError::OutOfMemory {
+        bytes: len.saturating_mul(std::mem::size_of::<T>()),
+    })?;
+    let par = parallelism_for(len);
+    let req = symbolic.factorize_numeric_llt_scratch::<T>(par, Default::default());
+    let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
+        bytes: req.size_bytes(),
+    })?;
+    symbolic
+        .factorize_numeric_llt(
+            &mut values,
+            mat,
+            Side::Lower,
+            Default::default(),
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        )
+        .map_err(|e| {
+            let faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } = e;
+            SolveError::NotPositiveDefinite {
+                dof: symbolic
+                    .perm()
+                    .and_then(|p| p.arrays().0.get(index).copied())
+                    .and_then(|i| free.get(i).copied())
+                    .unwrap_or(index),
+            }
+        })?;
+    Ok(values)
 }
 
 /// K'_ff as a linear operator on the free DOFs, for [`ConstrainedSolver::solve_free_nearby`].
@@ -807,7 +1066,7 @@ impl faer::matrix_free::LinOp<f64> for FactorPrecond<'_> {
         _stack: &mut MemStack,
     ) {
         out.copy_from(rhs);
-        self.solver.solve_free_in_place(out);
+        self.solver.factor.apply_in_place(out);
     }
     fn conj_apply(
         &self,
@@ -825,7 +1084,7 @@ impl faer::matrix_free::Precond<f64> for FactorPrecond<'_> {
         faer::dyn_stack::StackReq::EMPTY
     }
     fn apply_in_place(&self, rhs: MatMut<'_, f64>, _par: faer::Par, _stack: &mut MemStack) {
-        self.solver.solve_free_in_place(rhs);
+        self.solver.factor.apply_in_place(rhs);
     }
     fn conj_apply_in_place(&self, rhs: MatMut<'_, f64>, par: faer::Par, stack: &mut MemStack) {
         self.apply_in_place(rhs, par, stack);

@@ -14,8 +14,13 @@ pub use compliance::{
     ComplianceMethod, ComplianceOptions, DEFAULT_COLUMNS_BUDGET, DEFAULT_COMPLIANCE_BUDGET, NodeCompliance,
     compliance_block,
 };
-pub use constrained::{ConstrainedPlan, ConstrainedSolution, ConstrainedSolver, Ordering};
-pub use ordering::{metis_nested_dissection, nested_dissection, node_adjacency, node_order_to_dofs};
+pub use constrained::{
+    ConstrainedPlan, ConstrainedSolution, ConstrainedSolver, MIXED_MAX_ITERS, MIXED_REL_TOL, Ordering,
+    Precision,
+};
+pub use ordering::{
+    element_adjacency, metis_nested_dissection, nested_dissection, node_adjacency, node_order_to_dofs,
+};
 pub use pseudo_inverse::{EQUILIBRIUM_TOL, SparsePseudoInverse, rigid_pins};
 pub use rigid::{Resultant, RigidModes, RigidModes2d, RigidModes3d, rigid_mode_count};
 pub use spectral::{SPECTRAL_MAX_DOFS, SpectralDecomposition};

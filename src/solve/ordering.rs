@@ -247,6 +247,24 @@ pub fn node_adjacency(
         .collect()
 }
 
+/// The node adjacency of a mesh of `nodes` vertices whose elements list the given nodes: two
+/// nodes are adjacent when an element holds both (the graph of the stiffness pattern, built
+/// without it). Each list sorted, without the node itself or repeats; element nodes out of
+/// range are ignored.
+pub fn element_adjacency<'a>(nodes: usize, elements: impl Iterator<Item = &'a [usize]>) -> Vec<Vec<usize>> {
+    let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); nodes];
+    for element in elements {
+        for &a in element.iter().filter(|&&a| a < nodes) {
+            adjacency[a].extend(element.iter().copied().filter(|&b| b != a && b < nodes));
+        }
+    }
+    for list in &mut adjacency {
+        list.sort_unstable();
+        list.dedup();
+    }
+    adjacency
+}
+
 /// Expands a node order to a DOF order with `dim` consecutive DOFs per node.
 pub fn node_order_to_dofs(order: &[usize], dim: usize) -> Vec<usize> {
     order

@@ -98,13 +98,17 @@ impl<const D: usize> SparsePseudoInverse<D> {
         }
         self.check_equilibrium(load)?;
         let mut x = load.to_vec();
-        self.apply_unchecked_in_place(MatMut::from_column_major_slice_mut(&mut x, n, 1));
+        self.apply_unchecked_in_place(MatMut::from_column_major_slice_mut(&mut x, n, 1))?;
         Ok(x)
     }
 
     /// Applies K⁺ to every column of `rhs` (2n × k) in place. Each column must be
     /// self-equilibrated; this is not checked (use [`Self::check_equilibrium`]).
-    pub fn apply_unchecked_in_place(&self, mut rhs: MatMut<'_, f64>) {
+    ///
+    /// # Errors
+    /// Those of [`ConstrainedSolver::solve_free_in_place`] (none for the f64 factor this
+    /// pseudo-inverse holds, unless `rhs` is not finite).
+    pub fn apply_unchecked_in_place(&self, mut rhs: MatMut<'_, f64>) -> Result<(), SolveError> {
         let free = self.solver.free_dofs();
         let mut reduced = Mat::<f64>::zeros(free.len(), rhs.ncols());
         for j in 0..rhs.ncols() {
@@ -112,7 +116,7 @@ impl<const D: usize> SparsePseudoInverse<D> {
                 reduced[(r, j)] = rhs[(d, j)];
             }
         }
-        self.solver.solve_free_in_place(reduced.as_mut());
+        self.solver.solve_free_in_place(reduced.as_mut())?;
         let mut col = vec![0.0; rhs.nrows()];
         for j in 0..rhs.ncols() {
             col.fill(0.0);
@@ -124,6 +128,7 @@ impl<const D: usize> SparsePseudoInverse<D> {
                 rhs[(i, j)] = v;
             }
         }
+        Ok(())
     }
 }
 
