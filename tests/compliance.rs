@@ -491,3 +491,29 @@ fn bench_finger_move_visits_every_boundary_node() {
     // Euler: E = V + T − 1 for a triangulated disk (one loop).
     assert_eq!(edges.len(), mesh.num_vertices() + mesh.num_triangles() - 1);
 }
+
+#[test]
+fn a_plan_made_from_the_element_graph_gives_the_compliance_of_the_assembled_matrix() {
+    use softgrasp::fem::StiffnessAssembler;
+    use softgrasp::solve::{SparsePseudoInverse, element_adjacency};
+    let mesh = softgrasp::mesh::reference::lobed_solid();
+    let nodes = boundary_nodes(&mesh);
+    let opts = options(ComplianceMethod::Schur);
+    let k = assemble_stiffness(&mesh, &Material::foam()).unwrap();
+    let direct = NodeCompliance::<2>::new(k.clone(), mesh.vertices(), &nodes, &opts).unwrap();
+    // The ordering from the triangles alone, the plan from the pattern alone (what the engine
+    // computes while K is assembled): the same factorization, so the same C to the last bit.
+    let adjacency = element_adjacency(mesh.num_vertices(), mesh.triangles().iter().map(|t| &t[..]));
+    let ordering = NodeCompliance::<2>::schur_ordering(mesh.vertices(), &adjacency, &nodes);
+    let pattern = StiffnessAssembler::new(&mesh).unwrap();
+    let plan =
+        SparsePseudoInverse::<2>::plan(pattern.pattern().as_ref(), mesh.vertices(), &ordering).unwrap();
+    let planned = NodeCompliance::from_plan(plan, k.clone(), mesh.vertices(), &nodes, &opts).unwrap();
+    assert_eq!(rel_diff(planned.matrix(), direct.matrix()), 0.0);
+    // A plan with other pins is refused, not used.
+    let wrong = softgrasp::solve::ConstrainedPlan::new(k.symbolic(), &[0, 1, 2], &ordering).unwrap();
+    assert!(matches!(
+        NodeCompliance::from_plan(wrong, k, mesh.vertices(), &nodes, &opts),
+        Err(SolveError::PatternMismatch)
+    ));
+}

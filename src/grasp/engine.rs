@@ -23,7 +23,8 @@ use super::GraspError;
 use crate::fem::{Material, StiffnessAssembler};
 use crate::mesh::TriMesh2d;
 use crate::solve::{
-    ComplianceMethod, ComplianceOptions, NodeCompliance, RigidModes2d, SpectralDecomposition,
+    ComplianceMethod, ComplianceOptions, NodeCompliance, RigidModes2d, SparsePseudoInverse,
+    SpectralDecomposition,
 };
 
 /// Which engine solves squeezes.
@@ -231,6 +232,10 @@ impl SqueezeSolver {
         options: &EngineOptions,
     ) -> Result<Self, GraspError> {
         Self::check_budget(&mesh, kind)?;
+        if kind == EngineKind::Compliance && options.compliance.method == ComplianceMethod::Schur {
+            let core = Self::compliance_core(&mesh, material, &options.compliance)?;
+            return Ok(Self { mesh, kind, core });
+        }
         let k = StiffnessAssembler::new(&*mesh)?.assemble(&*mesh, material)?;
         let core = match kind {
             EngineKind::Spectral => {
@@ -250,7 +255,14 @@ impl SqueezeSolver {
                     inv,
                 }
             }
-            EngineKind::Compliance => Self::compliance_core(&mesh, k, &options.compliance)?,
+            EngineKind::Compliance => {
+                let nodes = Self::boundary_nodes(&mesh);
+                Self::compliance_core_from(
+                    NodeCompliance::new(k, mesh.vertices(), &nodes, &options.compliance)?,
+                    &mesh,
+                    nodes,
+                )
+            }
             EngineKind::Bem => {
                 let model = crate::bem::BemModel::new(&mesh, material)?;
                 let c = model.flexibility()?;
@@ -289,26 +301,53 @@ impl SqueezeSolver {
         Ok(())
     }
 
-    fn compliance_core(
-        mesh: &TriMesh2d,
-        k: faer::sparse::SparseColMat<usize, f64>,
-        options: &ComplianceOptions,
-    ) -> Result<Core, GraspError> {
-        let nodes: Vec<usize> = mesh
-            .loops()
+    /// The boundary nodes, loop after loop: the compliance engine's node set.
+    fn boundary_nodes(mesh: &TriMesh2d) -> Vec<usize> {
+        mesh.loops()
             .iter()
             .flat_map(|l| l.nodes.iter().copied())
-            .collect();
-        let block = NodeCompliance::new(k, mesh.vertices(), &nodes, options)?;
+            .collect()
+    }
+
+    /// The compliance engine by the Schur complement, its set-up overlapped on two threads:
+    /// the ordering (from the element graph) beside the pattern, the symbolic analysis beside
+    /// the assembly — the same factorization and compliance as [`NodeCompliance::new`] on the
+    /// assembled K.
+    fn compliance_core(
+        mesh: &TriMesh2d,
+        material: &Material,
+        options: &ComplianceOptions,
+    ) -> Result<Core, GraspError> {
+        let nodes = Self::boundary_nodes(mesh);
+        let (assembler, ordering) = rayon::join(
+            || StiffnessAssembler::new(mesh),
+            || {
+                let adjacency = crate::solve::element_adjacency(
+                    mesh.num_vertices(),
+                    mesh.triangles().iter().map(|t| &t[..]),
+                );
+                NodeCompliance::<2>::schur_ordering(mesh.vertices(), &adjacency, &nodes)
+            },
+        );
+        let assembler = assembler?;
+        let (k, plan) = rayon::join(
+            || assembler.assemble(mesh, material),
+            || SparsePseudoInverse::<2>::plan(assembler.pattern().as_ref(), mesh.vertices(), &ordering),
+        );
+        let block = NodeCompliance::from_plan(plan?, k?, mesh.vertices(), &nodes, options)?;
+        Ok(Self::compliance_core_from(block, mesh, nodes))
+    }
+
+    fn compliance_core_from(block: NodeCompliance<2>, mesh: &TriMesh2d, nodes: Vec<usize>) -> Core {
         let mut bindex = vec![usize::MAX; mesh.num_vertices()];
         for (b, &v) in nodes.iter().enumerate() {
             bindex[v] = b;
         }
-        Ok(Core::Compliance(Box::new(ComplianceCore {
+        Core::Compliance(Box::new(ComplianceCore {
             modes: block.rigid_modes().clone(),
             bindex,
             block,
-        })))
+        }))
     }
 
     /// The mesh.

@@ -149,6 +149,91 @@ impl<const D: usize> NodeCompliance<D> {
         nodes: &[usize],
         options: &ComplianceOptions,
     ) -> Result<Self, SolveError> {
+        match options.method {
+            ComplianceMethod::Schur => {
+                Self::check(&k, vertices, nodes, options)?;
+                let ordering = Self::schur_ordering(vertices, &super::node_adjacency(k.symbolic(), D), nodes);
+                let plan = SparsePseudoInverse::<D>::plan(k.symbolic(), vertices, &ordering)?;
+                Self::from_plan(plan, k, vertices, nodes, options)
+            }
+            ComplianceMethod::Solves => {
+                let (position, _) = Self::check(&k, vertices, nodes, options)?;
+                let columns = OnceLock::new();
+                let fits = columns_fit(k.nrows(), D * nodes.len(), options.columns_budget_bytes);
+                let pinv = SparsePseudoInverse::new(k, vertices)?;
+                let (c, full) = solves_compliance(&pinv, nodes, fits)?;
+                if fits {
+                    let _ = columns.set(full);
+                }
+                Ok(Self {
+                    nodes: nodes.to_vec(),
+                    position,
+                    c,
+                    pinv,
+                    method: options.method,
+                    columns_budget: options.columns_budget_bytes,
+                    columns,
+                })
+            }
+        }
+    }
+
+    /// The elimination order [`ComplianceMethod::Schur`] factorises K in: a nested dissection of
+    /// the node graph `adjacency` (one list per vertex, e.g. [`super::element_adjacency`] of the
+    /// mesh's elements) with the free DOFs of `nodes` last. With
+    /// [`SparsePseudoInverse::plan`] it gives the plan [`Self::from_plan`] takes; both need
+    /// only the mesh, so they can run while K is assembled.
+    pub fn schur_ordering(vertices: &[Point<f64, D>], adjacency: &[Vec<usize>], nodes: &[usize]) -> Ordering {
+        // The pins SparsePseudoInverse uses (a function of the vertices alone).
+        let pins = rigid_pins(vertices);
+        let tail: Vec<usize> = nodes
+            .iter()
+            .flat_map(|&v| (0..D).map(move |c| D * v + c))
+            .filter(|d| !pins.contains(d))
+            .collect();
+        Ordering::for_node_graph_then_last(vertices, adjacency, &tail)
+    }
+
+    /// As [`Self::new`] with [`ComplianceMethod::Schur`] from a plan made beforehand:
+    /// [`SparsePseudoInverse::plan`] of K's pattern with [`Self::schur_ordering`] (the same
+    /// factorization and result as [`Self::new`]). With `options.method` =
+    /// [`ComplianceMethod::Solves`] the plan is not used: as [`Self::new`].
+    ///
+    /// # Errors
+    /// Those of [`Self::new`]; [`SolveError::PatternMismatch`] for a plan of another pattern or
+    /// pins; [`SolveError::Factorization`] for a plan whose ordering does not end with the set.
+    pub fn from_plan(
+        plan: super::ConstrainedPlan,
+        k: SparseColMat<usize, f64>,
+        vertices: &[Point<f64, D>],
+        nodes: &[usize],
+        options: &ComplianceOptions,
+    ) -> Result<Self, SolveError> {
+        if options.method == ComplianceMethod::Solves {
+            return Self::new(k, vertices, nodes, options);
+        }
+        let (position, set_dofs) = Self::check(&k, vertices, nodes, options)?;
+        let pinv = SparsePseudoInverse::from_plan(plan, k, vertices)?;
+        let c = schur_compliance(&pinv, &set_dofs)?;
+        Ok(Self {
+            nodes: nodes.to_vec(),
+            position,
+            c,
+            pinv,
+            method: options.method,
+            columns_budget: options.columns_budget_bytes,
+            columns: OnceLock::new(),
+        })
+    }
+
+    /// Checks K's size, the node set and the dense budget: each node's position in the set
+    /// (`usize::MAX` off it) and the set's DOFs.
+    fn check(
+        k: &SparseColMat<usize, f64>,
+        vertices: &[Point<f64, D>],
+        nodes: &[usize],
+        options: &ComplianceOptions,
+    ) -> Result<(Vec<usize>, Vec<usize>), SolveError> {
         let n = vertices.len();
         if k.nrows() != D * n || k.ncols() != D * n {
             return Err(SolveError::DimensionMismatch {
@@ -179,36 +264,7 @@ impl<const D: usize> NodeCompliance<D> {
             .iter()
             .flat_map(|&v| (0..D).map(move |c| D * v + c))
             .collect();
-        let columns = OnceLock::new();
-        let fits = columns_fit(D * n, ns, options.columns_budget_bytes);
-        let (pinv, c) = match options.method {
-            ComplianceMethod::Schur => {
-                // The pins SparsePseudoInverse uses (a function of the vertices alone).
-                let pins = rigid_pins(vertices);
-                let tail: Vec<usize> = set_dofs.iter().copied().filter(|d| !pins.contains(d)).collect();
-                let ordering = Ordering::for_mesh_then_last(vertices, k.symbolic(), &tail);
-                let pinv = SparsePseudoInverse::with_ordering(k, vertices, &ordering)?;
-                let c = schur_compliance(&pinv, &set_dofs)?;
-                (pinv, c)
-            }
-            ComplianceMethod::Solves => {
-                let pinv = SparsePseudoInverse::new(k, vertices)?;
-                let (c, full) = solves_compliance(&pinv, nodes, fits)?;
-                if fits {
-                    let _ = columns.set(full);
-                }
-                (pinv, c)
-            }
-        };
-        Ok(Self {
-            nodes: nodes.to_vec(),
-            position,
-            c,
-            pinv,
-            method: options.method,
-            columns_budget: options.columns_budget_bytes,
-            columns,
-        })
+        Ok((position, set_dofs))
     }
 
     /// Dense working memory (bytes) that computing the compliance of `set_dofs` DOFs of a

@@ -72,7 +72,17 @@ impl Ordering {
         pattern: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
         last: &[usize],
     ) -> Self {
-        let n = pattern.nrows() / D;
+        Self::for_node_graph_then_last(vertices, &super::node_adjacency(pattern, D), last)
+    }
+
+    /// As [`Self::for_mesh_then_last`] from the node graph `adjacency` (one list per vertex,
+    /// e.g. [`super::element_adjacency`]): the same order, without the stiffness pattern.
+    pub fn for_node_graph_then_last<const D: usize>(
+        vertices: &[nalgebra::Point<f64, D>],
+        adjacency: &[Vec<usize>],
+        last: &[usize],
+    ) -> Self {
+        let n = adjacency.len();
         let mut is_last = vec![false; D * n];
         let mut node_last = vec![false; n];
         let mut last_nodes = Vec::new();
@@ -83,12 +93,11 @@ impl Ordering {
             }
             is_last[d] = true;
         }
-        let adjacency = super::node_adjacency(pattern, D);
         let order = if D < 3 {
-            super::nested_dissection(vertices, &adjacency, &last_nodes)
+            super::nested_dissection(vertices, adjacency, &last_nodes)
         } else {
-            super::metis_nested_dissection(&adjacency, &last_nodes)
-                .unwrap_or_else(|| super::nested_dissection(vertices, &adjacency, &last_nodes))
+            super::metis_nested_dissection(adjacency, &last_nodes)
+                .unwrap_or_else(|| super::nested_dissection(vertices, adjacency, &last_nodes))
         };
         let mut dofs: Vec<usize> = super::node_order_to_dofs(&order, D)
             .into_iter()
@@ -319,6 +328,11 @@ impl ConstrainedPlan {
                 bytes: (row_idx.len() + col_ptr.len()).saturating_mul(8),
             })?,
         })
+    }
+
+    /// The fixed DOFs, sorted.
+    pub fn fixed_dofs(&self) -> &[usize] {
+        &self.fixed
     }
 
     /// Entries of the Cholesky factor the plan gives.

@@ -53,6 +53,45 @@ impl<const D: usize> SparsePseudoInverse<D> {
         })
     }
 
+    /// As [`Self::with_ordering`] from a plan made beforehand (e.g. while K was assembled) for
+    /// K's pattern with the pins of [`Self::plan`].
+    ///
+    /// # Errors
+    /// [`SolveError::DimensionMismatch`] for a K of the wrong size,
+    /// [`SolveError::PatternMismatch`] for a plan of another pattern or other pins, and the
+    /// factorization's errors.
+    pub fn from_plan(
+        plan: super::ConstrainedPlan,
+        k: faer::sparse::SparseColMat<usize, f64>,
+        vertices: &[Point<f64, D>],
+    ) -> Result<Self, SolveError> {
+        if k.nrows() != D * vertices.len() {
+            return Err(SolveError::DimensionMismatch {
+                expected: D * vertices.len(),
+                got: k.nrows(),
+            });
+        }
+        let mut pins = rigid_pins(vertices);
+        pins.sort_unstable();
+        if plan.fixed_dofs() != pins.as_slice() {
+            return Err(SolveError::PatternMismatch);
+        }
+        Ok(Self {
+            solver: plan.factor(k)?,
+            modes: RigidModes::new(vertices),
+        })
+    }
+
+    /// The symbolic plan [`Self::from_plan`] takes: K's `pattern` with the rigid pins of
+    /// `vertices` fixed, the free DOFs in `ordering`.
+    pub fn plan(
+        pattern: faer::sparse::SymbolicSparseColMatRef<'_, usize>,
+        vertices: &[Point<f64, D>],
+        ordering: &super::Ordering,
+    ) -> Result<super::ConstrainedPlan, SolveError> {
+        super::ConstrainedPlan::new(pattern, &rigid_pins(vertices), ordering)
+    }
+
     /// Refactorises for a new K with the same pattern (reuses the symbolic factorization).
     pub fn refactor(&mut self, k: faer::sparse::SparseColMat<usize, f64>) -> Result<(), SolveError> {
         self.solver.refactor(k)
