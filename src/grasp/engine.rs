@@ -334,6 +334,8 @@ impl SqueezeSolver {
             || assembler.assemble(mesh, material),
             || SparsePseudoInverse::<2>::plan(assembler.pattern().as_ref(), mesh.vertices(), &ordering),
         );
+        // The pattern and scatter map are not needed by the factorization: freed before it.
+        drop(assembler);
         let block = NodeCompliance::from_plan(plan?, k?, mesh.vertices(), &nodes, options)?;
         Ok(Self::compliance_core_from(block, mesh, nodes))
     }
