@@ -22,6 +22,9 @@ use softgrasp::scene::Scene;
 #[path = "common/headless_app.rs"]
 mod headless_app;
 use headless_app::{app, bench, send, settle};
+#[path = "common/windowed_app.rs"]
+mod windowed_app;
+use windowed_app::thread_cpu_ms;
 
 /// ν of the squeeze the measurement was made from.
 const TRUE_NU: f64 = 0.15;
@@ -370,18 +373,6 @@ fn residual_magnification_is_a_round_number() {
     assert_eq!(residual_magnification(0.1, 0.1), 1.0);
     assert_eq!(residual_magnification(0.0, 0.1), 1.0);
     assert_eq!(residual_magnification(f64::NAN, 0.1), 1.0);
-}
-
-/// CPU time of the calling thread (ms).
-fn thread_cpu_ms() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes one timespec through a valid pointer.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
-    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
 }
 
 /// Loading, re-aligning while the depth plays and fitting never compute on the frame: every

@@ -6,8 +6,6 @@
 //! app's picking code.
 #![cfg(feature = "gui")]
 
-use std::time::{Duration, Instant};
-
 use bevy::input::ButtonState;
 use bevy::input::mouse::MouseButtonInput;
 use bevy::prelude::*;
@@ -18,7 +16,7 @@ use softgrasp::app::{Workbench, WorkbenchCommand};
 
 #[path = "common/windowed_app.rs"]
 mod windowed_app;
-use windowed_app::{app_on, settle, single_threaded, thread_cpu_ms, window};
+use windowed_app::{app_on, probe_stage, settle, single_threaded, window};
 
 /// The workbench on the default scene in a `w × h` (logical) window at `scale` physical
 /// pixels per logical pixel.
@@ -787,26 +785,8 @@ struct FrameProbe {
 impl FrameProbe {
     /// Runs frames until the workbench is idle (at least `min` frames), timing each.
     fn run(&mut self, app: &mut App, stage: &'static str, min: usize, between: impl Fn(&mut App, usize)) {
-        let start = Instant::now();
-        let (mut worst, mut total, mut n) = (0.0_f64, 0.0, 0);
-        while n < min || !bench(app).is_idle() {
-            between(app, n);
-            let t = thread_cpu_ms();
-            app.update();
-            let dt = thread_cpu_ms() - t;
-            worst = worst.max(dt);
-            total += dt;
-            n += 1;
-            assert!(
-                start.elapsed() < Duration::from_secs(180),
-                "{stage}: did not finish"
-            );
-            if !bench(app).is_idle() {
-                // Give the background threads the cores, as a display's frame pacing does.
-                std::thread::sleep(Duration::from_millis(4));
-            }
-        }
-        self.stages.push((stage, worst, total / n as f64, n));
+        let (worst, mean, n) = probe_stage(app, stage, min, between);
+        self.stages.push((stage, worst, mean, n));
     }
 }
 

@@ -117,13 +117,13 @@ pub enum Precision {
     /// L Lᵀ in f32 — about 0.6 of the time and half the memory of the f64 factorization of a
     /// large 3D stiffness (on the 20.8k-vertex Gmsh cube: 1.6 s against 2.7 s, 184 MB against
     /// 368 MB) — with every solve refined in f64: conjugate gradients on K (f64) preconditioned
-    /// by the f32 factor, to a relative residual of [`MIXED_REL_TOL`], the accuracy of the f64
-    /// solve (mixed-precision iterative refinement, as in MUMPS and PARDISO). A right-hand side
-    /// whose refinement does not converge within [`MIXED_MAX_ITERS`] (K so ill-conditioned
-    /// that single precision cannot precondition it) is solved with an f64 factorization
-    /// made then, once, and kept; a K whose f32 factorization meets a non-positive pivot is
-    /// factorised in f64 from the start ([`ConstrainedSolver::precision`] then says
-    /// `Double`).
+    /// by the f32 factor, to a relative residual of [`MIXED_REL_TOL`] (about that of the f64
+    /// solve; mixed-precision iterative refinement, as PARDISO offers with a single-precision
+    /// factorization). A right-hand side whose refinement does not converge within
+    /// [`MIXED_MAX_ITERS`] (K so ill-conditioned that single precision cannot precondition it)
+    /// is solved with an f64 factorization made then, once, and kept; a K whose f32
+    /// factorization meets a non-positive pivot is factorised in f64 from the start
+    /// ([`ConstrainedSolver::precision`] then says `Double`).
     Mixed,
 }
 

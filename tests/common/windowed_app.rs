@@ -110,9 +110,22 @@ pub fn single_threaded(app: &mut App) {
 /// Runs frames until idle (at least `min`), calling `between` before each: the worst and mean
 /// main-thread CPU ms and the number of frames.
 pub fn probe(app: &mut App, min: usize, between: impl Fn(&mut App, usize)) -> (f64, f64, usize) {
+    probe_stage(app, "frames", min, between)
+}
+
+/// As [`probe`], naming the `stage` in the failure message (no idle within 180 s). Between
+/// frames that leave background work running it sleeps 4 ms, giving the background threads
+/// the cores as a display's frame pacing does.
+pub fn probe_stage(
+    app: &mut App,
+    stage: &str,
+    min: usize,
+    between: impl Fn(&mut App, usize),
+) -> (f64, f64, usize) {
     let start = Instant::now();
     let (mut worst, mut total, mut n) = (0.0_f64, 0.0, 0);
-    while n < min || !app.world().resource::<Workbench>().is_idle() {
+    let idle = |app: &App| app.world().resource::<Workbench>().is_idle();
+    while n < min || !idle(app) {
         between(app, n);
         let t = thread_cpu_ms();
         app.update();
@@ -120,8 +133,13 @@ pub fn probe(app: &mut App, min: usize, between: impl Fn(&mut App, usize)) -> (f
         worst = worst.max(dt);
         total += dt;
         n += 1;
-        assert!(start.elapsed() < Duration::from_secs(120), "did not finish");
-        std::thread::sleep(Duration::from_millis(4));
+        assert!(
+            start.elapsed() < Duration::from_secs(180),
+            "{stage}: did not finish"
+        );
+        if !idle(app) {
+            std::thread::sleep(Duration::from_millis(4));
+        }
     }
     (worst, total / n as f64, n)
 }
