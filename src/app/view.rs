@@ -664,5 +664,92 @@ pub fn plugin(app: &mut App) {
                 draw_overlays,
             )
                 .chain(),
+        )
+        .add_systems(
+            PostUpdate,
+            fill_empty_meshes.before(bevy::asset::AssetEventSystems),
         );
+}
+
+/// Gives every mesh without vertices (the placeholders spawned before their data exists, and
+/// meshes left with nothing to draw, e.g. a clipping plane past the solid) one degenerate
+/// primitive, which rasterises to no fragment. Bevy 0.19.1's mesh allocator skips allocating a
+/// mesh whose vertex buffer is empty but still copies its data, logging "Use-after-free:
+/// attempted to copy element data for an unallocated key" for each one (11 at every start).
+fn fill_empty_meshes(mut meshes: ResMut<Assets<Mesh>>) {
+    let empty: Vec<AssetId<Mesh>> = meshes
+        .iter()
+        .filter(|(_, m)| m.count_vertices() == 0)
+        .map(|(id, _)| id)
+        .collect();
+    for id in empty {
+        if let Some(mut mesh) = meshes.get_mut(id) {
+            *mesh = degenerate_like(&mesh);
+        }
+    }
+}
+
+/// A mesh of `mesh`'s topology and float attributes holding one degenerate primitive (all its
+/// vertices at the origin: a zero-area triangle, a zero-length line), without indices.
+fn degenerate_like(mesh: &Mesh) -> Mesh {
+    use bevy::mesh::VertexAttributeValues as V;
+    let topology = mesh.primitive_topology();
+    let n = match topology {
+        PrimitiveTopology::TriangleList | PrimitiveTopology::TriangleStrip => 3,
+        PrimitiveTopology::LineList | PrimitiveTopology::LineStrip => 2,
+        PrimitiveTopology::PointList => 1,
+    };
+    let mut out = Mesh::new(topology, mesh.asset_usage);
+    let mut has_position = false;
+    for (attribute, values) in mesh.attributes() {
+        let values = match values {
+            V::Float32(_) => V::Float32(vec![0.0; n]),
+            V::Float32x2(_) => V::Float32x2(vec![[0.0; 2]; n]),
+            V::Float32x3(_) => V::Float32x3(vec![[0.0; 3]; n]),
+            V::Float32x4(_) => V::Float32x4(vec![[0.0; 4]; n]),
+            _ => continue,
+        };
+        has_position |= attribute.id == Mesh::ATTRIBUTE_POSITION.id;
+        out.insert_attribute(*attribute, values);
+    }
+    if !has_position {
+        out.insert_attribute(Mesh::ATTRIBUTE_POSITION, vec![[0.0f32; 3]; n]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_empty_mesh_becomes_one_degenerate_primitive_with_its_attributes() {
+        let lines = Mesh::new(PrimitiveTopology::LineList, RenderAssetUsages::default());
+        let d = degenerate_like(&lines);
+        assert_eq!(
+            (d.primitive_topology(), d.count_vertices()),
+            (PrimitiveTopology::LineList, 2)
+        );
+        let surface = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
+            .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, Vec::<[f32; 3]>::new())
+            .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, Vec::<[f32; 3]>::new())
+            .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, Vec::<[f32; 4]>::new())
+            .with_inserted_indices(Indices::U32(Vec::new()));
+        let d = degenerate_like(&surface);
+        assert_eq!(d.count_vertices(), 3);
+        assert!(d.indices().is_none());
+        for a in [
+            Mesh::ATTRIBUTE_POSITION,
+            Mesh::ATTRIBUTE_NORMAL,
+            Mesh::ATTRIBUTE_COLOR,
+        ] {
+            assert_eq!(d.attribute(a).map(|v| v.len()), Some(3));
+        }
+        // Every position the same point: a zero-area triangle, nothing rasterised.
+        let Some(bevy::mesh::VertexAttributeValues::Float32x3(p)) = d.attribute(Mesh::ATTRIBUTE_POSITION)
+        else {
+            panic!("positions")
+        };
+        assert!(p.iter().all(|q| *q == p[0]));
+    }
 }
