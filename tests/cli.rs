@@ -842,6 +842,47 @@ fn gravity_json_has_the_documented_keys_and_writes_vtu() {
 }
 
 #[test]
+fn gravity_in_mixed_precision_gives_the_double_precision_answer() {
+    let jelly = meshes("jelly_tet4_1085.msh");
+    let run = |precision: &str| {
+        let mut args = vec!["gravity", jelly.as_str()];
+        args.extend(["--young", "3e3", "--poisson", "0.4", "--density", "960", "--json"]);
+        args.extend(["--precision", precision]);
+        json_of(&softgrasp(&args))
+    };
+    // The jelly's 0.5 M-entry factor is below the threshold: auto is double.
+    let (auto, double, mixed) = (run("auto"), run("double"), run("mixed"));
+    assert_eq!(auto["precision"], "double");
+    assert_eq!(double["precision"], "double");
+    assert_eq!(mixed["precision"], "mixed");
+    let flat = |v: &serde_json::Value| -> Vec<f64> {
+        v["displacement"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|d| d.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+            .collect()
+    };
+    let (a, b) = (flat(&double), flat(&mixed));
+    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let diff = a.iter().zip(&b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(scale > 0.0 && diff <= 1e-10 * scale, "{diff} of {scale}");
+    assert_eq!(flat(&auto), a);
+    let mut bad = vec!["gravity", jelly.as_str()];
+    bad.extend([
+        "--young",
+        "3e3",
+        "--poisson",
+        "0.4",
+        "--density",
+        "960",
+        "--precision",
+        "half",
+    ]);
+    assert!(!softgrasp(&bad).status.success());
+}
+
+#[test]
 fn restore_json_has_the_documented_keys_even_when_it_diverges() {
     let dir = std::env::temp_dir().join(format!("softgrasp-restore-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

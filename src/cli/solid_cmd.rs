@@ -10,10 +10,11 @@ use nalgebra::Point3;
 use serde::Serialize;
 
 use softgrasp::fem::{SolidMaterial, strain_energy_density};
-use softgrasp::gravity::{self, Support};
+use softgrasp::gravity::{self, GravitySolver, Support};
 use softgrasp::io::VtuField;
 use softgrasp::mesh::TetMesh3d;
 use softgrasp::restore::{self, RestoreOptions, ShapeMeasures};
+use softgrasp::solve::Precision;
 
 /// E, ν and density of a solid.
 #[derive(Debug, Args)]
@@ -94,6 +95,29 @@ pub struct GravityArgs {
     /// deformed mesh (.msh).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Precision of the factorization: `auto` (single precision refined in double for factors
+    /// of at least 4 M entries, double below), `double` or `mixed`. Every choice gives the
+    /// double-precision answer.
+    #[arg(long, value_enum, default_value_t = PrecisionArg::Auto)]
+    pub precision: PrecisionArg,
+}
+
+/// `--precision` of `softgrasp gravity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PrecisionArg {
+    Auto,
+    Double,
+    Mixed,
+}
+
+impl PrecisionArg {
+    fn precision(self) -> Option<Precision> {
+        match self {
+            PrecisionArg::Auto => None,
+            PrecisionArg::Double => Some(Precision::Double),
+            PrecisionArg::Mixed => Some(Precision::Mixed),
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -106,6 +130,8 @@ struct GravityReport {
     volume: [f64; 2],
     /// The weight m g the supports carry (N).
     weight: f64,
+    /// The factorization's precision: "double", or "mixed" (f32 factor, solve refined in f64).
+    precision: &'static str,
 }
 
 fn xyz(points: &[Point3<f64>]) -> Vec<[f64; 3]> {
@@ -147,7 +173,13 @@ pub fn gravity(a: &GravityArgs) -> anyhow::Result<()> {
     let material = a.material.material()?;
     let mesh = load(&a.mesh, a.size)?;
     let fixed = a.fix.nodes(&mesh)?;
-    let sag = gravity::sag(&mesh, &material, &Support::Nodes(fixed))?;
+    let solver = GravitySolver::with_precision(&mesh, &material, &fixed, a.precision.precision())?;
+    let precision = match solver.constrained().precision() {
+        Precision::Double => "double",
+        Precision::Mixed => "mixed",
+    };
+    let sag = solver.solve(&mesh, &material)?;
+    drop(solver);
     if let Some(out) = &a.output {
         let sed = strain_energy_density(&mesh, &material, &sag.displacement);
         write_solid(
@@ -172,12 +204,13 @@ pub fn gravity(a: &GravityArgs) -> anyhow::Result<()> {
         height: sag.height,
         volume: sag.volume,
         weight: sag.weight,
+        precision,
     };
     if a.json {
         outln!("{}", serde_json::to_string(&report)?);
     } else {
         outln!(
-            "{} nodes ({} fixed), weight {:.4e} N: max |δ| {:.4e} m, height {:.6e} → {:.6e} m, volume {:.6e} → {:.6e} m³",
+            "{} nodes ({} fixed), weight {:.4e} N: max |δ| {:.4e} m, height {:.6e} → {:.6e} m, volume {:.6e} → {:.6e} m³ ({} precision)",
             mesh.num_vertices(),
             report.fixed.len(),
             report.weight,
@@ -185,7 +218,8 @@ pub fn gravity(a: &GravityArgs) -> anyhow::Result<()> {
             report.height[0],
             report.height[1],
             report.volume[0],
-            report.volume[1]
+            report.volume[1],
+            report.precision
         );
     }
     Ok(())
