@@ -253,9 +253,12 @@ pub fn down<const D: usize>() -> SVector<f64, D> {
 }
 
 /// Factors with at least this many entries are factorised in single precision with each solve
-/// refined in double ([`Precision::Mixed`]); smaller ones in double. Below it the f32 kernels
-/// gain little (the 1,085-vertex jelly's 0.5 M-entry factor), above it they take about 0.6 of
-/// the f64 time (the 20.8k-vertex Gmsh cube: 46 M entries, 1.6 s against 2.7 s).
+/// refined in double ([`Precision::Mixed`]); smaller ones in double. Factorization + solve on
+/// Kuhn cubes (`bench fem3d`, 2026-12-16): 1.8 M entries 44 ms mixed against 57 ms double,
+/// 4.5 M 136 against 176 ms, 7.5 M 242 against 331 ms; the 20.8k-vertex Gmsh cube (46 M) 1.77
+/// against 2.79 s. The threshold is set above the point where mixed starts to win, so that
+/// small solids (the 1,085-vertex jelly's 0.5 M entries, the test meshes) keep the plain f64
+/// path, whose results are reproducible to the last bit.
 pub const MIXED_MIN_FACTOR_NNZ: usize = 4_000_000;
 
 impl GravitySolver {
