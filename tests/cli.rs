@@ -844,10 +844,11 @@ fn gravity_json_has_the_documented_keys_and_writes_vtu() {
 #[test]
 fn gravity_in_mixed_precision_gives_the_double_precision_answer() {
     let jelly = meshes("jelly_tet4_1085.msh");
+    let material = ["--young", "3e3", "--poisson", "0.4", "--density", "960"];
     let run = |precision: &str| {
         let mut args = vec!["gravity", jelly.as_str()];
-        args.extend(["--young", "3e3", "--poisson", "0.4", "--density", "960", "--json"]);
-        args.extend(["--precision", precision]);
+        args.extend(material);
+        args.extend(["--json", "--precision", precision]);
         json_of(&softgrasp(&args))
     };
     // The jelly's 0.5 M-entry factor is below the threshold: auto is double.
@@ -869,16 +870,8 @@ fn gravity_in_mixed_precision_gives_the_double_precision_answer() {
     assert!(scale > 0.0 && diff <= 1e-10 * scale, "{diff} of {scale}");
     assert_eq!(flat(&auto), a);
     let mut bad = vec!["gravity", jelly.as_str()];
-    bad.extend([
-        "--young",
-        "3e3",
-        "--poisson",
-        "0.4",
-        "--density",
-        "960",
-        "--precision",
-        "half",
-    ]);
+    bad.extend(material);
+    bad.extend(["--precision", "half"]);
     assert!(!softgrasp(&bad).status.success());
 }
 

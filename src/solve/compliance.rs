@@ -165,15 +165,7 @@ impl<const D: usize> NodeCompliance<D> {
                 if fits {
                     let _ = columns.set(full);
                 }
-                Ok(Self {
-                    nodes: nodes.to_vec(),
-                    position,
-                    c,
-                    pinv,
-                    method: options.method,
-                    columns_budget: options.columns_budget_bytes,
-                    columns,
-                })
+                Ok(Self::from_parts(nodes, position, c, pinv, options, columns))
             }
         }
     }
@@ -215,15 +207,33 @@ impl<const D: usize> NodeCompliance<D> {
         let (position, set_dofs) = Self::check(&k, vertices, nodes, options)?;
         let pinv = SparsePseudoInverse::from_plan(plan, k, vertices)?;
         let c = schur_compliance(&pinv, &set_dofs)?;
-        Ok(Self {
+        Ok(Self::from_parts(
+            nodes,
+            position,
+            c,
+            pinv,
+            options,
+            OnceLock::new(),
+        ))
+    }
+
+    fn from_parts(
+        nodes: &[usize],
+        position: Vec<usize>,
+        c: Mat<f64>,
+        pinv: SparsePseudoInverse<D>,
+        options: &ComplianceOptions,
+        columns: OnceLock<Option<Mat<f64>>>,
+    ) -> Self {
+        Self {
             nodes: nodes.to_vec(),
             position,
             c,
             pinv,
             method: options.method,
             columns_budget: options.columns_budget_bytes,
-            columns: OnceLock::new(),
-        })
+            columns,
+        }
     }
 
     /// Checks K's size, the node set and the dense budget: each node's position in the set
