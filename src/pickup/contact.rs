@@ -474,6 +474,11 @@ const KRYLOV_REFACTOR: usize = 6;
 
 /// Relative tolerance of the Newton solve (on forces, relative to the weight).
 const NEWTON_TOL: f64 = 1e-10;
+/// Relative margin by which |q| must exceed μτ for a converged pair to count as slipping: ten
+/// times the Newton tolerance, so that a pair resting on its cone's boundary without moving
+/// (|q| = μτ to the solve's accuracy) is classified by the physics, not by round-off (a
+/// mirrored run otherwise reported a stick → slip the original run did not).
+const STATUS_TOL: f64 = 10.0 * NEWTON_TOL;
 
 impl ContactModel {
     /// Assembles and factorises K of `mesh` once, and computes the compliance of the
@@ -1318,7 +1323,7 @@ impl ContactModel {
                 let ds_t = (nalgebra::Matrix3::identity() - n * n.transpose()) * (rel - prev_rel);
                 let f_t = f[p] - n * f_n;
                 let q = f_t - ds_t * r;
-                if q.norm() <= self.mu(body) * tau * (1.0 + 1e-12) {
+                if q.norm() <= self.mu(body) * tau * (1.0 + STATUS_TOL) {
                     Status::Stick
                 } else {
                     Status::Slip
