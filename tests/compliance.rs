@@ -517,3 +517,30 @@ fn a_plan_made_from_the_element_graph_gives_the_compliance_of_the_assembled_matr
         Err(SolveError::PatternMismatch)
     ));
 }
+
+#[test]
+fn the_forward_half_solve_gives_the_energy_form_of_the_inverse() {
+    // Yᵀ Y = Bᵀ K_ff⁻¹ B for Y = L⁻¹ B (B in elimination order): what the Schur path's rigid
+    // part takes M from; here against full solves, for a supernodal (3D) and a 2D factor.
+    let (solid, mat) = solid();
+    let k3 = assemble_stiffness(&solid, &mat).unwrap();
+    let plate = softgrasp::mesh::reference::lobed_solid();
+    let k2 = assemble_stiffness(&plate, &Material::foam()).unwrap();
+    for (name, k, pins) in [
+        ("solid", k3, rigid_pins(solid.vertices())),
+        ("plate", k2, rigid_pins(plate.vertices())),
+    ] {
+        let solver = softgrasp::solve::ConstrainedSolver::new(k, &pins).unwrap();
+        let m = solver.free_dofs().len();
+        let order = solver.elimination_order();
+        let b = faer::Mat::<f64>::from_fn(m, 3, |i, j| ((i * 7 + j * 13) % 11) as f64 - 5.0);
+        let mut y = faer::Mat::<f64>::from_fn(m, 3, |q, j| b[(order[q], j)]);
+        solver.solve_l_in_place(y.as_mut()).unwrap();
+        let gram = y.transpose() * &y;
+        let mut x = b.clone();
+        solver.solve_free_in_place(x.as_mut()).unwrap();
+        let reference = b.transpose() * &x;
+        let e = rel_diff(gram.as_ref(), reference.as_ref());
+        assert!(e < 1e-10, "{name}: YᵀY differs from Bᵀ K⁻¹ B by {e:e}");
+    }
+}

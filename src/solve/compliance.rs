@@ -28,7 +28,7 @@ use std::sync::OnceLock;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
 use faer::sparse::SparseColMat;
-use faer::{Accum, Mat, MatMut, MatRef};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 use nalgebra::Point;
 
 use super::rigid::norm;
@@ -554,6 +554,71 @@ impl RigidPart {
     }
 }
 
+/// The rigid-mode quantities C needs (those of [`RigidPart`] on the set: W_S, N_S, M) from the
+/// forward halves of the r pinned solves only: with Y = L⁻¹ N_f (rows in elimination order),
+/// M = Nᵀ G N = Yᵀ Y and, the set's free DOFs being eliminated last, W_S = L₂₂⁻ᵀ Y₂ on them
+/// (zero on the set's pinned DOFs).
+struct RigidSet {
+    w_s: Mat<f64>,
+    n_s: Mat<f64>,
+    m: Mat<f64>,
+}
+
+impl RigidSet {
+    fn new<const D: usize>(
+        pinv: &SparsePseudoInverse<D>,
+        set_dofs: &[usize],
+        tail: &[(usize, usize)],
+        l22: MatRef<'_, f64>,
+    ) -> Result<Self, SolveError> {
+        let solver = pinv.constrained();
+        let basis = pinv.rigid_modes().basis();
+        let free = solver.free_dofs();
+        let (m, r, t) = (free.len(), basis.len(), tail.len());
+        let order = solver.elimination_order();
+        let mut y = Mat::<f64>::zeros(m, r);
+        for (col, b) in basis.iter().enumerate() {
+            for (q, &f) in order.iter().enumerate() {
+                y[(q, col)] = b[free[f]];
+            }
+        }
+        solver.solve_l_in_place(y.as_mut())?;
+        let gram = y.transpose() * &y;
+        let mut x = y.subrows(m - t, t).to_owned();
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+            l22.transpose(),
+            x.as_mut(),
+            Par::Seq,
+        );
+        let ns = set_dofs.len();
+        let mut w_s = Mat::<f64>::zeros(ns, r);
+        for (p, &(i, _)) in tail.iter().enumerate() {
+            for col in 0..r {
+                w_s[(i, col)] = x[(p, col)];
+            }
+        }
+        let n_s = Mat::from_fn(ns, r, |i, j| basis[j][set_dofs[i]]);
+        Ok(Self { w_s, n_s, m: gram })
+    }
+}
+
+/// Set sizes (free DOFs) from which the inverse of the trailing block uses faer's parallel
+/// kernels; below, one thread inverts while the other does the rigid part's solves.
+const PARALLEL_INVERSE_MIN_DOFS: usize = 1024;
+
+/// Σ⁻¹ = L₂₂⁻ᵀ L₂₂⁻¹ (lower triangle) from the trailing block L₂₂ of the factor, by faer's dense
+/// kernels.
+fn trailing_inverse(l22: MatRef<'_, f64>, par: Par) -> Result<Mat<f64>, SolveError> {
+    let t = l22.nrows();
+    let mut sinv = Mat::<f64>::zeros(t, t);
+    let req = faer::linalg::cholesky::llt::inverse::inverse_scratch::<f64>(t, par);
+    let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
+        bytes: req.size_bytes(),
+    })?;
+    faer::linalg::cholesky::llt::inverse::inverse(sinv.as_mut(), l22, par, MemStack::new(&mut mem));
+    Ok(sinv)
+}
+
 /// C by the Schur complement (steps 2 and 3 of the module docs).
 fn schur_compliance<const D: usize>(
     pinv: &SparsePseudoInverse<D>,
@@ -570,21 +635,20 @@ fn schur_compliance<const D: usize>(
         ));
     }
     let par = faer::get_global_parallelism();
-    // G_SS on the free set DOFs: Σ⁻¹ = L₂₂⁻ᵀ L₂₂⁻¹ (lower triangle), by faer's dense kernels.
-    let mut sinv = Mat::<f64>::zeros(t, t);
-    {
-        let l22 = solver.trailing_factor(t)?;
-        let req = faer::linalg::cholesky::llt::inverse::inverse_scratch::<f64>(t, par);
-        let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
-            bytes: req.size_bytes(),
-        })?;
-        faer::linalg::cholesky::llt::inverse::inverse(
-            sinv.as_mut(),
-            l22.as_ref(),
-            par,
-            MemStack::new(&mut mem),
-        );
-    }
+    let l22 = solver.trailing_factor(t)?;
+    // G_SS on the free set DOFs (the inverse of the trailing block) and the rigid part:
+    // independent, on two threads (the inverse sequential for a small set: faer's parallel
+    // dense kernels cost more than they save there).
+    let inverse_par = if t < PARALLEL_INVERSE_MIN_DOFS {
+        Par::Seq
+    } else {
+        par
+    };
+    let (sinv, rigid) = rayon::join(
+        || trailing_inverse(l22.as_ref(), inverse_par),
+        || RigidSet::new(pinv, set_dofs, &tail, l22.as_ref()),
+    );
+    let (sinv, rigid) = (sinv?, rigid?);
     let ns = set_dofs.len();
     let mut c = Mat::<f64>::zeros(ns, ns);
     for (q, &(j, _)) in tail.iter().enumerate() {
@@ -596,7 +660,6 @@ fn schur_compliance<const D: usize>(
     }
     drop(sinv);
     // C = G_SS − A N_Sᵀ − N_S Aᵀ with A = W_S − ½ N_S M (= G_SS − W_S N_Sᵀ − N_S W_Sᵀ + N_S M N_Sᵀ).
-    let rigid = RigidPart::new(pinv, set_dofs)?;
     let mut a = rigid.w_s.clone();
     matmul(
         a.as_mut(),

@@ -876,6 +876,44 @@ impl ConstrainedSolver {
         Ok(l)
     }
 
+    /// Solves L Y = B in place, B given in elimination order (row i is the free DOF
+    /// [`Self::elimination_order`]`()[i]`): the forward half of a solve (with the f64 factor,
+    /// factorised on first use for a mixed-precision solver). Yᵀ Y = Bᵀ K_ff⁻¹ B for B in
+    /// that order.
+    ///
+    /// # Errors
+    /// Those of the f64 factorization of a mixed-precision solver.
+    ///
+    /// # Panics
+    /// If `rhs` does not have one row per free DOF.
+    pub fn solve_l_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), SolveError> {
+        let par = faer::get_global_parallelism();
+        let factor = self.double_factor()?;
+        let values = factor.double().unwrap_or(&[]);
+        match factor.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                let req = sym.solve_in_place_scratch::<f64>(rhs.ncols(), par);
+                let mut mem = MemBuffer::new(req);
+                SupernodalLltRef::new(sym, values).l_solve_with_conj(
+                    Conj::No,
+                    rhs,
+                    par,
+                    MemStack::new(&mut mem),
+                );
+            }
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let l = SparseColMatRef::new(sym.factor(), values);
+                faer::sparse::linalg::triangular_solve::solve_lower_triangular_in_place(
+                    l,
+                    Conj::No,
+                    rhs,
+                    par,
+                );
+            }
+        }
+        Ok(())
+    }
+
     /// Solves Lᵀ X = B in place, B given in elimination order (row i is the free DOF
     /// [`Self::elimination_order`]`()[i]`): the backward half of a solve (with the f64 factor,
     /// factorised on first use for a mixed-precision solver).
