@@ -35,8 +35,7 @@ impl StiffnessAssembler {
         let ne = mesh.num_elements();
         let nodes = <M::Element as Element<D>>::NODES;
         let dofs = n.checked_mul(D).ok_or(FemError::TooLarge { dofs: usize::MAX })?;
-        // Vertex adjacency including the vertex itself, from the node → element incidence
-        // (a mark per neighbour instead of sorting the repeats away).
+        // The node → element incidence; `slot[e·nodes + j]` is the place of (el[j], e) in it.
         let mut first = vec![0usize; n + 1];
         for e in 0..ne {
             for &a in mesh.element(e) {
@@ -47,59 +46,73 @@ impl StiffnessAssembler {
             first[v + 1] += first[v];
         }
         let mut incident = vec![0usize; first[n]];
+        let mut slot = vec![0usize; ne * nodes];
         let mut fill = first.clone();
         for e in 0..ne {
-            for &a in mesh.element(e) {
+            for (j, &a) in mesh.element(e).iter().enumerate() {
                 incident[fill[a]] = e;
+                slot[e * nodes + j] = fill[a];
                 fill[a] += 1;
             }
         }
+        // Per vertex v: its sorted neighbour list (itself included; a mark per neighbour
+        // instead of sorting repeats away) gives the D columns of v, and for each incidence
+        // (v, e) the place in that list of each node of e (`place`, through `pos_of`): no search.
         let mut mark = vec![usize::MAX; n];
-        let adj: Vec<Vec<usize>> = (0..n)
-            .map(|v| {
-                let mut list = vec![v];
-                mark[v] = v;
-                for &e in &incident[first[v]..first[v + 1]] {
-                    for &w in mesh.element(e) {
-                        if mark[w] != v {
-                            mark[w] = v;
-                            list.push(w);
-                        }
+        let mut pos_of = vec![0u32; n];
+        let mut place = vec![0u32; first[n] * nodes];
+        let mut list = Vec::new();
+        let mut col_ptr = Vec::with_capacity(dofs + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0usize);
+        for v in 0..n {
+            let incident = &incident[first[v]..first[v + 1]];
+            list.clear();
+            list.push(v);
+            mark[v] = v;
+            for &e in incident {
+                for &w in mesh.element(e) {
+                    if mark[w] != v {
+                        mark[w] = v;
+                        list.push(w);
                     }
                 }
-                list.sort_unstable();
-                list
-            })
-            .collect();
-        let nnz: usize = adj.iter().map(|a| D * D * a.len()).sum();
-        if nnz > u32::MAX as usize {
-            return Err(FemError::TooLarge { dofs });
-        }
-        let mut col_ptr = Vec::with_capacity(dofs + 1);
-        let mut row_idx = Vec::with_capacity(nnz);
-        col_ptr.push(0usize);
-        for a in &adj {
+            }
+            list.sort_unstable();
+            for (p, &w) in list.iter().enumerate() {
+                pos_of[w] = p as u32;
+            }
             for _c in 0..D {
-                for &w in a {
+                for &w in &list {
                     row_idx.extend((0..D).map(|r| D * w + r));
                 }
                 col_ptr.push(row_idx.len());
             }
+            if row_idx.len() > u32::MAX as usize {
+                return Err(FemError::TooLarge { dofs });
+            }
+            for (k, &e) in incident.iter().enumerate() {
+                let at = (first[v] + k) * nodes;
+                for (p, &w) in place[at..at + nodes].iter_mut().zip(mesh.element(e)) {
+                    *p = pos_of[w];
+                }
+            }
         }
+        // Element by element: entry (D i + ci, D j + cj) is row D·el[i] + ci of column
+        // D·el[j] + cj, at D·place + ci in that column (D·len entries each).
         let local = nodes * D;
         let mut scatter = vec![0u32; ne * local * local];
         for (e, s) in scatter.chunks_exact_mut(local * local).enumerate() {
             let el = mesh.element(e);
-            for (i, &vi) in el.iter().enumerate() {
-                for (j, &vj) in el.iter().enumerate() {
-                    // Column DOFs of vj, rows of vi: position of vertex vi in adj[vj].
-                    let pos = adj[vj]
-                        .binary_search(&vi)
-                        .expect("adjacency contains every element pair");
+            for (j, &vj) in el.iter().enumerate() {
+                let at = slot[e * nodes + j] * nodes;
+                let stride = (col_ptr[D * vj + 1] - col_ptr[D * vj]) as u32;
+                let col0 = col_ptr[D * vj] as u32;
+                for (i, &p) in place[at..at + nodes].iter().enumerate() {
                     for cj in 0..D {
-                        let base = col_ptr[D * vj + cj] + D * pos;
+                        let base = col0 + cj as u32 * stride + D as u32 * p;
                         for ci in 0..D {
-                            s[(D * i + ci) * local + D * j + cj] = (base + ci) as u32;
+                            s[(D * i + ci) * local + D * j + cj] = base + ci as u32;
                         }
                     }
                 }

@@ -252,17 +252,44 @@ pub fn node_adjacency(
 /// without it). Each list sorted, without the node itself or repeats; element nodes out of
 /// range are ignored.
 pub fn element_adjacency<'a>(nodes: usize, elements: impl Iterator<Item = &'a [usize]>) -> Vec<Vec<usize>> {
-    let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); nodes];
-    for element in elements {
+    let elements: Vec<&[usize]> = elements.collect();
+    // The node → element incidence (compressed), then each node's neighbours marked once into
+    // a reused buffer and copied out at their exact size.
+    let mut first = vec![0usize; nodes + 1];
+    for element in &elements {
         for &a in element.iter().filter(|&&a| a < nodes) {
-            adjacency[a].extend(element.iter().copied().filter(|&b| b != a && b < nodes));
+            first[a + 1] += 1;
         }
     }
-    for list in &mut adjacency {
-        list.sort_unstable();
-        list.dedup();
+    for v in 0..nodes {
+        first[v + 1] += first[v];
     }
-    adjacency
+    let mut incident = vec![0usize; first[nodes]];
+    let mut fill = first.clone();
+    for (e, element) in elements.iter().enumerate() {
+        for &a in element.iter().filter(|&&a| a < nodes) {
+            incident[fill[a]] = e;
+            fill[a] += 1;
+        }
+    }
+    let mut mark = vec![usize::MAX; nodes];
+    let mut scratch = Vec::new();
+    (0..nodes)
+        .map(|v| {
+            scratch.clear();
+            mark[v] = v;
+            for &e in &incident[first[v]..first[v + 1]] {
+                for &w in elements[e] {
+                    if w < nodes && mark[w] != v {
+                        mark[w] = v;
+                        scratch.push(w);
+                    }
+                }
+            }
+            scratch.sort_unstable();
+            scratch.to_vec()
+        })
+        .collect()
 }
 
 /// Expands a node order to a DOF order with `dim` consecutive DOFs per node.
