@@ -26,7 +26,7 @@
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);
 //! - [`report`]: PNG plots (grasp maps), the snapshot image metric and animated GIFs;
 //! - [`scene`]: versioned workbench scenes (JSON);
-//! - [`bench`]: measured figures for the `softgrasp bench` command;
+//! - [`bench`](mod@bench): measured figures for the `softgrasp bench` command;
 //! - [`budget`]: the memory budget that refuses oversized dense matrices and meshes;
 //! - [`fuzz`]: mutation fuzzing of every loader (`softgrasp bench fuzz`, the in-test suite).
 //!

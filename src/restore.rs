@@ -458,7 +458,7 @@ pub struct MapStats {
 /// close to the factorised one — β is then solved by conjugate gradients preconditioned with
 /// the old factor to a relative residual of 10⁻¹² (a few solves with the factor instead of a
 /// new factorization) — and redone numerically (symbolic part reused) when those do not
-/// converge within [`NEARBY_MAX_ITERS`] iterations.
+/// converge within `NEARBY_MAX_ITERS` (15) iterations.
 pub struct GravityMap<'a, const D: usize, M: FeMesh<D>> {
     observed: &'a M,
     material: MaterialOf<D, M>,

@@ -4,7 +4,7 @@
 //!   ν̄ = ν/(1+ν), shear modulus G = E/(2(1+ν))); tractions are stresses (Pa), forces are
 //!   thickness × ∫ t ds.
 //! - Linear boundary elements (3.13)–(3.18) on the mesh's boundary loops (holes included), one
-//!   collocation point per node: [H]{u} = [G]{t} (3.19). Displacements are continuous; tractions
+//!   collocation point per node: \[H\]{u} = \[G\]{t} (3.19). Displacements are continuous; tractions
 //!   are kept per element end, so a traction jump at a corner is represented exactly where the
 //!   traction is given, and assumed continuous where it is unknown.
 //! - The log-singular G integrals in closed form (3.22)–(3.24); the strongly singular diagonal

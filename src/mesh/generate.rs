@@ -277,7 +277,7 @@ pub const MAX_CURVE_POINTS: usize = 10_000_000;
 
 /// Samples a closed parametric curve `f(t)`, `t ∈ [0, 2π)`, at points equally spaced in arc
 /// length, with spacing at most `spacing` (and at least 8 points, at most
-/// [`MAX_CURVE_POINTS`]; a spacing that is not a positive number gives 8).
+/// `MAX_CURVE_POINTS` = 10⁷; a spacing that is not a positive number gives 8).
 pub fn sample_closed_curve(f: impl Fn(f64) -> Point2<f64>, spacing: f64) -> Vec<Point2<f64>> {
     let (ts, _, cum) = arc_table(&f);
     let total = cum[cum.len() - 1];

@@ -166,7 +166,7 @@ pub fn find_loop_crossing(loops: &[&[Point2<f64>]]) -> Option<(SegmentId, Segmen
 }
 
 /// [`find_loop_crossing`] as a validation step: the first crossing becomes
-/// [`MeshError::SelfIntersecting`].
+/// [`MeshError::SelfIntersecting`](super::MeshError::SelfIntersecting).
 pub fn ensure_no_crossing(loops: &[&[Point2<f64>]]) -> Result<(), super::MeshError> {
     match find_loop_crossing(loops) {
         None => Ok(()),
