@@ -491,7 +491,7 @@ fn panels(
                 if scene.view.color == ColorMode::StrainEnergy {
                     ui.label(format!("{lo:.3e} … {hi:.3e} J/m³ (log scale)"));
                 } else {
-                    ui.label(format!("{lo:.3e} … {hi:.3e} m"));
+                    ui.label(format!("{} … {hi:.3e} m", magnitude_floor(lo, hi)));
                 }
             }
             let mut s = scene.view.deformation_scale;
@@ -570,6 +570,26 @@ fn tasks_and_error(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter
         if ui.button("Dismiss").clicked() {
             out.write(WorkbenchCommand::DismissError);
         }
+    }
+}
+
+/// `v` with `decimals` places, without the sign of a value that rounds to zero ("0.0000", not
+/// "-0.0000" for a round-off −1e-17).
+fn fixed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// The lower end of a range of magnitudes (|δ| over the nodes): "0" where it is round-off
+/// against the upper end (a fixed or pinned node shows 1e-18 m otherwise), else 3 digits.
+fn magnitude_floor(lo: f64, hi: f64) -> String {
+    if lo.abs() <= 1e-12 * hi.abs() {
+        "0".to_string()
+    } else {
+        format!("{lo:.3e}")
     }
 }
 
@@ -715,7 +735,7 @@ fn solid_panel(
         if bench.scene.view.color == ColorMode::StrainEnergy {
             ui.label(format!("strain energy: {lo:.3e} … {hi:.3e} J/m³ (log scale)"));
         } else {
-            ui.label(format!("|δ|: {lo:.3e} … {hi:.3e} m"));
+            ui.label(format!("|δ|: {} … {hi:.3e} m", magnitude_floor(lo, hi)));
         }
     }
     let mut on = settings.clip.is_some();
@@ -1053,7 +1073,7 @@ fn planning_panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<
             if supports.len() > 1 { "s" } else { "" },
             supports
                 .iter()
-                .map(|f| format!("{f:.4} N"))
+                .map(|&f| format!("{} N", fixed(f, 4)))
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
@@ -1110,4 +1130,21 @@ pub fn plugin(app: &mut App) {
         .init_resource::<RecordPanel>()
         .add_systems(bevy_egui::EguiPrimaryContextPass, panels)
         .add_systems(Update, drop_files);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_off_shows_as_zero() {
+        assert_eq!(fixed(-1e-17, 4), "0.0000");
+        assert_eq!(fixed(-0.0, 2), "0.00");
+        assert_eq!(fixed(-0.00004, 4), "0.0000");
+        assert_eq!(fixed(-0.00006, 4), "-0.0001");
+        assert_eq!(fixed(1.23456, 4), "1.2346");
+        assert_eq!(magnitude_floor(2.2e-18, 5.994e-3), "0");
+        assert_eq!(magnitude_floor(0.0, 0.0), "0");
+        assert_eq!(magnitude_floor(1.5e-6, 5.994e-3), "1.500e-6");
+    }
 }
