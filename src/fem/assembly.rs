@@ -35,7 +35,7 @@ impl StiffnessAssembler {
         let ne = mesh.num_elements();
         let nodes = <M::Element as Element<D>>::NODES;
         let dofs = n.checked_mul(D).ok_or(FemError::TooLarge { dofs: usize::MAX })?;
-        // The node → element incidence; `slot[e·nodes + j]` is the place of (el[j], e) in it.
+        // The node → element incidence, with the local index of the node in each element.
         let mut first = vec![0usize; n + 1];
         for e in 0..ne {
             for &a in mesh.element(e) {
@@ -46,21 +46,22 @@ impl StiffnessAssembler {
             first[v + 1] += first[v];
         }
         let mut incident = vec![0usize; first[n]];
-        let mut slot = vec![0usize; ne * nodes];
+        let mut local_index = vec![0usize; first[n]];
         let mut fill = first.clone();
         for e in 0..ne {
             for (j, &a) in mesh.element(e).iter().enumerate() {
                 incident[fill[a]] = e;
-                slot[e * nodes + j] = fill[a];
+                local_index[fill[a]] = j;
                 fill[a] += 1;
             }
         }
         // Per vertex v: its sorted neighbour list (itself included; a mark per neighbour
-        // instead of sorting repeats away) gives the D columns of v, and for each incidence
-        // (v, e) the place in that list of each node of e (`place`, through `pos_of`): no search.
+        // instead of sorting repeats away) gives the D columns of v, and for each element e
+        // holding v as node j the place in that list of each node i of e, through `pos_of`
+        // (no search), stored element by element: place[(e·nodes + j)·nodes + i].
         let mut mark = vec![usize::MAX; n];
         let mut pos_of = vec![0u32; n];
-        let mut place = vec![0u32; first[n] * nodes];
+        let mut place = vec![0u32; ne * nodes * nodes];
         let mut list = Vec::new();
         let mut col_ptr = Vec::with_capacity(dofs + 1);
         let mut row_idx = Vec::new();
@@ -91,8 +92,8 @@ impl StiffnessAssembler {
             if row_idx.len() > u32::MAX as usize {
                 return Err(FemError::TooLarge { dofs });
             }
-            for (k, &e) in incident.iter().enumerate() {
-                let at = (first[v] + k) * nodes;
+            for (&e, &j) in incident.iter().zip(&local_index[first[v]..first[v + 1]]) {
+                let at = (e * nodes + j) * nodes;
                 for (p, &w) in place[at..at + nodes].iter_mut().zip(mesh.element(e)) {
                     *p = pos_of[w];
                 }
@@ -105,7 +106,7 @@ impl StiffnessAssembler {
         for (e, s) in scatter.chunks_exact_mut(local * local).enumerate() {
             let el = mesh.element(e);
             for (j, &vj) in el.iter().enumerate() {
-                let at = slot[e * nodes + j] * nodes;
+                let at = (e * nodes + j) * nodes;
                 let stride = (col_ptr[D * vj + 1] - col_ptr[D * vj]) as u32;
                 let col0 = col_ptr[D * vj] as u32;
                 for (i, &p) in place[at..at + nodes].iter().enumerate() {
