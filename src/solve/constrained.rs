@@ -887,31 +887,7 @@ impl ConstrainedSolver {
     /// # Panics
     /// If `rhs` does not have one row per free DOF.
     pub fn solve_l_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), SolveError> {
-        let par = faer::get_global_parallelism();
-        let factor = self.double_factor()?;
-        let values = factor.double().unwrap_or(&[]);
-        match factor.symbolic.raw() {
-            SymbolicCholeskyRaw::Supernodal(sym) => {
-                let req = sym.solve_in_place_scratch::<f64>(rhs.ncols(), par);
-                let mut mem = MemBuffer::new(req);
-                SupernodalLltRef::new(sym, values).l_solve_with_conj(
-                    Conj::No,
-                    rhs,
-                    par,
-                    MemStack::new(&mut mem),
-                );
-            }
-            SymbolicCholeskyRaw::Simplicial(sym) => {
-                let l = SparseColMatRef::new(sym.factor(), values);
-                faer::sparse::linalg::triangular_solve::solve_lower_triangular_in_place(
-                    l,
-                    Conj::No,
-                    rhs,
-                    par,
-                );
-            }
-        }
-        Ok(())
+        self.triangular_half_in_place(rhs, false)
     }
 
     /// Solves Lᵀ X = B in place, B given in elimination order (row i is the free DOF
@@ -924,6 +900,12 @@ impl ConstrainedSolver {
     /// # Panics
     /// If `rhs` does not have one row per free DOF.
     pub fn solve_lt_in_place(&self, rhs: MatMut<'_, f64>) -> Result<(), SolveError> {
+        self.triangular_half_in_place(rhs, true)
+    }
+
+    /// L Y = B (`transpose` false) or Lᵀ X = B (true) in place with the f64 factor.
+    fn triangular_half_in_place(&self, rhs: MatMut<'_, f64>, transpose: bool) -> Result<(), SolveError> {
+        use faer::sparse::linalg::triangular_solve as tri;
         let par = faer::get_global_parallelism();
         let factor = self.double_factor()?;
         let values = factor.double().unwrap_or(&[]);
@@ -931,21 +913,21 @@ impl ConstrainedSolver {
             SymbolicCholeskyRaw::Supernodal(sym) => {
                 let req = sym.solve_in_place_scratch::<f64>(rhs.ncols(), par);
                 let mut mem = MemBuffer::new(req);
-                SupernodalLltRef::new(sym, values).l_transpose_solve_with_conj(
-                    Conj::No,
-                    rhs,
-                    par,
-                    MemStack::new(&mut mem),
-                );
+                let llt = SupernodalLltRef::new(sym, values);
+                let stack = MemStack::new(&mut mem);
+                if transpose {
+                    llt.l_transpose_solve_with_conj(Conj::No, rhs, par, stack);
+                } else {
+                    llt.l_solve_with_conj(Conj::No, rhs, par, stack);
+                }
             }
             SymbolicCholeskyRaw::Simplicial(sym) => {
                 let l = SparseColMatRef::new(sym.factor(), values);
-                faer::sparse::linalg::triangular_solve::solve_lower_triangular_transpose_in_place(
-                    l,
-                    Conj::No,
-                    rhs,
-                    par,
-                );
+                if transpose {
+                    tri::solve_lower_triangular_transpose_in_place(l, Conj::No, rhs, par);
+                } else {
+                    tri::solve_lower_triangular_in_place(l, Conj::No, rhs, par);
+                }
             }
         }
         Ok(())
