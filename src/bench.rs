@@ -316,6 +316,8 @@ pub struct MapTiming {
     /// Peak resident memory of the process during these runs (Linux `VmHWM`, reset before
     /// them; it includes the mesh and the process's baseline).
     pub peak_rss_bytes: Option<u64>,
+    /// `compliance` engine: how C was computed (`schur`, `substructured` or `solves`).
+    pub method: Option<crate::solve::ComplianceMethod>,
 }
 
 /// Times the whole grasp map of loop 0 with one engine; returns the timing and the map.
@@ -361,6 +363,7 @@ pub fn time_grasp_map_with(
                 8 * c.factor_nnz(),
                 8 * ns * ns,
                 crate::solve::NodeCompliance::<2>::dense_bytes(c.method(), ns, 2 * mesh.num_vertices()),
+                c.method(),
             )
         });
         out = Some((map, memory));
@@ -383,6 +386,7 @@ pub fn time_grasp_map_with(
             compliance_bytes: memory.map(|m| m.1),
             dense_work_bytes: memory.map(|m| m.2),
             peak_rss_bytes,
+            method: memory.map(|m| m.3),
         },
         map,
     ))

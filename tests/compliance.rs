@@ -123,18 +123,20 @@ fn interior_node_sets_work_too() {
 #[test]
 fn maps_forces_and_fields_equal_the_solves_path() {
     let mesh = Arc::new(softgrasp::mesh::reference::lobed_solid());
-    let new = engine(
-        &mesh,
-        ComplianceMethod::Schur,
-        softgrasp::solve::DEFAULT_COLUMNS_BUDGET,
-    );
     let old = engine(
         &mesh,
         ComplianceMethod::Solves,
         softgrasp::solve::DEFAULT_COLUMNS_BUDGET,
     );
-    assert_eq!(new.compliance_method(), Some(ComplianceMethod::Schur));
     assert_eq!(old.compliance_method(), Some(ComplianceMethod::Solves));
+    for method in [ComplianceMethod::Schur, ComplianceMethod::Substructured] {
+        let new = engine(&mesh, method, softgrasp::solve::DEFAULT_COLUMNS_BUDGET);
+        assert_eq!(new.compliance_method(), Some(method));
+        agrees_with_the_solves_path(&mesh, &new, &old);
+    }
+}
+
+fn agrees_with_the_solves_path(mesh: &TriMesh2d, new: &SqueezeSolver, old: &SqueezeSolver) {
     for (rho, mu) in [(0.1, 0.5), (0.05, 0.3), (0.3, 0.8)] {
         let (a, b) = (
             new.grasp_map(0, rho, mu, None).unwrap(),
@@ -543,4 +545,107 @@ fn the_forward_half_solve_gives_the_energy_form_of_the_inverse() {
         let e = rel_diff(gram.as_ref(), reference.as_ref());
         assert!(e < 1e-10, "{name}: YᵀY differs from Bᵀ K⁻¹ B by {e:e}");
     }
+}
+
+/// Self-equilibrated forces on the set of `c` (C's order): opposite pairs along the lines
+/// joining pseudo-random pairs of set nodes (no resultant force or moment).
+fn equilibrated_forces<const D: usize>(
+    c: &NodeCompliance<D>,
+    vertices: &[nalgebra::Point<f64, D>],
+) -> Vec<f64> {
+    let m = c.nodes().len();
+    let mut f = vec![0.0; D * m];
+    for (q, s) in pseudo_random(3, 6).into_iter().enumerate() {
+        let (i, j) = ((q * 37) % m, (q * 61 + m / 2) % m);
+        if i == j {
+            continue;
+        }
+        let d = vertices[c.nodes()[j]] - vertices[c.nodes()[i]];
+        for k in 0..D {
+            f[D * i + k] += s * d[k];
+            f[D * j + k] -= s * d[k];
+        }
+    }
+    f
+}
+
+#[test]
+fn substructured_compliance_matches_one_factorization_in_2d_and_3d() {
+    let sub = options(ComplianceMethod::Substructured);
+    // 2D: the reference lobed solid (about 2,900 interior nodes: split).
+    let mesh = softgrasp::mesh::reference::lobed_solid();
+    let material = Material::foam();
+    let nodes = boundary_nodes(&mesh);
+    let k = assemble_stiffness(&mesh, &material).unwrap();
+    let one = NodeCompliance::new(
+        k.clone(),
+        mesh.vertices(),
+        &nodes,
+        &options(ComplianceMethod::Schur),
+    )
+    .unwrap();
+    let two = NodeCompliance::for_mesh(&mesh, &material, &nodes, &sub).unwrap();
+    assert_eq!(two.method(), ComplianceMethod::Substructured);
+    assert!(
+        !two.has_pseudo_inverse(),
+        "the global factorization waits for a field"
+    );
+    assert!(two.factor_nnz() > 0);
+    let e = rel_diff(two.matrix(), one.matrix());
+    assert!(e < 1e-10, "2D: C differs from one factorization's by {e:e}");
+    // Whole fields from the global factorization made on first use, and its columns.
+    let f = equilibrated_forces(&one, mesh.vertices());
+    let (u1, u2) = (one.field(&f).unwrap(), two.field(&f).unwrap());
+    assert!(two.has_pseudo_inverse());
+    assert!(norm(&u1) > 0.0 && diff_norm(&u1, &u2) < 1e-10 * norm(&u1));
+    let e = rel_diff(two.columns().unwrap(), one.columns().unwrap());
+    assert!(e < 1e-10, "2D: columns differ by {e:e}");
+    assert_eq!(
+        two.clone().into_parts().unwrap().1.constrained().num_dofs(),
+        k.nrows()
+    );
+    // A small mesh is not split: computed as Schur, and reported so.
+    for (name, small) in small_meshes() {
+        let nodes = boundary_nodes(&small);
+        let c = NodeCompliance::for_mesh(&small, &material, &nodes, &sub).unwrap();
+        assert_eq!(c.method(), ComplianceMethod::Schur, "{name}");
+        let k = assemble_stiffness(&small, &material).unwrap();
+        let one =
+            NodeCompliance::new(k, small.vertices(), &nodes, &options(ComplianceMethod::Schur)).unwrap();
+        assert!(rel_diff(c.matrix(), one.matrix()) < 1e-12, "{name}");
+    }
+    // 3D: a box of about 2,400 nodes with the pick-up's contact candidates (the same code in D).
+    let solid = SolidShape::Box {
+        extent: [0.06, 0.05, 0.04],
+    }
+    .mesh(0.004)
+    .unwrap();
+    let material = SolidMaterial::new(5.0e4, 0.3, 30.0).unwrap();
+    let nodes = candidates(&solid);
+    assert!(solid.num_vertices() - nodes.len() >= softgrasp::solve::SUBSTRUCTURE_MIN_INTERIOR_NODES);
+    let k = assemble_stiffness(&solid, &material).unwrap();
+    let one = NodeCompliance::new(
+        k.clone(),
+        solid.vertices(),
+        &nodes,
+        &options(ComplianceMethod::Schur),
+    )
+    .unwrap();
+    let two = NodeCompliance::for_mesh(&solid, &material, &nodes, &sub).unwrap();
+    assert_eq!(two.method(), ComplianceMethod::Substructured);
+    let e = rel_diff(two.matrix(), one.matrix());
+    assert!(e < 1e-10, "3D: C differs from one factorization's by {e:e}");
+    let e = rel_diff(two.columns().unwrap(), one.columns().unwrap());
+    assert!(e < 1e-10, "3D: columns differ by {e:e}");
+    // Bad input is refused as before: a repeated node, a bad material.
+    assert!(matches!(
+        NodeCompliance::for_mesh(&solid, &material, &[nodes[0], nodes[0]], &sub),
+        Err(SolveError::DuplicateNode { .. })
+    ));
+    let mut soft = material;
+    soft.poisson = 0.5;
+    assert!(matches!(
+        NodeCompliance::for_mesh(&solid, &soft, &nodes, &sub),
+        Err(SolveError::Fem(_))
+    ));
 }

@@ -390,7 +390,14 @@ fn panels(
             }
             if let Some(solver) = &bench.solver {
                 // Which way the drawn field Δ comes from (issue 15): stored columns or a solve.
-                ui.small(format!("field Δ: {}", solver.field_path()));
+                match solver.compliance_method() {
+                    Some(method) => ui.small(format!(
+                        "C: {} · field Δ: {}",
+                        method.describe(),
+                        solver.field_path()
+                    )),
+                    None => ui.small(format!("field Δ: {}", solver.field_path())),
+                };
             }
 
             ui.separator();

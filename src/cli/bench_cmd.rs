@@ -10,7 +10,7 @@ use softgrasp::bench::{
     fitted_exponent, square_with_vertices, time_grasp_map, time_grasp_map_with,
 };
 use softgrasp::grasp::{EngineKind, EngineOptions};
-use softgrasp::solve::ComplianceOptions;
+use softgrasp::solve::{ComplianceMethod, ComplianceOptions};
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -158,6 +158,9 @@ pub enum BenchKind {
         /// engine runs once).
         #[arg(long, default_value_t = 3)]
         reps: usize,
+        /// How the compliance engine computes C: substructured (default), schur or solves.
+        #[arg(long, default_value = "substructured")]
+        method: ComplianceMethod,
         /// Dense memory budget of the compliance engine (MiB).
         #[arg(long, default_value_t = 1024)]
         budget_mib: usize,
@@ -320,6 +323,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             rho,
             mu,
             reps,
+            method,
             budget_mib,
             refusal_budget_mib,
             json,
@@ -332,6 +336,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             let options = EngineOptions {
                 compliance: ComplianceOptions {
                     budget_bytes,
+                    method: *method,
                     ..Default::default()
                 },
             };
@@ -401,7 +406,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                 let mb = |b: Option<usize>| b.map_or(f64::NAN, |b| b as f64 / 1e6);
                 for r in &report.scaling {
                     outln!(
-                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.4} s, map {:.4} s, total {:.4} s (best of {}, CPU {:.4} s); factor {:.1} MB, C {:.1} MB, dense work {:.1} MB, peak RSS {:.1} MB",
+                        "  compliance: {:>7} vertices, {:>5} boundary, {:>8} pairs: preprocess {:.4} s, map {:.4} s, total {:.4} s (best of {}, CPU {:.4} s); factor {:.1} MB, C {:.1} MB, dense work {:.1} MB, peak RSS {:.1} MB; C by {}",
                         r.nodes,
                         r.boundary,
                         r.pairs,
@@ -413,7 +418,8 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
                         mb(r.factor_bytes),
                         mb(r.compliance_bytes),
                         mb(r.dense_work_bytes),
-                        mb(r.peak_rss_bytes.map(|b| b as usize))
+                        mb(r.peak_rss_bytes.map(|b| b as usize)),
+                        r.method.map_or("-".to_string(), |m| m.to_string())
                     );
                 }
                 if let Some(k) = report.exponent {

@@ -23,8 +23,7 @@ use super::GraspError;
 use crate::fem::{Material, StiffnessAssembler};
 use crate::mesh::TriMesh2d;
 use crate::solve::{
-    ComplianceMethod, ComplianceOptions, NodeCompliance, RigidModes2d, SparsePseudoInverse,
-    SpectralDecomposition,
+    ComplianceMethod, ComplianceOptions, NodeCompliance, RigidModes2d, SpectralDecomposition,
 };
 
 /// Which engine solves squeezes.
@@ -232,7 +231,7 @@ impl SqueezeSolver {
         options: &EngineOptions,
     ) -> Result<Self, GraspError> {
         Self::check_budget(&mesh, kind)?;
-        if kind == EngineKind::Compliance && options.compliance.method == ComplianceMethod::Schur {
+        if kind == EngineKind::Compliance && options.compliance.method != ComplianceMethod::Solves {
             let core = Self::compliance_core(&mesh, material, &options.compliance)?;
             return Ok(Self { mesh, kind, core });
         }
@@ -309,34 +308,18 @@ impl SqueezeSolver {
             .collect()
     }
 
-    /// The compliance engine by the Schur complement, its set-up overlapped on two threads:
-    /// the ordering (from the element graph) beside the pattern, the symbolic analysis beside
-    /// the assembly — the same factorization and compliance as [`NodeCompliance::new`] on the
-    /// assembled K.
+    /// The compliance engine by [`NodeCompliance::for_mesh`] (the Schur complement, its set-up
+    /// overlapped on two threads, or the substructured Schur complement).
     fn compliance_core(
         mesh: &TriMesh2d,
         material: &Material,
         options: &ComplianceOptions,
     ) -> Result<Core, GraspError> {
         let nodes = Self::boundary_nodes(mesh);
-        let (assembler, ordering) = rayon::join(
-            || StiffnessAssembler::new(mesh),
-            || {
-                let adjacency = crate::solve::element_adjacency(
-                    mesh.num_vertices(),
-                    mesh.triangles().iter().map(|t| &t[..]),
-                );
-                NodeCompliance::<2>::schur_ordering(mesh.vertices(), &adjacency, &nodes)
-            },
-        );
-        let assembler = assembler?;
-        let (k, plan) = rayon::join(
-            || assembler.assemble(mesh, material),
-            || SparsePseudoInverse::<2>::plan(assembler.pattern().as_ref(), mesh.vertices(), &ordering),
-        );
-        // The pattern and scatter map are not needed by the factorization: freed before it.
-        drop(assembler);
-        let block = NodeCompliance::from_plan(plan?, k?, mesh.vertices(), &nodes, options)?;
+        let block = NodeCompliance::<2>::for_mesh(mesh, material, &nodes, options).map_err(|e| match e {
+            crate::solve::SolveError::Fem(e) => GraspError::Fem(e),
+            e => GraspError::Solve(e),
+        })?;
         Ok(Self::compliance_core_from(block, mesh, nodes))
     }
 
@@ -503,7 +486,7 @@ impl SqueezeSolver {
     /// compliance engine, O(n²) with the spectral one.
     pub fn apply_pseudo_inverse(&self, load: &[f64]) -> Result<Vec<f64>, GraspError> {
         match &self.core {
-            Core::Compliance(cc) => Ok(cc.block.pseudo_inverse().apply(load)?),
+            Core::Compliance(cc) => Ok(cc.block.pseudo_inverse()?.apply(load)?),
             Core::Bem(bc) => Self::bem_field(bc, self.mesh.vertices(), load),
             Core::Spectral { ut, inv } => {
                 let n = load.len();
@@ -715,7 +698,7 @@ impl SqueezeSolver {
             Core::Compliance(cc) => match cc.block.columns() {
                 // The rigid part in the same pass (nothing left for the loop below).
                 Some(full) => return Ok(columns_field(full, &cc.bindex, sq, cc.modes.basis())),
-                None => cc.block.pseudo_inverse().apply(&squeeze_load(sq, n))?,
+                None => cc.block.pseudo_inverse()?.apply(&squeeze_load(sq, n))?,
             },
             Core::Bem(bc) => match bc.full() {
                 Some(full) => return Ok(columns_field(full.as_ref(), &bc.bindex, sq, bc.modes.basis())),

@@ -527,9 +527,9 @@ impl ContactModel {
         // The candidates' compliance from one factorization with their DOFs ordered last (the
         // Schur complement, `NodeCompliance`); when its dense work exceeds the budget, or when
         // asked, one solve per DOF with a plain factorization instead.
-        let schur = if options.method == ComplianceMethod::Schur && !initial.is_empty() {
+        let schur = if options.method != ComplianceMethod::Solves && !initial.is_empty() {
             match NodeCompliance::<3>::new(k.clone(), mesh.vertices(), &initial, options) {
-                Ok(nc) => Some(nc.into_parts()),
+                Ok(nc) => Some(nc.into_parts()?),
                 Err(SolveError::ComplianceTooLarge { .. }) => None,
                 Err(e) => return Err(e.into()),
             }

@@ -23,7 +23,7 @@
 //! fallback). The K⁺ columns of S over every DOF (for whole displacement fields in O(n) per
 //! load) come from one backward substitution, Lᵀ X = [0; L₂₂⁻¹], on first use.
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
@@ -33,6 +33,15 @@ use nalgebra::Point;
 
 use super::rigid::norm;
 use super::{Ordering, RigidModes, SolveError, SparsePseudoInverse, rigid_pins};
+use crate::fem::{FeMesh, MaterialOf};
+
+/// What the global factorization is built from after [`ComplianceMethod::Substructured`]: the
+/// parts' stiffness matrices (local DOF → global DOF), the vertices, the parts' factor size.
+struct Deferred<const D: usize> {
+    parts: Vec<(SparseColMat<usize, f64>, Vec<usize>)>,
+    vertices: Vec<Point<f64, D>>,
+    factor_nnz: usize,
+}
 
 /// Default budget for the dense working memory of a compliance block (1 GiB): about 5,400
 /// DOFs with [`ComplianceMethod::Schur`] (1,800 nodes of a solid, 2,700 of a planar mesh).
@@ -50,12 +59,19 @@ const BLOCK: usize = 64;
 #[serde(rename_all = "lowercase")]
 pub enum ComplianceMethod {
     /// The node set's DOFs ordered last in one factorization; C from the trailing block of L
-    /// (the Schur complement) by a dense inversion (the default).
-    #[default]
+    /// (the Schur complement) by a dense inversion.
     Schur,
     /// One solve per DOF of the set (blocked, 64 right-hand sides at a time) through a
     /// minimum-degree factorization: the previous path, kept as a check.
     Solves,
+    /// As [`Self::Schur`], with the rest of the mesh split by its top separator into two parts
+    /// factorised at once on two threads and their Schur complements summed (module
+    /// `substructure`); the global factorization, needed for whole fields only, is built on
+    /// first use. It needs the mesh's elements ([`NodeCompliance::for_mesh`]): from an
+    /// assembled K, and for interiors under [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] nodes, C
+    /// is computed by [`Self::Schur`]. The default.
+    #[default]
+    Substructured,
 }
 
 impl std::str::FromStr for ComplianceMethod {
@@ -64,7 +80,21 @@ impl std::str::FromStr for ComplianceMethod {
         match s {
             "schur" => Ok(Self::Schur),
             "solves" => Ok(Self::Solves),
-            other => Err(format!("unknown compliance method {other:?} (schur or solves)")),
+            "substructured" => Ok(Self::Substructured),
+            other => Err(format!(
+                "unknown compliance method {other:?} (schur, substructured or solves)"
+            )),
+        }
+    }
+}
+
+impl ComplianceMethod {
+    /// A few words on how C was computed, for a user interface.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::Schur => "Schur complement of one factorization",
+            Self::Solves => "one solve per DOF of the set",
+            Self::Substructured => "two substructures at once (global factor on first field)",
         }
     }
 }
@@ -74,6 +104,7 @@ impl std::fmt::Display for ComplianceMethod {
         f.write_str(match self {
             Self::Schur => "schur",
             Self::Solves => "solves",
+            Self::Substructured => "substructured",
         })
     }
 }
@@ -81,7 +112,7 @@ impl std::fmt::Display for ComplianceMethod {
 /// Options of [`NodeCompliance::new`].
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct ComplianceOptions {
-    /// How C is computed (default: [`ComplianceMethod::Schur`]).
+    /// How C is computed (default: [`ComplianceMethod::Substructured`]).
     pub method: ComplianceMethod,
     /// Largest dense working memory, in bytes, for C ([`NodeCompliance::dense_bytes`]); a
     /// larger set is refused with [`SolveError::ComplianceTooLarge`] (default:
@@ -117,7 +148,11 @@ pub struct NodeCompliance<const D: usize> {
     /// Node → position in `nodes` (`usize::MAX` outside the set).
     position: Vec<usize>,
     c: Mat<f64>,
-    pinv: SparsePseudoInverse<D>,
+    /// The global factorization: made with C, or on first use from `deferred`.
+    pinv: OnceLock<SparsePseudoInverse<D>>,
+    /// What the global factorization is built from when C came from substructures.
+    deferred: Option<Arc<Deferred<D>>>,
+    modes: RigidModes<D>,
     method: ComplianceMethod,
     columns_budget: usize,
     columns: OnceLock<Option<Mat<f64>>>,
@@ -129,7 +164,7 @@ impl<const D: usize> std::fmt::Debug for NodeCompliance<D> {
             .field("dimension", &D)
             .field("nodes", &self.nodes.len())
             .field("method", &self.method)
-            .field("factor_nnz", &self.pinv.constrained().factor_nnz())
+            .field("factor_nnz", &self.factor_nnz())
             .field("columns_stored", &self.columns_stored())
             .finish()
     }
@@ -138,7 +173,9 @@ impl<const D: usize> std::fmt::Debug for NodeCompliance<D> {
 impl<const D: usize> NodeCompliance<D> {
     /// Factorises K (D n × D n, both triangles stored, as [`crate::fem::StiffnessAssembler`]
     /// builds it) for the mesh with `vertices` and computes the compliance between the DOFs
-    /// of `nodes` (distinct node indices, in the order wanted for C).
+    /// of `nodes` (distinct node indices, in the order wanted for C). With
+    /// [`ComplianceMethod::Substructured`], which needs the elements ([`Self::for_mesh`]), C is
+    /// computed by [`ComplianceMethod::Schur`].
     ///
     /// Errors: a wrong size of K, a node out of range or listed twice, a dense working set
     /// above `options.budget_bytes` ([`SolveError::ComplianceTooLarge`], checked before any
@@ -150,7 +187,7 @@ impl<const D: usize> NodeCompliance<D> {
         options: &ComplianceOptions,
     ) -> Result<Self, SolveError> {
         match options.method {
-            ComplianceMethod::Schur => {
+            ComplianceMethod::Schur | ComplianceMethod::Substructured => {
                 Self::check(&k, vertices, nodes, options)?;
                 let ordering = Self::schur_ordering(vertices, &super::node_adjacency(k.symbolic(), D), nodes);
                 let plan = SparsePseudoInverse::<D>::plan(k.symbolic(), vertices, &ordering)?;
@@ -165,9 +202,163 @@ impl<const D: usize> NodeCompliance<D> {
                 if fits {
                     let _ = columns.set(full);
                 }
-                Ok(Self::from_parts(nodes, position, c, pinv, options, columns))
+                Ok(Self::from_parts(
+                    nodes,
+                    position,
+                    c,
+                    pinv,
+                    options.method,
+                    options,
+                    columns,
+                ))
             }
         }
+    }
+
+    /// The compliance of `nodes` of `mesh` with `material`: assembles K and computes C by
+    /// `options.method`, overlapping independent steps on two threads. For
+    /// [`ComplianceMethod::Schur`] the elimination order (from the element graph) runs beside
+    /// the pattern, the symbolic analysis beside the assembly; for
+    /// [`ComplianceMethod::Substructured`] the two parts of the top separator are assembled
+    /// and factorised at once (when the interior has at least
+    /// [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] nodes and a separator is found; otherwise
+    /// as [`ComplianceMethod::Schur`]; [`Self::method`] tells which). The same C to round-off
+    /// as [`Self::new`] on the assembled K.
+    ///
+    /// # Errors
+    /// Those of [`Self::new`], and [`SolveError::Fem`] when the material or the mesh cannot
+    /// be assembled.
+    pub fn for_mesh<M: FeMesh<D>>(
+        mesh: &M,
+        material: &MaterialOf<D, M>,
+        nodes: &[usize],
+        options: &ComplianceOptions,
+    ) -> Result<Self, SolveError> {
+        use crate::fem::{ElasticMaterial, StiffnessAssembler};
+        let vertices = mesh.vertices();
+        match options.method {
+            ComplianceMethod::Solves => {
+                let k = StiffnessAssembler::new(mesh)?.assemble(mesh, material)?;
+                Self::new(k, vertices, nodes, options)
+            }
+            ComplianceMethod::Schur => Self::schur_for_mesh(mesh, material, nodes, options, None),
+            ComplianceMethod::Substructured => {
+                material.validate().map_err(crate::fem::FemError::from)?;
+                let (position, set_dofs) = Self::check_set(D * vertices.len(), nodes, options)?;
+                let adjacency = super::element_adjacency(
+                    vertices.len(),
+                    (0..mesh.num_elements()).map(|e| mesh.element(e)),
+                );
+                let interior = vertices.len().saturating_sub(nodes.len());
+                let split = (interior >= super::SUBSTRUCTURE_MIN_INTERIOR_NODES)
+                    .then(|| super::bisection(vertices, &adjacency, nodes))
+                    .flatten();
+                if let Some(split) = split {
+                    match Self::substructured(mesh, material, &split, nodes, position, &set_dofs, options) {
+                        // A part that alone is not definite with its Γ regularised (e.g. held by
+                        // a single node) or split badly: one factorization instead, which also
+                        // reports a K that is singular in itself.
+                        Err(SolveError::NotPositiveDefinite { .. } | SolveError::Factorization(_)) => {}
+                        done => return done,
+                    }
+                }
+                // (Reported as Schur: from_plan sets the method it used.)
+                Self::schur_for_mesh(mesh, material, nodes, options, Some(adjacency))
+            }
+        }
+    }
+
+    /// [`ComplianceMethod::Schur`] for [`Self::for_mesh`]: the elimination order (from the
+    /// element graph `adjacency`, built here when `None`) beside the pattern, the symbolic
+    /// analysis beside the assembly.
+    fn schur_for_mesh<M: FeMesh<D>>(
+        mesh: &M,
+        material: &MaterialOf<D, M>,
+        nodes: &[usize],
+        options: &ComplianceOptions,
+        adjacency: Option<Vec<Vec<usize>>>,
+    ) -> Result<Self, SolveError> {
+        use crate::fem::StiffnessAssembler;
+        let vertices = mesh.vertices();
+        let (assembler, ordering) = rayon::join(
+            || StiffnessAssembler::new(mesh),
+            || {
+                let adjacency = adjacency.unwrap_or_else(|| {
+                    super::element_adjacency(
+                        vertices.len(),
+                        (0..mesh.num_elements()).map(|e| mesh.element(e)),
+                    )
+                });
+                Self::schur_ordering(vertices, &adjacency, nodes)
+            },
+        );
+        let assembler = assembler?;
+        let (k, plan) = rayon::join(
+            || assembler.assemble(mesh, material),
+            || SparsePseudoInverse::<D>::plan(assembler.pattern().as_ref(), vertices, &ordering),
+        );
+        // The pattern and scatter map are not needed by the factorization: freed before it.
+        drop(assembler);
+        Self::from_plan(plan?, k?, vertices, nodes, options)
+    }
+
+    /// C by [`ComplianceMethod::Substructured`] with the parts of `split`.
+    fn substructured<M: FeMesh<D>>(
+        mesh: &M,
+        material: &MaterialOf<D, M>,
+        split: &super::Bisection,
+        nodes: &[usize],
+        position: Vec<usize>,
+        set_dofs: &[usize],
+        options: &ComplianceOptions,
+    ) -> Result<Self, SolveError> {
+        let vertices = mesh.vertices();
+        let pins = rigid_pins(vertices);
+        let modes = RigidModes::new(vertices);
+        // The set's free DOFs, as (index among the set DOFs, DOF), in C's order.
+        let tail: Vec<(usize, usize)> = set_dofs
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| !pins.contains(d))
+            .map(|(i, &d)| (i, d))
+            .collect();
+        let tail_dofs: Vec<usize> = tail.iter().map(|&(_, d)| d).collect();
+        let parts = super::substructure::factorize(mesh, material, split, &tail_dofs, &pins, modes.basis())?;
+        let rigid = RigidSet::from_forward(
+            parts.y_set,
+            parts.gram,
+            parts.l22.as_ref(),
+            set_dofs,
+            &tail,
+            modes.basis(),
+        );
+        let c = compliance_from_trailing(
+            parts.l22.as_ref(),
+            &tail,
+            set_dofs.len(),
+            if tail.len() < PARALLEL_LONE_INVERSE_MIN_DOFS {
+                Par::Seq
+            } else {
+                faer::get_global_parallelism()
+            },
+            || Ok(rigid),
+        )?;
+        let deferred = Deferred {
+            parts: parts.parts,
+            vertices: vertices.to_vec(),
+            factor_nnz: parts.factor_nnz,
+        };
+        Ok(Self {
+            nodes: nodes.to_vec(),
+            position,
+            c,
+            pinv: OnceLock::new(),
+            deferred: Some(Arc::new(deferred)),
+            modes,
+            method: ComplianceMethod::Substructured,
+            columns_budget: options.columns_budget_bytes,
+            columns: OnceLock::new(),
+        })
     }
 
     /// The elimination order [`ComplianceMethod::Schur`] factorises K in: a nested dissection of
@@ -212,6 +403,7 @@ impl<const D: usize> NodeCompliance<D> {
             position,
             c,
             pinv,
+            ComplianceMethod::Schur,
             options,
             OnceLock::new(),
         ))
@@ -222,15 +414,19 @@ impl<const D: usize> NodeCompliance<D> {
         position: Vec<usize>,
         c: Mat<f64>,
         pinv: SparsePseudoInverse<D>,
+        method: ComplianceMethod,
         options: &ComplianceOptions,
         columns: OnceLock<Option<Mat<f64>>>,
     ) -> Self {
+        let modes = pinv.rigid_modes().clone();
         Self {
             nodes: nodes.to_vec(),
             position,
             c,
-            pinv,
-            method: options.method,
+            pinv: OnceLock::from(pinv),
+            deferred: None,
+            modes,
+            method,
             columns_budget: options.columns_budget_bytes,
             columns,
         }
@@ -251,6 +447,16 @@ impl<const D: usize> NodeCompliance<D> {
                 got: if k.nrows() != D * n { k.nrows() } else { k.ncols() },
             });
         }
+        Self::check_set(D * n, nodes, options)
+    }
+
+    /// Checks the node set of a system of `dofs` DOFs and the dense budget (see [`Self::check`]).
+    fn check_set(
+        dofs: usize,
+        nodes: &[usize],
+        options: &ComplianceOptions,
+    ) -> Result<(Vec<usize>, Vec<usize>), SolveError> {
+        let n = dofs / D;
         let mut position = vec![usize::MAX; n];
         for (i, &v) in nodes.iter().enumerate() {
             if v >= n {
@@ -262,7 +468,7 @@ impl<const D: usize> NodeCompliance<D> {
             position[v] = i;
         }
         let ns = D * nodes.len();
-        let bytes = Self::dense_bytes(options.method, ns, D * n);
+        let bytes = Self::dense_bytes(options.method, ns, dofs);
         if bytes > options.budget_bytes {
             return Err(SolveError::ComplianceTooLarge {
                 dofs: ns,
@@ -281,11 +487,15 @@ impl<const D: usize> NodeCompliance<D> {
     /// system of `dofs` DOFs takes with `method`, what [`ComplianceOptions::budget_bytes`] is
     /// checked against: for [`ComplianceMethod::Schur`] 4.5 (D|S|)² doubles (C, the trailing
     /// block L₂₂, its inverse and faer's scratch for it, and the dense half-block the sparse
-    /// factor stores); for [`ComplianceMethod::Solves`] C and two blocks of 64 right-hand sides.
+    /// factor stores), the same for [`ComplianceMethod::Substructured`] (whose dense Γ block
+    /// and the parts' blocks, about 2.5 (D|S|)² for a separator small beside the set, are
+    /// freed before the inverse); for [`ComplianceMethod::Solves`] C and two blocks of 64 right-hand sides.
     pub fn dense_bytes(method: ComplianceMethod, set_dofs: usize, dofs: usize) -> usize {
         let e = set_dofs.saturating_mul(set_dofs);
         let doubles = match method {
-            ComplianceMethod::Schur => e.saturating_mul(4).saturating_add(e / 2),
+            ComplianceMethod::Schur | ComplianceMethod::Substructured => {
+                e.saturating_mul(4).saturating_add(e / 2)
+            }
             ComplianceMethod::Solves => e.saturating_add(dofs.saturating_mul(2 * BLOCK)),
         };
         doubles.saturating_mul(8)
@@ -312,9 +522,20 @@ impl<const D: usize> NodeCompliance<D> {
     }
 
     /// The block C and the factorization, for callers that go on solving with it (the
-    /// pick-up's contact model adds candidate nodes and computes fields with it).
-    pub fn into_parts(self) -> (Mat<f64>, SparsePseudoInverse<D>) {
-        (self.c, self.pinv)
+    /// pick-up's contact model adds candidate nodes and computes fields with it); the global
+    /// factorization is made now if C came from substructures.
+    ///
+    /// # Errors
+    /// Those of [`Self::pseudo_inverse`].
+    pub fn into_parts(self) -> Result<(Mat<f64>, SparsePseudoInverse<D>), SolveError> {
+        self.pseudo_inverse()?;
+        let Self { c, mut pinv, .. } = self;
+        match pinv.take() {
+            Some(p) => Ok((c, p)),
+            None => Err(SolveError::Factorization(
+                "the global factorization is missing".into(),
+            )),
+        }
     }
 
     /// The entry of K⁺ between DOF `ca` of node `a` and DOF `cb` of node `b`, both in the set
@@ -331,27 +552,52 @@ impl<const D: usize> NodeCompliance<D> {
 
     /// The rigid modes removed from every result.
     pub fn rigid_modes(&self) -> &RigidModes<D> {
-        self.pinv.rigid_modes()
+        &self.modes
     }
 
-    /// The factorization (K with its rigid modes pinned), for further K⁺ solves.
-    pub fn pseudo_inverse(&self) -> &SparsePseudoInverse<D> {
-        &self.pinv
+    /// The global factorization (K with its rigid modes pinned, the set's DOFs last), for
+    /// further K⁺ solves. After [`ComplianceMethod::Substructured`] it is made on the first
+    /// call (K summed from the parts' matrices, then as [`ComplianceMethod::Schur`] factorises
+    /// it); later calls return it.
+    ///
+    /// # Errors
+    /// The factorization's, on the call that makes it.
+    pub fn pseudo_inverse(&self) -> Result<&SparsePseudoInverse<D>, SolveError> {
+        if let Some(p) = self.pinv.get() {
+            return Ok(p);
+        }
+        let Some(deferred) = self.deferred.as_ref() else {
+            return Err(SolveError::Factorization(
+                "the global factorization is missing".into(),
+            ));
+        };
+        let vertices = &deferred.vertices;
+        let k = super::substructure::assemble_parts(D * vertices.len(), &deferred.parts)?;
+        let ordering = Self::schur_ordering(vertices, &super::node_adjacency(k.symbolic(), D), &self.nodes);
+        let pinv = SparsePseudoInverse::with_ordering(k, vertices, &ordering)?;
+        Ok(self.pinv.get_or_init(|| pinv))
     }
 
-    /// Entries of the sparse Cholesky factor.
+    /// Whether the global factorization exists yet (always, except after
+    /// [`ComplianceMethod::Substructured`] before the first [`Self::pseudo_inverse`]).
+    pub fn has_pseudo_inverse(&self) -> bool {
+        self.pinv.get().is_some()
+    }
+
+    /// Entries of the sparse Cholesky factor; after [`ComplianceMethod::Substructured`] (until
+    /// the global factorization is made) those of the parts' factors and the dense Γ block.
     pub fn factor_nnz(&self) -> usize {
-        self.pinv.constrained().factor_nnz()
+        match (self.pinv.get(), self.deferred.as_ref()) {
+            (Some(p), _) => p.constrained().factor_nnz(),
+            (None, Some(d)) => d.factor_nnz,
+            (None, None) => 0,
+        }
     }
 
     /// Whether the K⁺ columns of the set over all DOFs fit their budget
     /// ([`ComplianceOptions::columns_budget_bytes`]).
     pub fn columns_fit(&self) -> bool {
-        columns_fit(
-            self.pinv.constrained().num_dofs(),
-            self.c.ncols(),
-            self.columns_budget,
-        )
+        columns_fit(D * self.position.len(), self.c.ncols(), self.columns_budget)
     }
 
     /// Whether the columns have been computed already.
@@ -370,9 +616,13 @@ impl<const D: usize> NodeCompliance<D> {
                     .then(|| match self.method {
                         // (A failed solve leaves the columns unstored: the field then takes one
                         // solve, which reports the error.)
-                        ComplianceMethod::Schur => self.schur_columns().ok(),
-                        ComplianceMethod::Solves => solves_compliance(&self.pinv, &self.nodes, true)
+                        ComplianceMethod::Schur | ComplianceMethod::Substructured => {
+                            self.schur_columns().ok()
+                        }
+                        ComplianceMethod::Solves => self
+                            .pseudo_inverse()
                             .ok()
+                            .and_then(|p| solves_compliance(p, &self.nodes, true).ok())
                             .and_then(|(_, full)| full),
                     })
                     .flatten()
@@ -395,14 +645,15 @@ impl<const D: usize> NodeCompliance<D> {
         if !norm(forces).is_finite() {
             return Err(SolveError::NonFinite { what: "forces" });
         }
-        let nd = self.pinv.constrained().num_dofs();
+        let nd = D * self.position.len();
         let mut load = vec![0.0; nd];
         for (i, &v) in self.nodes.iter().enumerate() {
             load[D * v..D * v + D].copy_from_slice(&forces[D * i..D * i + D]);
         }
+        let pinv = self.pseudo_inverse()?;
         match self.columns() {
             Some(cols) => {
-                self.pinv.check_equilibrium(&load)?;
+                pinv.check_equilibrium(&load)?;
                 let mut u = vec![0.0; nd];
                 for (j, &f) in forces.iter().enumerate().filter(|(_, f)| **f != 0.0) {
                     let column = cols.col(j);
@@ -412,7 +663,7 @@ impl<const D: usize> NodeCompliance<D> {
                 }
                 Ok(u)
             }
-            None => self.pinv.apply(&load),
+            None => pinv.apply(&load),
         }
     }
 
@@ -420,10 +671,11 @@ impl<const D: usize> NodeCompliance<D> {
     /// Pᵀ L⁻ᵀ [0; L₂₂⁻¹] on the free DOFs (zero on pinned ones), then
     /// K⁺ E_S = G E_S − W N_Sᵀ − N (W_Sᵀ − M N_Sᵀ).
     fn schur_columns(&self) -> Result<Mat<f64>, SolveError> {
-        let solver = self.pinv.constrained();
+        let pinv = self.pseudo_inverse()?;
+        let solver = pinv.constrained();
         let (nd, ns) = (solver.num_dofs(), self.c.ncols());
         let set_dofs = self.set_dofs();
-        let tail = tail_of(&self.pinv, &set_dofs);
+        let tail = tail_of(pinv, &set_dofs);
         let (m, t) = (solver.free_dofs().len(), tail.len());
         let par = faer::get_global_parallelism();
         let mut y = Mat::<f64>::zeros(t, t);
@@ -454,7 +706,7 @@ impl<const D: usize> NodeCompliance<D> {
             }
             p0 += width;
         }
-        let rigid = RigidPart::new(&self.pinv, &set_dofs)?;
+        let rigid = RigidPart::new(pinv, &set_dofs)?;
         // − W N_Sᵀ
         matmul(
             cols.as_mut(),
@@ -584,7 +836,21 @@ impl RigidSet {
         }
         solver.solve_l_in_place(y.as_mut())?;
         let gram = y.transpose() * &y;
-        let mut x = y.subrows(m - t, t).to_owned();
+        let y_set = y.subrows(m - t, t).to_owned();
+        Ok(Self::from_forward(y_set, gram, l22, set_dofs, tail, basis))
+    }
+
+    /// From Y's rows on the set's free DOFs (`tail` order) and Yᵀ Y.
+    fn from_forward(
+        y_set: Mat<f64>,
+        gram: Mat<f64>,
+        l22: MatRef<'_, f64>,
+        set_dofs: &[usize],
+        tail: &[(usize, usize)],
+        basis: &[Vec<f64>],
+    ) -> Self {
+        let r = basis.len();
+        let mut x = y_set;
         faer::linalg::triangular_solve::solve_upper_triangular_in_place(
             l22.transpose(),
             x.as_mut(),
@@ -598,13 +864,19 @@ impl RigidSet {
             }
         }
         let n_s = Mat::from_fn(ns, r, |i, j| basis[j][set_dofs[i]]);
-        Ok(Self { w_s, n_s, m: gram })
+        Self { w_s, n_s, m: gram }
     }
 }
 
 /// Set sizes (free DOFs) from which the inverse of the trailing block uses faer's parallel
-/// kernels; below, one thread inverts while the other does the rigid part's solves.
+/// kernels beside the rigid part's solves ([`ComplianceMethod::Schur`]); below, one thread
+/// inverts while the other does the solves.
 const PARALLEL_INVERSE_MIN_DOFS: usize = 1024;
+
+/// Set sizes from which the inverse uses faer's parallel kernels when nothing runs beside it
+/// ([`ComplianceMethod::Substructured`], whose rigid part is ready): on the lobed solid's 309
+/// free boundary DOFs two threads invert in about 0.6 of the time of one.
+const PARALLEL_LONE_INVERSE_MIN_DOFS: usize = 128;
 
 /// Σ⁻¹ = L₂₂⁻ᵀ L₂₂⁻¹ (lower triangle) from the trailing block L₂₂ of the factor, by faer's dense
 /// kernels.
@@ -634,22 +906,33 @@ fn schur_compliance<const D: usize>(
             "the ordering did not eliminate the node set last".into(),
         ));
     }
-    let par = faer::get_global_parallelism();
     let l22 = solver.trailing_factor(t)?;
-    // G_SS on the free set DOFs (the inverse of the trailing block) and the rigid part:
-    // independent, on two threads (the inverse sequential for a small set: faer's parallel
-    // dense kernels cost more than they save there).
+    // G_SS on the free set DOFs (the inverse of the trailing block) beside the rigid part's
+    // solves, sequential for a small set: faer's parallel dense kernels cost more than they
+    // save there.
     let inverse_par = if t < PARALLEL_INVERSE_MIN_DOFS {
         Par::Seq
     } else {
-        par
+        faer::get_global_parallelism()
     };
-    let (sinv, rigid) = rayon::join(
-        || trailing_inverse(l22.as_ref(), inverse_par),
-        || RigidSet::new(pinv, set_dofs, &tail, l22.as_ref()),
-    );
+    compliance_from_trailing(l22.as_ref(), &tail, set_dofs.len(), inverse_par, || {
+        RigidSet::new(pinv, set_dofs, &tail, l22.as_ref())
+    })
+}
+
+/// C (`ns` × `ns`) from the trailing factor L₂₂ of the set's free DOFs (`tail`: their index
+/// among the set's DOFs, in L₂₂'s order) and the rigid part `rigid` computes, the inverse of
+/// L₂₂ L₂₂ᵀ with `inverse_par` beside it.
+fn compliance_from_trailing(
+    l22: MatRef<'_, f64>,
+    tail: &[(usize, usize)],
+    ns: usize,
+    inverse_par: Par,
+    rigid: impl FnOnce() -> Result<RigidSet, SolveError> + Send,
+) -> Result<Mat<f64>, SolveError> {
+    let par = faer::get_global_parallelism();
+    let (sinv, rigid) = rayon::join(|| trailing_inverse(l22, inverse_par), rigid);
     let (sinv, rigid) = (sinv?, rigid?);
-    let ns = set_dofs.len();
     let mut c = Mat::<f64>::zeros(ns, ns);
     for (q, &(j, _)) in tail.iter().enumerate() {
         for (p, &(i, _)) in tail.iter().enumerate().skip(q) {

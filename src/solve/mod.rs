@@ -9,6 +9,7 @@ mod ordering;
 mod pseudo_inverse;
 mod rigid;
 mod spectral;
+mod substructure;
 
 pub use compliance::{
     ComplianceMethod, ComplianceOptions, DEFAULT_COLUMNS_BUDGET, DEFAULT_COMPLIANCE_BUDGET, NodeCompliance,
@@ -19,15 +20,20 @@ pub use constrained::{
     Precision,
 };
 pub use ordering::{
-    element_adjacency, metis_nested_dissection, nested_dissection, node_adjacency, node_order_to_dofs,
+    Bisection, bisection, element_adjacency, metis_nested_dissection, nested_dissection, node_adjacency,
+    node_order_to_dofs,
 };
 pub use pseudo_inverse::{EQUILIBRIUM_TOL, SparsePseudoInverse, rigid_pins};
 pub use rigid::{Resultant, RigidModes, RigidModes2d, RigidModes3d, rigid_mode_count};
 pub use spectral::{SPECTRAL_MAX_DOFS, SpectralDecomposition};
+pub use substructure::SUBSTRUCTURE_MIN_INTERIOR_NODES;
 
 /// Errors of the solve layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
+    /// Assembling a stiffness matrix failed.
+    #[error(transparent)]
+    Fem(#[from] crate::fem::FemError),
     /// A vector or matrix has the wrong size.
     #[error("dimension mismatch: expected {expected}, got {got}")]
     DimensionMismatch { expected: usize, got: usize },

@@ -52,6 +52,77 @@ pub fn nested_dissection<const D: usize>(
     order
 }
 
+/// One geometric bisection of `set`: the nodes cut at the median of the set's longest axis, the
+/// nodes of one side that touch the other (the smaller such set) as the separator.
+enum Cut {
+    /// The two parts and the separator between them (both parts non-empty).
+    Halves(Vec<usize>, Vec<usize>, Vec<usize>),
+    /// No useful cut (e.g. all nodes on one plane of a thin set): the set, in a valid order.
+    None(Vec<usize>),
+}
+
+fn cut<const D: usize>(
+    vertices: &[Point<f64, D>],
+    neighbours: &[Vec<usize>],
+    set: Vec<usize>,
+    mark: &mut [u8],
+) -> Cut {
+    // Longest axis of the set's bounding box, and the median along it.
+    let mut lo = [f64::INFINITY; D];
+    let mut hi = [f64::NEG_INFINITY; D];
+    for &v in &set {
+        for c in 0..D {
+            lo[c] = lo[c].min(vertices[v][c]);
+            hi[c] = hi[c].max(vertices[v][c]);
+        }
+    }
+    let axis = (0..D)
+        .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
+        .unwrap_or(0);
+    let mut sorted = set;
+    let mid = sorted.len() / 2;
+    sorted.select_nth_unstable_by(mid, |&a, &b| {
+        vertices[a][axis].total_cmp(&vertices[b][axis]).then(a.cmp(&b))
+    });
+    let (left, right) = sorted.split_at(mid);
+    // Marks: 1 = left, 2 = right.
+    for &v in left {
+        mark[v] = 1;
+    }
+    for &v in right {
+        mark[v] = 2;
+    }
+    let touching = |side: &[usize], other: u8, mark: &[u8]| -> Vec<bool> {
+        side.iter()
+            .map(|&v| neighbours[v].iter().any(|&w| w != v && mark[w] == other))
+            .collect()
+    };
+    let left_touch = touching(left, 2, mark);
+    let right_touch = touching(right, 1, mark);
+    // The smaller one-sided separator.
+    let (sep_side, sep_flags, other) =
+        if left_touch.iter().filter(|&&t| t).count() <= right_touch.iter().filter(|&&t| t).count() {
+            (left, &left_touch, right)
+        } else {
+            (right, &right_touch, left)
+        };
+    let mut sep = Vec::new();
+    let mut rest = Vec::new();
+    for (&v, &t) in sep_side.iter().zip(sep_flags) {
+        if t { sep.push(v) } else { rest.push(v) }
+    }
+    let other = other.to_vec();
+    for &v in rest.iter().chain(&other).chain(&sep) {
+        mark[v] = 0;
+    }
+    if rest.is_empty() || other.is_empty() {
+        rest.extend(other);
+        rest.extend(sep);
+        return Cut::None(rest);
+    }
+    Cut::Halves(rest, other, sep)
+}
+
 fn dissect<const D: usize>(
     vertices: &[Point<f64, D>],
     neighbours: &[Vec<usize>],
@@ -78,65 +149,60 @@ fn dissect<const D: usize>(
             order.extend(set);
             continue;
         }
-        // Longest axis of the set's bounding box, and the median along it.
-        let mut lo = [f64::INFINITY; D];
-        let mut hi = [f64::NEG_INFINITY; D];
-        for &v in &set {
-            for c in 0..D {
-                lo[c] = lo[c].min(vertices[v][c]);
-                hi[c] = hi[c].max(vertices[v][c]);
+        match cut(vertices, neighbours, set, mark) {
+            Cut::None(set) => order.extend(set),
+            Cut::Halves(rest, other, sep) => {
+                stack.push(Task::Emit(sep));
+                stack.push(Task::Split(other));
+                stack.push(Task::Split(rest));
             }
         }
-        let axis = (0..D)
-            .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
-            .unwrap_or(0);
-        let mut sorted = set;
-        let mid = sorted.len() / 2;
-        sorted.select_nth_unstable_by(mid, |&a, &b| {
-            vertices[a][axis].total_cmp(&vertices[b][axis]).then(a.cmp(&b))
-        });
-        let (left, right) = sorted.split_at(mid);
-        // Marks: 1 = left, 2 = right.
-        for &v in left {
-            mark[v] = 1;
-        }
-        for &v in right {
-            mark[v] = 2;
-        }
-        let touching = |side: &[usize], other: u8, mark: &[u8]| -> Vec<bool> {
-            side.iter()
-                .map(|&v| neighbours[v].iter().any(|&w| w != v && mark[w] == other))
-                .collect()
-        };
-        let left_touch = touching(left, 2, mark);
-        let right_touch = touching(right, 1, mark);
-        // The smaller one-sided separator.
-        let (sep_side, sep_flags, other) =
-            if left_touch.iter().filter(|&&t| t).count() <= right_touch.iter().filter(|&&t| t).count() {
-                (left, &left_touch, right)
-            } else {
-                (right, &right_touch, left)
-            };
-        let mut sep = Vec::new();
-        let mut rest = Vec::new();
-        for (&v, &t) in sep_side.iter().zip(sep_flags) {
-            if t { sep.push(v) } else { rest.push(v) }
-        }
-        let other = other.to_vec();
-        for &v in rest.iter().chain(&other).chain(&sep) {
-            mark[v] = 0;
-        }
-        if rest.is_empty() || other.is_empty() {
-            // No useful cut (e.g. all nodes on one plane of a thin set): stop here.
-            order.extend(rest);
-            order.extend(other);
-            order.extend(sep);
-            continue;
-        }
-        stack.push(Task::Emit(sep));
-        stack.push(Task::Split(other));
-        stack.push(Task::Split(rest));
     }
+}
+
+/// The top level of [`nested_dissection`]: the nodes other than `last` split by one separator
+/// into two parts with no edge between them, each part in its own nested-dissection order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Bisection {
+    /// The two parts, each in elimination order.
+    pub parts: [Vec<usize>; 2],
+    /// The separator: every path between the parts passes through it or through `last`.
+    pub separator: Vec<usize>,
+}
+
+/// The first cut of [`nested_dissection`] of the nodes other than `last`, with both parts
+/// ordered (on two threads); `None` when the nodes give no useful cut (too few of them, or
+/// one part would be empty). The same order as [`nested_dissection`] is the parts, the
+/// separator and then `last`.
+pub fn bisection<const D: usize>(
+    vertices: &[Point<f64, D>],
+    neighbours: &[Vec<usize>],
+    last: &[usize],
+) -> Option<Bisection> {
+    let n = vertices.len();
+    let mut is_last = vec![false; n];
+    for &v in last.iter().filter(|&&v| v < n) {
+        is_last[v] = true;
+    }
+    let nodes: Vec<usize> = (0..n).filter(|&v| !is_last[v]).collect();
+    if nodes.len() <= leaf_size(D) {
+        return None;
+    }
+    let mut mark = vec![0u8; n];
+    let Cut::Halves(a, b, separator) = cut(vertices, neighbours, nodes, &mut mark) else {
+        return None;
+    };
+    let order = |part: Vec<usize>, mut mark: Vec<u8>| {
+        let mut order = Vec::with_capacity(part.len());
+        dissect(vertices, neighbours, part, &mut mark, &mut order);
+        order
+    };
+    let other_mark = mark.clone();
+    let (a, b) = rayon::join(|| order(a, mark), || order(b, other_mark));
+    Some(Bisection {
+        parts: [a, b],
+        separator,
+    })
 }
 
 /// METIS's nested dissection (`METIS_NodeND`, multilevel bisection with vertex separators) of
@@ -346,5 +412,61 @@ mod tests {
         assert!(
             sep.iter().all(|&v| v % side == sep[0] % side) || sep.iter().all(|&v| v / side == sep[0] / side)
         );
+    }
+
+    #[test]
+    fn the_bisection_is_the_first_cut_of_the_nested_dissection() {
+        let side = 30;
+        let vertices: Vec<Point2<f64>> = (0..side * side)
+            .map(|k| Point2::new((k % side) as f64, (k / side) as f64 * 0.9))
+            .collect();
+        let at = |i: usize, j: usize| j * side + i;
+        let neighbours: Vec<Vec<usize>> = (0..side * side)
+            .map(|k| {
+                let (i, j) = (k % side, k / side);
+                let mut a = Vec::new();
+                for (di, dj) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1), (1, 1), (-1, -1)] {
+                    let (x, y) = (i as i64 + di, j as i64 + dj);
+                    if (0..side as i64).contains(&x) && (0..side as i64).contains(&y) {
+                        a.push(at(x as usize, y as usize));
+                    }
+                }
+                a
+            })
+            .collect();
+        // The outer ring last, as the compliance orders its boundary set.
+        let last: Vec<usize> = (0..side * side)
+            .filter(|&k| k % side == 0 || k % side == side - 1 || k / side == 0 || k / side == side - 1)
+            .collect();
+        let b = bisection(&vertices, &neighbours, &last).expect("a grid interior has a cut");
+        let order = nested_dissection(&vertices, &neighbours, &last);
+        let joined: Vec<usize> = b.parts[0]
+            .iter()
+            .chain(&b.parts[1])
+            .chain(&b.separator)
+            .chain(&last)
+            .copied()
+            .collect();
+        assert_eq!(joined, order);
+        assert!(
+            b.parts.iter().all(|p| p.len() > 300),
+            "{} {}",
+            b.parts[0].len(),
+            b.parts[1].len()
+        );
+        // No edge joins the two parts.
+        let mut part = vec![0u8; side * side];
+        for (h, p) in b.parts.iter().enumerate() {
+            for &v in p {
+                part[v] = h as u8 + 1;
+            }
+        }
+        for v in 0..side * side {
+            for &w in &neighbours[v] {
+                assert!(part[v] * part[w] != 2, "{v} – {w} joins the parts");
+            }
+        }
+        // Too few nodes: no cut.
+        assert_eq!(bisection(&vertices[..4], &neighbours[..4], &[]), None);
     }
 }
