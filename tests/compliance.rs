@@ -614,6 +614,12 @@ fn substructured_compliance_matches_one_factorization_in_2d_and_3d() {
             NodeCompliance::new(k, small.vertices(), &nodes, &options(ComplianceMethod::Schur)).unwrap();
         assert!(rel_diff(c.matrix(), one.matrix()) < 1e-12, "{name}");
     }
+    // A large interior is not split either (one factorization pays there).
+    let large = softgrasp::mesh::reference::lobed_solid_with_vertices(24_000);
+    let nodes = boundary_nodes(&large);
+    assert!(large.num_vertices() - nodes.len() > softgrasp::solve::SUBSTRUCTURE_MAX_INTERIOR_NODES);
+    let c = NodeCompliance::for_mesh(&large, &material, &nodes, &sub).unwrap();
+    assert_eq!(c.method(), ComplianceMethod::Schur);
     // 3D: a box of about 2,400 nodes with the pick-up's contact candidates (the same code in D).
     let solid = SolidShape::Box {
         extent: [0.06, 0.05, 0.04],

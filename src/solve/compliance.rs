@@ -68,8 +68,9 @@ pub enum ComplianceMethod {
     /// factorised at once on two threads and their Schur complements summed (module
     /// `substructure`); the global factorization, needed for whole fields only, is built on
     /// first use. It needs the mesh's elements ([`NodeCompliance::for_mesh`]): from an
-    /// assembled K, and for interiors under [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] nodes, C
-    /// is computed by [`Self::Schur`]. The default.
+    /// assembled K, and for interiors outside [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] ..=
+    /// [`super::SUBSTRUCTURE_MAX_INTERIOR_NODES`] nodes (where it does not pay), C is computed
+    /// by [`Self::Schur`]. The default.
     #[default]
     Substructured,
 }
@@ -220,9 +221,10 @@ impl<const D: usize> NodeCompliance<D> {
     /// [`ComplianceMethod::Schur`] the elimination order (from the element graph) runs beside
     /// the pattern, the symbolic analysis beside the assembly; for
     /// [`ComplianceMethod::Substructured`] the two parts of the top separator are assembled
-    /// and factorised at once (when the interior has at least
-    /// [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] nodes and a separator is found; otherwise
-    /// as [`ComplianceMethod::Schur`]; [`Self::method`] tells which). The same C to round-off
+    /// and factorised at once (when the interior has
+    /// [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] ..= [`super::SUBSTRUCTURE_MAX_INTERIOR_NODES`]
+    /// nodes and a separator is found; otherwise as [`ComplianceMethod::Schur`];
+    /// [`Self::method`] tells which). The same C to round-off
     /// as [`Self::new`] on the assembled K.
     ///
     /// # Errors
@@ -250,7 +252,8 @@ impl<const D: usize> NodeCompliance<D> {
                     (0..mesh.num_elements()).map(|e| mesh.element(e)),
                 );
                 let interior = vertices.len().saturating_sub(nodes.len());
-                let split = (interior >= super::SUBSTRUCTURE_MIN_INTERIOR_NODES)
+                let split = (super::SUBSTRUCTURE_MIN_INTERIOR_NODES..=super::SUBSTRUCTURE_MAX_INTERIOR_NODES)
+                    .contains(&interior)
                     .then(|| super::bisection(vertices, &adjacency, nodes))
                     .flatten();
                 if let Some(split) = split {

@@ -33,9 +33,16 @@ use super::ordering::Bisection;
 use crate::fem::{Element, FeMesh, MaterialOf, StiffnessAssembler};
 
 /// Interiors below this many nodes are not split: the two threads' hand-off and the parts'
-/// own dense Γ blocks cost more than the halved factorization saves (measured on the lobed
-/// solid: at 3,111 vertices the split saves about a quarter of the factorization).
+/// own dense Γ blocks cost more than the halved factorization saves.
 pub const SUBSTRUCTURE_MIN_INTERIOR_NODES: usize = 1_000;
+
+/// Interiors above this many nodes are not split either: there the parts' own dense Γ blocks
+/// (each factorised and multiplied out, about 2 |Γ_h|³/3 flops apiece) and the uneven cost of
+/// two halves of equal node count eat the gain. Measured on refined lobed solids (set-up and
+/// map, alternating runs, 2026-12-17): 9,868 vertices 0.121–0.131 s substructured vs
+/// 0.143–0.158 s in one factorization, 29,450 vertices 0.447–0.458 vs 0.452–0.464 s (even),
+/// 98,024 vertices 2.20–2.76 vs 1.98–2.73 s.
+pub const SUBSTRUCTURE_MAX_INTERIOR_NODES: usize = 20_000;
 
 /// The mesh of one part: its elements renumbered onto its own vertices (the part's nodes, then
 /// its Γ nodes).
