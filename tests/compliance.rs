@@ -569,6 +569,25 @@ fn equilibrated_forces<const D: usize>(
     f
 }
 
+/// K, then C of `nodes` by one factorization and by substructures (checked to have split).
+fn one_and_two<const D: usize, M: softgrasp::fem::FeMesh<D>>(
+    mesh: &M,
+    material: &softgrasp::fem::MaterialOf<D, M>,
+    nodes: &[usize],
+) -> (
+    faer::sparse::SparseColMat<usize, f64>,
+    NodeCompliance<D>,
+    NodeCompliance<D>,
+) {
+    let k = assemble_stiffness(mesh, material).unwrap();
+    let schur = options(ComplianceMethod::Schur);
+    let one = NodeCompliance::new(k.clone(), mesh.vertices(), nodes, &schur).unwrap();
+    let two =
+        NodeCompliance::for_mesh(mesh, material, nodes, &options(ComplianceMethod::Substructured)).unwrap();
+    assert_eq!(two.method(), ComplianceMethod::Substructured);
+    (k, one, two)
+}
+
 #[test]
 fn substructured_compliance_matches_one_factorization_in_2d_and_3d() {
     let sub = options(ComplianceMethod::Substructured);
@@ -576,16 +595,7 @@ fn substructured_compliance_matches_one_factorization_in_2d_and_3d() {
     let mesh = softgrasp::mesh::reference::lobed_solid();
     let material = Material::foam();
     let nodes = boundary_nodes(&mesh);
-    let k = assemble_stiffness(&mesh, &material).unwrap();
-    let one = NodeCompliance::new(
-        k.clone(),
-        mesh.vertices(),
-        &nodes,
-        &options(ComplianceMethod::Schur),
-    )
-    .unwrap();
-    let two = NodeCompliance::for_mesh(&mesh, &material, &nodes, &sub).unwrap();
-    assert_eq!(two.method(), ComplianceMethod::Substructured);
+    let (k, one, two) = one_and_two(&mesh, &material, &nodes);
     assert!(
         !two.has_pseudo_inverse(),
         "the global factorization waits for a field"
@@ -629,16 +639,7 @@ fn substructured_compliance_matches_one_factorization_in_2d_and_3d() {
     let material = SolidMaterial::new(5.0e4, 0.3, 30.0).unwrap();
     let nodes = candidates(&solid);
     assert!(solid.num_vertices() - nodes.len() >= softgrasp::solve::SUBSTRUCTURE_MIN_INTERIOR_NODES);
-    let k = assemble_stiffness(&solid, &material).unwrap();
-    let one = NodeCompliance::new(
-        k.clone(),
-        solid.vertices(),
-        &nodes,
-        &options(ComplianceMethod::Schur),
-    )
-    .unwrap();
-    let two = NodeCompliance::for_mesh(&solid, &material, &nodes, &sub).unwrap();
-    assert_eq!(two.method(), ComplianceMethod::Substructured);
+    let (_, one, two) = one_and_two(&solid, &material, &nodes);
     let e = rel_diff(two.matrix(), one.matrix());
     assert!(e < 1e-10, "3D: C differs from one factorization's by {e:e}");
     let e = rel_diff(two.columns().unwrap(), one.columns().unwrap());

@@ -19,6 +19,15 @@ const fn leaf_size(dim: usize) -> usize {
     if dim < 3 { 8 } else { 64 }
 }
 
+/// The nodes 0..n not in `last`, in order (entries of `last` out of range are ignored).
+fn all_but(n: usize, last: &[usize]) -> Vec<usize> {
+    let mut is_last = vec![false; n];
+    for &v in last.iter().filter(|&&v| v < n) {
+        is_last[v] = true;
+    }
+    (0..n).filter(|&v| !is_last[v]).collect()
+}
+
 /// A nested-dissection elimination order of the nodes of a mesh with `vertices` and the node
 /// adjacency `neighbours` (symmetric; self-loops ignored), with the `last` nodes (if any)
 /// eliminated after all others, in the given order. Every node appears exactly once.
@@ -28,13 +37,7 @@ pub fn nested_dissection<const D: usize>(
     last: &[usize],
 ) -> Vec<usize> {
     let n = vertices.len();
-    let mut is_last = vec![false; n];
-    for &v in last {
-        if v < n {
-            is_last[v] = true;
-        }
-    }
-    let nodes: Vec<usize> = (0..n).filter(|&v| !is_last[v]).collect();
+    let nodes = all_but(n, last);
     // side[v]: scratch marks, 0 = not in the current set.
     let mut mark = vec![0u8; n];
     let mut order = Vec::with_capacity(n);
@@ -180,11 +183,7 @@ pub fn bisection<const D: usize>(
     last: &[usize],
 ) -> Option<Bisection> {
     let n = vertices.len();
-    let mut is_last = vec![false; n];
-    for &v in last.iter().filter(|&&v| v < n) {
-        is_last[v] = true;
-    }
-    let nodes: Vec<usize> = (0..n).filter(|&v| !is_last[v]).collect();
+    let nodes = all_but(n, last);
     if nodes.len() <= leaf_size(D) {
         return None;
     }
