@@ -231,13 +231,10 @@ impl SqueezeSolver {
         options: &EngineOptions,
     ) -> Result<Self, GraspError> {
         Self::check_budget(&mesh, kind)?;
-        if kind == EngineKind::Compliance && options.compliance.method != ComplianceMethod::Solves {
-            let core = Self::compliance_core(&mesh, material, &options.compliance)?;
-            return Ok(Self { mesh, kind, core });
-        }
-        let k = StiffnessAssembler::new(&*mesh)?.assemble(&*mesh, material)?;
         let core = match kind {
+            EngineKind::Compliance => Self::compliance_core(&mesh, material, &options.compliance)?,
             EngineKind::Spectral => {
+                let k = StiffnessAssembler::new(&*mesh)?.assemble(&*mesh, material)?;
                 let spec = SpectralDecomposition::new(&k)?;
                 let ev = spec.eigenvalues();
                 let max = ev.last().copied().unwrap_or(0.0);
@@ -254,15 +251,9 @@ impl SqueezeSolver {
                     inv,
                 }
             }
-            EngineKind::Compliance => {
-                let nodes = Self::boundary_nodes(&mesh);
-                Self::compliance_core_from(
-                    NodeCompliance::new(k, mesh.vertices(), &nodes, &options.compliance)?,
-                    &mesh,
-                    nodes,
-                )
-            }
             EngineKind::Bem => {
+                // (The material's checks and errors as for the FEM engines.)
+                material.validate().map_err(crate::fem::FemError::from)?;
                 let model = crate::bem::BemModel::new(&mesh, material)?;
                 let c = model.flexibility()?;
                 let mut bindex = vec![usize::MAX; mesh.num_vertices()];
@@ -320,19 +311,15 @@ impl SqueezeSolver {
             crate::solve::SolveError::Fem(e) => GraspError::Fem(e),
             e => GraspError::Solve(e),
         })?;
-        Ok(Self::compliance_core_from(block, mesh, nodes))
-    }
-
-    fn compliance_core_from(block: NodeCompliance<2>, mesh: &TriMesh2d, nodes: Vec<usize>) -> Core {
         let mut bindex = vec![usize::MAX; mesh.num_vertices()];
         for (b, &v) in nodes.iter().enumerate() {
             bindex[v] = b;
         }
-        Core::Compliance(Box::new(ComplianceCore {
+        Ok(Core::Compliance(Box::new(ComplianceCore {
             modes: block.rigid_modes().clone(),
             bindex,
             block,
-        }))
+        })))
     }
 
     /// The mesh.
