@@ -103,6 +103,20 @@ fn cone_cosine(
     Ok(dir.dot(&inward).clamp(-1.0, 1.0))
 }
 
+/// A cone cosine, or the error that says which cone gave no verdict.
+fn verdict(
+    contact: ContactRole,
+    stage: Stage,
+    cosine: Result<f64, ([f64; 2], [f64; 2])>,
+) -> Result<f64, GraspError> {
+    cosine.map_err(|(tangent, segment)| GraspError::NoVerdict {
+        contact,
+        stage,
+        tangent,
+        segment,
+    })
+}
+
 /// Checks a friction-cone half-angle φ = atan μ: finite, in [0, π/2).
 pub fn check_half_angle(half_angle: f64) -> Result<f64, GraspError> {
     if half_angle.is_finite() && (0.0..std::f64::consts::FRAC_PI_2).contains(&half_angle) {
@@ -142,41 +156,51 @@ fn within(cosine: f64, limit: f64, cos_limit: f64) -> bool {
 const COS_MARGIN: f64 = 1e-12;
 
 impl SqueezeSolver {
-    /// The cosines of the four cone angles of Algorithm 1 for a solved squeeze, [still before,
-    /// moving before, still after, moving after], given the loop neighbours of the still (`ps`)
-    /// and moving (`pm`) nodes: `cone_angle` without its final acos.
-    fn cone_cosines(
+    /// The cosines of the two cone angles before the squeeze, [still, moving], for fingers on
+    /// `still` and `moving` with loop neighbours `ps` and `pm`: geometry of the undeformed
+    /// mesh only.
+    fn cone_cosines_before(
+        &self,
+        (still, moving): (usize, usize),
+        ps: (usize, usize),
+        pm: (usize, usize),
+    ) -> Result<[f64; 2], GraspError> {
+        let v = self.mesh().vertices();
+        Ok([
+            verdict(
+                ContactRole::Still,
+                Stage::Before,
+                cone_cosine(v[still], v[moving], v[ps.0], v[ps.1]),
+            )?,
+            verdict(
+                ContactRole::Moving,
+                Stage::Before,
+                cone_cosine(v[moving], v[still], v[pm.0], v[pm.1]),
+            )?,
+        ])
+    }
+
+    /// The cosines of the two cone angles after a solved squeeze, [still, moving].
+    fn cone_cosines_after(
         &self,
         sq: &Squeeze,
         ps: (usize, usize),
         pm: (usize, usize),
-    ) -> Result<[f64; 4], GraspError> {
-        use ContactRole::{Moving, Still};
-        use Stage::{After, Before};
+    ) -> Result<[f64; 2], GraspError> {
         let v = self.mesh().vertices();
         let moved = |k: usize| v[k] + self.displacement_at_checked(sq, k);
         let (s, m) = (moved(sq.still), moved(sq.moving));
-        let cosine = |contact, stage, c: Result<f64, ([f64; 2], [f64; 2])>| {
-            c.map_err(|(tangent, segment)| GraspError::NoVerdict {
-                contact,
-                stage,
-                tangent,
-                segment,
-            })
-        };
         Ok([
-            cosine(
-                Still,
-                Before,
-                cone_cosine(v[sq.still], v[sq.moving], v[ps.0], v[ps.1]),
+            verdict(
+                ContactRole::Still,
+                Stage::After,
+                cone_cosine(s, m, moved(ps.0), moved(ps.1)),
             )?,
-            cosine(
-                Moving,
-                Before,
-                cone_cosine(v[sq.moving], v[sq.still], v[pm.0], v[pm.1]),
+            verdict(
+                ContactRole::Moving,
+                Stage::After,
+                cone_cosine(m, s, moved(pm.0), moved(pm.1)),
             )?,
-            cosine(Still, After, cone_cosine(s, m, moved(ps.0), moved(ps.1)))?,
-            cosine(Moving, After, cone_cosine(m, s, moved(pm.0), moved(pm.1)))?,
         ])
     }
 
@@ -193,14 +217,21 @@ impl SqueezeSolver {
     ) -> Result<u8, GraspError> {
         let v = self.mesh().vertices();
         let (still, moving) = (l.nodes[i], l.nodes[j]);
-        let sq = self.squeeze_checked(still, moving, (v[still] - v[moving]) * rho)?;
-        let cos = self.cone_cosines(&sq, l.neighbours(i), l.neighbours(j))?;
+        let (ps, pm) = (l.neighbours(i), l.neighbours(j));
         let limit = half_angle + ANGLE_TOL;
         let cos_limit = limit.cos();
         // As GraspTest: a grasp when no angle exceeds the limit, a rigid grasp when both angles
-        // before the squeeze are within it.
-        let grasp = !cos.iter().any(|&c| exceeds(c, limit, cos_limit));
-        let rigid = cos[..2].iter().all(|&c| within(c, limit, cos_limit));
+        // before the squeeze are within it. A cone that already fails before the squeeze
+        // decides both bits (no grasp, no rigid grasp) whatever the deformation does: the
+        // squeeze is solved only for the other cells.
+        let before = self.cone_cosines_before((still, moving), ps, pm)?;
+        if before.iter().any(|&c| exceeds(c, limit, cos_limit)) {
+            return Ok(0);
+        }
+        let rigid = before.iter().all(|&c| within(c, limit, cos_limit));
+        let sq = self.squeeze_checked(still, moving, (v[still] - v[moving]) * rho)?;
+        let after = self.cone_cosines_after(&sq, ps, pm)?;
+        let grasp = !after.iter().any(|&c| exceeds(c, limit, cos_limit));
         Ok(u8::from(grasp) | (u8::from(rigid) << 1))
     }
 
@@ -262,7 +293,8 @@ impl SqueezeSolver {
             Ok::<_, GraspError>(mesh.loops()[pos.loop_index].neighbours(pos.position))
         };
         let (ps, pm) = (nb(sq.still)?, nb(sq.moving)?);
-        let [b0, b1, a0, a1] = self.cone_cosines(&sq, ps, pm)?;
+        let [b0, b1] = self.cone_cosines_before((sq.still, sq.moving), ps, pm)?;
+        let [a0, a1] = self.cone_cosines_after(&sq, ps, pm)?;
         let before = [b0.acos(), b1.acos()];
         let after = [a0.acos(), a1.acos()];
         use ContactRole::{Moving, Still};
