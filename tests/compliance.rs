@@ -624,12 +624,20 @@ fn substructured_compliance_matches_one_factorization_in_2d_and_3d() {
             NodeCompliance::new(k, small.vertices(), &nodes, &options(ComplianceMethod::Schur)).unwrap();
         assert!(rel_diff(c.matrix(), one.matrix()) < 1e-12, "{name}");
     }
-    // A large interior is not split either (one factorization pays there).
+    // A large 2D interior is split too (no upper limit in 2D).
     let large = softgrasp::mesh::reference::lobed_solid_with_vertices(24_000);
     let nodes = boundary_nodes(&large);
-    assert!(large.num_vertices() - nodes.len() > softgrasp::solve::SUBSTRUCTURE_MAX_INTERIOR_NODES);
+    assert!(large.num_vertices() - nodes.len() > softgrasp::solve::SUBSTRUCTURE_MAX_INTERIOR_NODES_3D);
     let c = NodeCompliance::for_mesh(&large, &material, &nodes, &sub).unwrap();
-    assert_eq!(c.method(), ComplianceMethod::Schur);
+    assert_eq!(c.method(), ComplianceMethod::Substructured);
+    // (Its dense Γ block, over 600 DOFs, is factorised on all threads.)
+    let one = NodeCompliance::for_mesh(&large, &material, &nodes, &options(ComplianceMethod::Schur)).unwrap();
+    assert_eq!(one.method(), ComplianceMethod::Schur);
+    let e = rel_diff(c.matrix(), one.matrix());
+    assert!(
+        e < 1e-10,
+        "2D, 24k vertices: C differs from one factorization's by {e:e}"
+    );
     // 3D: a box of about 2,400 nodes with the pick-up's contact candidates (the same code in D).
     let solid = SolidShape::Box {
         extent: [0.06, 0.05, 0.04],
@@ -644,6 +652,24 @@ fn substructured_compliance_matches_one_factorization_in_2d_and_3d() {
     assert!(e < 1e-10, "3D: C differs from one factorization's by {e:e}");
     let e = rel_diff(two.columns().unwrap(), one.columns().unwrap());
     assert!(e < 1e-10, "3D: columns differ by {e:e}");
+    // A large 3D interior is not split (one factorization pays there), and says so.
+    let big = SolidShape::Box {
+        extent: [0.06, 0.05, 0.04],
+    }
+    .mesh(0.0025)
+    .unwrap();
+    let big_nodes = candidates(&big);
+    assert!(big.num_vertices() - big_nodes.len() > softgrasp::solve::SUBSTRUCTURE_MAX_INTERIOR_NODES_3D);
+    let c = NodeCompliance::for_mesh(&big, &material, &big_nodes, &sub).unwrap();
+    assert_eq!(c.method(), ComplianceMethod::Schur);
+    assert!(!softgrasp::solve::substructure_pays(
+        3,
+        big.num_vertices() - big_nodes.len()
+    ));
+    assert!(softgrasp::solve::substructure_pays(
+        2,
+        big.num_vertices() - big_nodes.len()
+    ));
     // Bad input is refused as before: a repeated node, a bad material.
     assert!(matches!(
         NodeCompliance::for_mesh(&solid, &material, &[nodes[0], nodes[0]], &sub),

@@ -68,9 +68,10 @@ pub enum ComplianceMethod {
     /// factorised at once on two threads and their Schur complements summed (module
     /// `substructure`); the global factorization, needed for whole fields only, is built on
     /// first use. It needs the mesh's elements ([`NodeCompliance::for_mesh`]): from an
-    /// assembled K, and for interiors outside [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] ..=
-    /// [`super::SUBSTRUCTURE_MAX_INTERIOR_NODES`] nodes (where it does not pay), C is computed
-    /// by [`Self::Schur`]. The default.
+    /// assembled K, and where it does not pay ([`super::substructure_pays`]: interiors below
+    /// [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] nodes, 3D interiors above
+    /// [`super::SUBSTRUCTURE_MAX_INTERIOR_NODES_3D`]), C is computed by [`Self::Schur`]. The
+    /// default.
     #[default]
     Substructured,
 }
@@ -221,9 +222,8 @@ impl<const D: usize> NodeCompliance<D> {
     /// [`ComplianceMethod::Schur`] the elimination order (from the element graph) runs beside
     /// the pattern, the symbolic analysis beside the assembly; for
     /// [`ComplianceMethod::Substructured`] the two parts of the top separator are assembled
-    /// and factorised at once (when the interior has
-    /// [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] ..= [`super::SUBSTRUCTURE_MAX_INTERIOR_NODES`]
-    /// nodes and a separator is found; otherwise as [`ComplianceMethod::Schur`];
+    /// and factorised at once (where [`super::substructure_pays`] and a separator is found;
+    /// otherwise as [`ComplianceMethod::Schur`];
     /// [`Self::method`] tells which). The same C to round-off
     /// as [`Self::new`] on the assembled K.
     ///
@@ -252,8 +252,7 @@ impl<const D: usize> NodeCompliance<D> {
                     (0..mesh.num_elements()).map(|e| mesh.element(e)),
                 );
                 let interior = vertices.len().saturating_sub(nodes.len());
-                let split = (super::SUBSTRUCTURE_MIN_INTERIOR_NODES..=super::SUBSTRUCTURE_MAX_INTERIOR_NODES)
-                    .contains(&interior)
+                let split = super::substructure_pays(D, interior)
                     .then(|| super::bisection(vertices, &adjacency, nodes))
                     .flatten();
                 if let Some(split) = split {

@@ -26,7 +26,9 @@ pub use ordering::{
 pub use pseudo_inverse::{EQUILIBRIUM_TOL, SparsePseudoInverse, rigid_pins};
 pub use rigid::{Resultant, RigidModes, RigidModes2d, RigidModes3d, rigid_mode_count};
 pub use spectral::{SPECTRAL_MAX_DOFS, SpectralDecomposition};
-pub use substructure::{SUBSTRUCTURE_MAX_INTERIOR_NODES, SUBSTRUCTURE_MIN_INTERIOR_NODES};
+pub use substructure::{
+    SUBSTRUCTURE_MAX_INTERIOR_NODES_3D, SUBSTRUCTURE_MIN_INTERIOR_NODES, substructure_pays,
+};
 
 /// Errors of the solve layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

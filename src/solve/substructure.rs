@@ -36,13 +36,28 @@ use crate::fem::{Element, FeMesh, MaterialOf, StiffnessAssembler};
 /// own dense Γ blocks cost more than the halved factorization saves.
 pub const SUBSTRUCTURE_MIN_INTERIOR_NODES: usize = 1_000;
 
-/// Interiors above this many nodes are not split either: there the parts' own dense Γ blocks
-/// (each factorised and multiplied out, about 2 |Γ_h|³/3 flops apiece) and the uneven cost of
-/// two halves of equal node count eat the gain. Measured on refined lobed solids (set-up and
-/// map, alternating runs, 2026-12-17): 9,868 vertices 0.121–0.131 s substructured vs
-/// 0.143–0.158 s in one factorization, 29,450 vertices 0.447–0.458 vs 0.452–0.464 s (even),
-/// 98,024 vertices 2.20–2.76 vs 1.98–2.73 s.
-pub const SUBSTRUCTURE_MAX_INTERIOR_NODES: usize = 20_000;
+/// In 3D, interiors above this many nodes are not split: a tet mesh's separators are large
+/// (about n^(2/3) nodes against n^(1/2) in 2D), so the parts' own dense Γ blocks (each
+/// factorised and multiplied out, about 2 |Γ_h|³/3 flops apiece) cost more than the two
+/// threads save. Measured on cubes with the pick-up's contact candidates (2026-12-17, the
+/// same minutes): 2,744 vertices 0.18–0.19 s substructured vs 0.17–0.20 s in one
+/// factorization (even), 10,648 vertices 2.44 vs 1.83–1.88 s, 29,791 vertices 18.7–18.8 vs
+/// 11.7–12.0 s. In 2D there is no upper limit: refined lobed solids took (set-up and map,
+/// alternating runs) 0.25–0.27 s against 0.30–0.33 s at 29,450 vertices, 1.19–1.32 s against
+/// 1.30–1.36 s at 98,024 and 3.22–3.31 s against 3.27–3.39 s at 200,000.
+pub const SUBSTRUCTURE_MAX_INTERIOR_NODES_3D: usize = 5_000;
+
+/// Whether [`super::ComplianceMethod::Substructured`] splits an interior of `interior` nodes
+/// of a `dim`-dimensional mesh (otherwise C is computed as [`super::ComplianceMethod::Schur`]).
+pub fn substructure_pays(dim: usize, interior: usize) -> bool {
+    interior >= SUBSTRUCTURE_MIN_INTERIOR_NODES && (dim < 3 || interior <= SUBSTRUCTURE_MAX_INTERIOR_NODES_3D)
+}
+
+/// A dense Γ block of at least this many DOFs is factorised on all threads (nothing else runs
+/// beside it): 29,450 vertices 0.25 vs 0.33 s set-up and map, 98,024 1.07 vs 1.23 s for the
+/// factorization. The 3,111-vertex solid's block (431 DOFs) stays on one thread, where the
+/// hand-off costs more than it saves.
+const PARALLEL_GAMMA_MIN_DOFS: usize = 600;
 
 /// The mesh of one part: its elements renumbered onto its own vertices (the part's nodes, then
 /// its Γ nodes).
@@ -179,7 +194,11 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
             }
         }
     }
-    let par = Par::Seq;
+    let par = if g >= PARALLEL_GAMMA_MIN_DOFS {
+        faer::get_global_parallelism()
+    } else {
+        Par::Seq
+    };
     let req =
         faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(g, par, Default::default());
     let mut mem = faer::dyn_stack::MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
