@@ -65,8 +65,8 @@ pub enum ComplianceMethod {
     /// minimum-degree factorization: the previous path, kept as a check.
     Solves,
     /// As [`Self::Schur`], with the rest of the mesh split by its top separator into two parts
-    /// factorised at once on two threads and their Schur complements summed (module
-    /// `substructure`); the global factorization, needed for whole fields only, is built on
+    /// factorised at once on two threads, C from their factors' trailing blocks and one dense
+    /// factorization on the separator (module `substructure`); the global factorization, needed for whole fields only, is built on
     /// first use. It needs the mesh's elements ([`NodeCompliance::for_mesh`]): from an
     /// assembled K, and where it does not pay ([`super::substructure_pays`]: interiors below
     /// [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] nodes, 3D interiors above
@@ -257,7 +257,7 @@ impl<const D: usize> NodeCompliance<D> {
                     .flatten();
                 if let Some(split) = split {
                     match Self::substructured(mesh, material, &split, nodes, position, &set_dofs, options) {
-                        // A part that alone is not definite with its Γ regularised (e.g. held by
+                        // A part that alone is not definite with its Σ' block regularised (e.g. held by
                         // a single node) or split badly: one factorization instead, which also
                         // reports a K that is singular in itself.
                         Err(SolveError::NotPositiveDefinite { .. } | SolveError::Factorization(_)) => {}
@@ -326,25 +326,8 @@ impl<const D: usize> NodeCompliance<D> {
             .collect();
         let tail_dofs: Vec<usize> = tail.iter().map(|&(_, d)| d).collect();
         let parts = super::substructure::factorize(mesh, material, split, &tail_dofs, &pins, modes.basis())?;
-        let rigid = RigidSet::from_forward(
-            parts.y_set,
-            parts.gram,
-            parts.l22.as_ref(),
-            set_dofs,
-            &tail,
-            modes.basis(),
-        );
-        let c = compliance_from_trailing(
-            parts.l22.as_ref(),
-            &tail,
-            set_dofs.len(),
-            if tail.len() < PARALLEL_LONE_INVERSE_MIN_DOFS {
-                Par::Seq
-            } else {
-                faer::get_global_parallelism()
-            },
-            || Ok(rigid),
-        )?;
+        let rigid = RigidSet::from_set_rows(parts.w_set, parts.gram, set_dofs, &tail, modes.basis());
+        let c = compliance_from_inverse(parts.inverse, &rigid, &tail, set_dofs.len());
         let deferred = Deferred {
             parts: parts.parts,
             vertices: vertices.to_vec(),
@@ -489,9 +472,10 @@ impl<const D: usize> NodeCompliance<D> {
     /// system of `dofs` DOFs takes with `method`, what [`ComplianceOptions::budget_bytes`] is
     /// checked against: for [`ComplianceMethod::Schur`] 4.5 (D|S|)² doubles (C, the trailing
     /// block L₂₂, its inverse and faer's scratch for it, and the dense half-block the sparse
-    /// factor stores), the same for [`ComplianceMethod::Substructured`] (whose dense Γ block
-    /// and the parts' blocks, about 2.5 (D|S|)² for a separator small beside the set, are
-    /// freed before the inverse); for [`ComplianceMethod::Solves`] C and two blocks of 64 right-hand sides.
+    /// factor stores), the same for [`ComplianceMethod::Substructured`] (whose peak, the two
+    /// parts' dense trailing blocks held at once, is about 3.8 (D|S|)² for a separator of 0.4×
+    /// the set's DOFs, as on the 98k-vertex lobed solid); for [`ComplianceMethod::Solves`] C
+    /// and two blocks of 64 right-hand sides.
     pub fn dense_bytes(method: ComplianceMethod, set_dofs: usize, dofs: usize) -> usize {
         let e = set_dofs.saturating_mul(set_dofs);
         let doubles = match method {
@@ -587,7 +571,7 @@ impl<const D: usize> NodeCompliance<D> {
     }
 
     /// Entries of the sparse Cholesky factor; after [`ComplianceMethod::Substructured`] (until
-    /// the global factorization is made) those of the parts' factors and the dense Γ block.
+    /// the global factorization is made) those of the parts' factors and the dense Σ' block.
     pub fn factor_nnz(&self) -> usize {
         match (self.pinv.get(), self.deferred.as_ref()) {
             (Some(p), _) => p.constrained().factor_nnz(),
@@ -851,13 +835,24 @@ impl RigidSet {
         tail: &[(usize, usize)],
         basis: &[Vec<f64>],
     ) -> Self {
-        let r = basis.len();
         let mut x = y_set;
         faer::linalg::triangular_solve::solve_upper_triangular_in_place(
             l22.transpose(),
             x.as_mut(),
             Par::Seq,
         );
+        Self::from_set_rows(x, gram, set_dofs, tail, basis)
+    }
+
+    /// From W = G N on the set's free DOFs (`tail` order) and M = Nᵀ G N.
+    fn from_set_rows(
+        x: Mat<f64>,
+        gram: Mat<f64>,
+        set_dofs: &[usize],
+        tail: &[(usize, usize)],
+        basis: &[Vec<f64>],
+    ) -> Self {
+        let r = basis.len();
         let ns = set_dofs.len();
         let mut w_s = Mat::<f64>::zeros(ns, r);
         for (p, &(i, _)) in tail.iter().enumerate() {
@@ -875,14 +870,9 @@ impl RigidSet {
 /// inverts while the other does the solves.
 const PARALLEL_INVERSE_MIN_DOFS: usize = 1024;
 
-/// Set sizes from which the inverse uses faer's parallel kernels when nothing runs beside it
-/// ([`ComplianceMethod::Substructured`], whose rigid part is ready): on the lobed solid's 309
-/// free boundary DOFs two threads invert in about 0.6 of the time of one.
-const PARALLEL_LONE_INVERSE_MIN_DOFS: usize = 128;
-
 /// Σ⁻¹ = L₂₂⁻ᵀ L₂₂⁻¹ (lower triangle) from the trailing block L₂₂ of the factor, by faer's dense
 /// kernels.
-fn trailing_inverse(l22: MatRef<'_, f64>, par: Par) -> Result<Mat<f64>, SolveError> {
+pub(super) fn trailing_inverse(l22: MatRef<'_, f64>, par: Par) -> Result<Mat<f64>, SolveError> {
     let t = l22.nrows();
     let mut sinv = Mat::<f64>::zeros(t, t);
     let req = faer::linalg::cholesky::llt::inverse::inverse_scratch::<f64>(t, par);
@@ -932,9 +922,14 @@ fn compliance_from_trailing(
     inverse_par: Par,
     rigid: impl FnOnce() -> Result<RigidSet, SolveError> + Send,
 ) -> Result<Mat<f64>, SolveError> {
-    let par = faer::get_global_parallelism();
     let (sinv, rigid) = rayon::join(|| trailing_inverse(l22, inverse_par), rigid);
-    let (sinv, rigid) = (sinv?, rigid?);
+    Ok(compliance_from_inverse(sinv?, &rigid?, tail, ns))
+}
+
+/// C (`ns` × `ns`) from G_SS on the set's free DOFs (`sinv`, lower triangle, in the order of
+/// `tail`) and the rigid part.
+fn compliance_from_inverse(sinv: Mat<f64>, rigid: &RigidSet, tail: &[(usize, usize)], ns: usize) -> Mat<f64> {
+    let par = faer::get_global_parallelism();
     let mut c = Mat::<f64>::zeros(ns, ns);
     for (q, &(j, _)) in tail.iter().enumerate() {
         for (p, &(i, _)) in tail.iter().enumerate().skip(q) {
@@ -970,7 +965,7 @@ fn compliance_from_trailing(
         -1.0,
         par,
     );
-    Ok(c)
+    c
 }
 
 /// C (and the columns over all DOFs when `keep_columns`) by one solve per set DOF: K⁺e for

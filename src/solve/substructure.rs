@@ -1,29 +1,39 @@
-//! The trailing factor of a node set's Schur complement by two substructures factorised at once
+//! The compliance G_SS = (K_ff⁻¹)_SS of a node set S by two substructures factorised at once
 //! ([`super::ComplianceMethod::Substructured`]).
 //!
-//! [`super::ComplianceMethod::Schur`] eliminates everything but the set S in one sparse
-//! factorization, whose supernodes faer visits one after another: on a 2D mesh most of its
-//! time goes to many small supernodes on one core. Here the top separator Σ of the nested
-//! dissection ([`super::bisection`]) splits the other nodes into two parts with no element
-//! between them; with Γ = Σ ∪ S each part h (its own elements only) is factorised on its own
-//! thread with its Γ DOFs last and αI added to them:
+//! [`super::ComplianceMethod::Schur`] eliminates everything but S in one sparse factorization,
+//! whose supernodes faer visits one after another: on a 2D mesh most of its time goes to many
+//! small supernodes on one core. Here the top separator of the nested dissection
+//! ([`super::bisection`]) splits the other nodes into two parts with no element between them.
+//! Each set node that only one part's elements hold joins that part (S_h); the separator and the
+//! set nodes both parts hold form Σ'. In the order [I₁, S₁, I₂, S₂, Σ'] K is block
+//! arrow-shaped, K = [A₁ 0 B₁; 0 A₂ B₂; B₁ᵀ B₂ᵀ K_Σ'Σ'] with A_h the part's own block on
+//! I_h ∪ S_h, and
 //!
-//! [K_II  K_IΓ; K_ΓI  K^h_ΓΓ + αI] = L^h L^hᵀ,  L^h = [L_h 0; X_h L̃_h],
+//! K⁻¹ = A⁻¹ + A⁻¹B T⁻¹ BᵀA⁻¹ (top left), −A⁻¹B T⁻¹, T⁻¹;  T = K_Σ'Σ' − Σ_h B_hᵀ A_h⁻¹ B_h.
 //!
-//! so the part's Schur complement on Γ is S_h = L̃_h L̃_hᵀ − αI (α, the mean diagonal of K^h on Γ,
-//! makes the trailing block definite although a part alone floats; it changes no entry of
-//! S_h beyond round-off of its own size). Σ_h S_h is the Schur complement S_Γ of all the
-//! interior on Γ; its dense Cholesky factor L_Γ (Σ first, then S) ends with L₂₂, the trailing
-//! factor of S that one factorization with S last gives (a Cholesky factor is unique). The
-//! rigid part's forward solves Y = L⁻¹N_f split the same way: Z_h = L_h⁻¹ N_h from each part's
-//! forward solve (which also gives X_h Z_h = −L̃_h W_h from its Γ rows W_h), then
-//! Y_Γ = L_Γ⁻¹ (N_Γ − Σ_h X_h Z_h), so Yᵀ Y = Σ_h Z_hᵀ Z_h + Y_Γᵀ Y_Γ and Y's rows on S are Y_Γ's
-//! last.
+//! Each part h (its own elements only) is factorised on its own thread in the order
+//! [I_h, S_h, Σ'_h] with αI added on Σ'_h (α, the mean diagonal of K^h there, makes that block
+//! definite although a part alone floats). Its factor's trailing block is
+//! [L_SS 0; X_S L̃_h]: L_SS L_SSᵀ is the Schur complement of I_h on S_h inside A_h, so
+//! (A_h⁻¹)_SS = (L_SS L_SSᵀ)⁻¹; the S_h rows of A_h⁻¹ B_h are Q_h = L_SS⁻ᵀ X_Sᵀ; and
+//! L̃_h L̃_hᵀ − αI = S_h^Σ, the part's share of T. With L_Σ the dense Cholesky factor of
+//! T = Σ_h S_h^Σ:
+//!
+//! G_SS = blockdiag_h (A_h⁻¹)_SS + V Vᵀ,  Vᵀ = L_Σ⁻¹ Uᵀ,
+//!
+//! U's rows Q_h on S_h and −e (the DOF's unit row) on the set DOFs in Σ'. No dense block of a
+//! part is factorised only to be multiplied out again but L̃_h (Σ' alone), and the only global
+//! dense factorization is T's. The rigid part (W = G N on S and M = Nᵀ G N) splits the same
+//! way: each part's forward solve of N gives Y_h (its rows on S_h: Y_S) and, from its Σ' rows
+//! W_h, X_h Y_h = −L̃_h W_h; then Y_Σ = L_Σ⁻¹ (N_Σ' − Σ_h X_h Y_h), M = Σ_h Y_hᵀ Y_h + Y_Σᵀ Y_Σ,
+//! W_Σ = L_Σ⁻ᵀ Y_Σ, and W on S_h is L_SS⁻ᵀ Y_S − Q_h W_Σ (on Σ', W_Σ).
 //!
 //! Nothing else of the parts is kept but their stiffness matrices, from which the one global
 //! factorization that whole displacement fields need is built on first use.
 
 use faer::linalg::matmul::triangular::{BlockStructure, matmul as tri_matmul};
+use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Accum, Mat, Par};
 use nalgebra::Point;
@@ -33,13 +43,14 @@ use super::ordering::Bisection;
 use crate::fem::{Element, FeMesh, MaterialOf, StiffnessAssembler};
 
 /// Interiors below this many nodes are not split: the two threads' hand-off and the parts'
-/// own dense Γ blocks cost more than the halved factorization saves.
+/// own dense blocks cost more than the halved factorization saves.
 pub const SUBSTRUCTURE_MIN_INTERIOR_NODES: usize = 1_000;
 
 /// In 3D, interiors above this many nodes are not split: a tet mesh's separators are large
-/// (about n^(2/3) nodes against n^(1/2) in 2D), so the parts' own dense Γ blocks (each
-/// factorised and multiplied out, about 2 |Γ_h|³/3 flops apiece) cost more than the two
-/// threads save. Measured on cubes with the pick-up's contact candidates (2026-12-17, the
+/// (about n^(2/3) nodes against n^(1/2) in 2D), so the parts' dense trailing blocks (set share
+/// and separator together, factorised inside each part) cost more than the two threads save.
+/// Measured (before the block-arrow form of the module docs; then each part's dense block was
+/// factorised and multiplied out again) on cubes with the pick-up's contact candidates (2026-12-17, the
 /// same minutes): 2,744 vertices 0.18–0.19 s substructured vs 0.17–0.20 s in one
 /// factorization (even), 10,648 vertices 2.44 vs 1.83–1.88 s, 29,791 vertices 18.7–18.8 vs
 /// 11.7–12.0 s. In 2D there is no upper limit: refined lobed solids took (set-up and map,
@@ -53,14 +64,18 @@ pub fn substructure_pays(dim: usize, interior: usize) -> bool {
     interior >= SUBSTRUCTURE_MIN_INTERIOR_NODES && (dim < 3 || interior <= SUBSTRUCTURE_MAX_INTERIOR_NODES_3D)
 }
 
-/// A dense Γ block of at least this many DOFs is factorised on all threads (nothing else runs
-/// beside it): 29,450 vertices 0.25 vs 0.33 s set-up and map, 98,024 1.07 vs 1.23 s for the
-/// factorization. The 3,111-vertex solid's block (431 DOFs) stays on one thread, where the
-/// hand-off costs more than it saves.
+/// The dense Σ' block is factorised on all threads from this many DOFs (nothing else runs
+/// beside it); the 3,111-vertex solid's (126 DOFs) stays on one thread, where the hand-off
+/// costs more than it saves.
 const PARALLEL_GAMMA_MIN_DOFS: usize = 600;
 
+/// The set's dense products (Vᵀ = L_Σ⁻¹ Uᵀ and V Vᵀ) run on all threads from this many free set
+/// DOFs: on the 3,111-vertex solid (309) warm loops of set-up and map, alternating, took a
+/// median 12.7–13.0 ms against 13.2–13.7 ms on one thread.
+const PARALLEL_SET_MIN_DOFS: usize = 256;
+
 /// The mesh of one part: its elements renumbered onto its own vertices (the part's nodes, then
-/// its Γ nodes).
+/// its set and Σ' nodes).
 struct PartMesh<const D: usize, M: FeMesh<D>> {
     kind: std::marker::PhantomData<fn() -> M>,
     vertices: Vec<Point<f64, D>>,
@@ -87,13 +102,21 @@ impl<const D: usize, M: FeMesh<D>> FeMesh<D> for PartMesh<D, M> {
 
 /// What one part contributes.
 struct Part {
-    /// Positions in Γ of the part's free Γ DOFs (increasing: the part orders them as Γ does).
-    gamma: Vec<usize>,
-    /// S_h = L̃_h L̃_hᵀ − αI on those DOFs (lower triangle).
+    /// Positions in the set's free DOFs (`tail`) of the part's own set DOFs S_h (increasing).
+    set: Vec<usize>,
+    /// Positions in Σ' of the part's free Σ' DOFs (increasing).
+    sigma: Vec<usize>,
+    /// S_h^Σ = L̃_h L̃_hᵀ − αI on those Σ' DOFs (lower triangle).
     schur: Mat<f64>,
-    /// X_h Z_h on those DOFs (one column per rigid mode).
+    /// (L_SS L_SSᵀ)⁻¹ on S_h (lower triangle): the part's own compliance with Σ' held.
+    inverse: Mat<f64>,
+    /// Q_h = L_SS⁻ᵀ X_Sᵀ (|S_h| × |Σ'_h|): the S_h rows of A_h⁻¹ B_h.
+    q: Mat<f64>,
+    /// L_SS⁻ᵀ Y_S (|S_h| × r), Y_S the S_h rows of the part's forward solve of N.
+    w_set: Mat<f64>,
+    /// X_h Y_h on the Σ' DOFs (one column per rigid mode).
     coupling: Mat<f64>,
-    /// Z_hᵀ Z_h.
+    /// Y_hᵀ Y_h.
     gram: Mat<f64>,
     /// The part's stiffness (without α) and each local DOF's global DOF.
     k: SparseColMat<usize, f64>,
@@ -101,23 +124,32 @@ struct Part {
     factor_nnz: usize,
 }
 
-/// The trailing factor of S and the rigid part's forward quantities, with the parts' matrices.
+/// G_SS and the rigid part's quantities of the set, with the parts' matrices.
 pub(super) struct Substructured {
-    /// L₂₂ (t × t, lower), the set's free DOFs in the order of `tail`.
-    pub l22: Mat<f64>,
-    /// Y's rows on the set's free DOFs (t × r).
-    pub y_set: Mat<f64>,
-    /// Yᵀ Y = N_fᵀ K_ff⁻¹ N_f (r × r).
+    /// G_SS = (K_ff⁻¹) on the set's free DOFs in the order of `tail` (t × t, lower triangle).
+    pub inverse: Mat<f64>,
+    /// W = G N on the set's free DOFs (t × r).
+    pub w_set: Mat<f64>,
+    /// M = Nᵀ G N (r × r).
     pub gram: Mat<f64>,
     /// The parts' stiffness matrices and DOF maps, whose sum is K.
     pub parts: Vec<(SparseColMat<usize, f64>, Vec<usize>)>,
-    /// Entries of the parts' sparse factors and of L_Γ.
+    /// Entries of the parts' sparse factors and of L_Σ.
     pub factor_nnz: usize,
 }
 
-/// The substructured factorization of K for the set DOFs `tail` (global DOFs, free, in C's
-/// order) of `mesh`, split by `bisection` (of the nodes other than the set), with the DOFs
-/// `pins` removed and the rigid `basis` (one vector of D n entries per mode).
+/// The parallelism for a dense block of `n` rows that runs with nothing beside it.
+fn dense_par(n: usize) -> Par {
+    if n >= PARALLEL_GAMMA_MIN_DOFS {
+        faer::get_global_parallelism()
+    } else {
+        Par::Seq
+    }
+}
+
+/// G_SS and the rigid quantities for the set DOFs `tail` (global DOFs, free, in C's order) of
+/// `mesh`, split by `bisection` (of the nodes other than the set), with the DOFs `pins`
+/// removed and the rigid `basis` (one vector of D n entries per mode).
 pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
     mesh: &M,
     material: &MaterialOf<D, M>,
@@ -132,28 +164,21 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
     for &d in pins.iter().filter(|&&d| d < nd) {
         pinned[d] = true;
     }
-    // side: 0 = Γ, 1 and 2 = the parts.
+    // side: 0 = Σ or the set, 1 and 2 = the parts.
     let mut side = vec![0u8; n];
     for (h, part) in bisection.parts.iter().enumerate() {
         for &v in part {
             side[v] = h as u8 + 1;
         }
     }
-    // Γ's DOFs: the separator's free DOFs, then the set's (its free DOFs last, in C's order).
-    let mut gamma_pos = vec![usize::MAX; nd];
-    let mut gamma: Vec<usize> = bisection
-        .separator
-        .iter()
-        .flat_map(|&v| (0..D).map(move |c| D * v + c))
-        .filter(|&d| !pinned[d])
-        .collect();
-    gamma.extend_from_slice(tail);
-    for (i, &d) in gamma.iter().enumerate() {
-        gamma_pos[d] = i;
+    let mut tail_pos = vec![usize::MAX; nd];
+    for (p, &d) in tail.iter().enumerate() {
+        tail_pos[d] = p;
     }
-    let (g, t) = (gamma.len(), tail.len());
-    // Each element to the part that holds one of its nodes (Γ-only elements to the first).
+    // Each element to the part that holds one of its nodes (elements of Σ and set nodes only
+    // to the first); `touch` marks the parts whose elements hold a node.
     let mut elements: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
+    let mut touch = vec![0u8; n];
     for e in 0..mesh.num_elements() {
         let nodes = mesh.element(e);
         let mut owner = 0u8;
@@ -168,37 +193,70 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
                 owner = s;
             }
         }
-        elements[usize::from(owner.max(1) - 1)].push(e);
+        let h = owner.max(1);
+        elements[usize::from(h - 1)].push(e);
+        for &v in nodes {
+            touch[v] |= h;
+        }
+    }
+    // Σ' = the separator and the set nodes that both parts hold (their free DOFs: the
+    // separator's in its order, then those set DOFs in C's order); every other set node
+    // belongs to the one part whose elements hold it (class 1 or 2).
+    let is_set = |v: usize| (0..D).any(|c| tail_pos[D * v + c] != usize::MAX);
+    let mut class = vec![0u8; n];
+    let mut sigma: Vec<usize> = bisection
+        .separator
+        .iter()
+        .flat_map(|&v| (0..D).map(move |c| D * v + c))
+        .filter(|&d| !pinned[d])
+        .collect();
+    for &d in tail {
+        let v = d / D;
+        if touch[v] == 1 || touch[v] == 2 {
+            class[v] = touch[v];
+        } else {
+            sigma.push(d);
+        }
+    }
+    let mut sigma_pos = vec![usize::MAX; nd];
+    for (i, &d) in sigma.iter().enumerate() {
+        sigma_pos[d] = i;
+    }
+    let (g, t) = (sigma.len(), tail.len());
+    if g == 0 {
+        return Err(SolveError::Factorization("the bisection has no separator".into()));
     }
     let one = |h: usize| {
-        part::<D, M>(
+        part::<D, M, _>(
             mesh,
             material,
-            &bisection.parts[h],
-            &elements[h],
-            &side,
-            &gamma,
-            &gamma_pos,
-            &pinned,
+            &Split {
+                nodes: &bisection.parts[h],
+                elements: &elements[h],
+                class: &class,
+                own: h as u8 + 1,
+                tail,
+                sigma: &sigma,
+                tail_pos: &tail_pos,
+                sigma_pos: &sigma_pos,
+                pinned: &pinned,
+                is_set: &is_set,
+            },
             basis,
         )
     };
     let (a, b) = rayon::join(|| one(0), || one(1));
     let parts = [a?, b?];
-    // S_Γ = Σ_h S_h, then L_Γ.
+    // S_Σ = Σ_h S_h^Σ, then L_Σ.
     let mut lg = Mat::<f64>::zeros(g, g);
     for p in &parts {
-        for (j, &gj) in p.gamma.iter().enumerate() {
-            for (i, &gi) in p.gamma.iter().enumerate().skip(j) {
+        for (j, &gj) in p.sigma.iter().enumerate() {
+            for (i, &gi) in p.sigma.iter().enumerate().skip(j) {
                 lg[(gi, gj)] += p.schur[(i, j)];
             }
         }
     }
-    let par = if g >= PARALLEL_GAMMA_MIN_DOFS {
-        faer::get_global_parallelism()
-    } else {
-        Par::Seq
-    };
+    let par = dense_par(g);
     let req =
         faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(g, par, Default::default());
     let mut mem = faer::dyn_stack::MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
@@ -214,73 +272,147 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
     .map_err(|e| {
         let faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index } = e;
         SolveError::NotPositiveDefinite {
-            dof: gamma.get(index).copied().unwrap_or(index),
+            dof: sigma.get(index).copied().unwrap_or(index),
         }
     })?;
-    // Y_Γ = L_Γ⁻¹ (N_Γ − Σ_h X_h Z_h).
+    let l_sigma = lg.as_ref();
+    // Rigid part: Y_Σ = L_Σ⁻¹ (N_Σ − Σ_h X_h Y_h), M = Σ_h Y_hᵀ Y_h + Y_Σᵀ Y_Σ, W_Σ = L_Σ⁻ᵀ Y_Σ.
     let r = basis.len();
-    let mut y = Mat::<f64>::from_fn(g, r, |i, c| basis[c][gamma[i]]);
+    let mut y = Mat::<f64>::from_fn(g, r, |i, c| basis[c][sigma[i]]);
     let mut gram = Mat::<f64>::zeros(r, r);
     for p in &parts {
-        for (i, &gi) in p.gamma.iter().enumerate() {
+        for (i, &gi) in p.sigma.iter().enumerate() {
             for c in 0..r {
                 y[(gi, c)] -= p.coupling[(i, c)];
             }
         }
         gram += &p.gram;
     }
-    faer::linalg::triangular_solve::solve_lower_triangular_in_place(lg.as_ref(), y.as_mut(), par);
+    solve_lower_triangular_in_place(l_sigma, y.as_mut(), Par::Seq);
     gram += y.transpose() * &y;
-    let l22 = lg.submatrix(g - t, g - t, t, t).to_owned();
-    let y_set = y.subrows(g - t, t).to_owned();
+    let mut w_sigma = y;
+    solve_upper_triangular_in_place(l_sigma.transpose(), w_sigma.as_mut(), Par::Seq);
+    // G_SS = blockdiag_h (A_h⁻¹)_SS + V Vᵀ with Vᵀ = L_Σ⁻¹ Uᵀ, U's rows Q_h on S_h and −e_Σ on
+    // the set DOFs in Σ' (the blocks of K⁻¹ = L⁻ᵀ L⁻¹ in the order [parts with their S_h, Σ']).
+    let mut vt = Mat::<f64>::zeros(g, t);
+    for p in &parts {
+        for (i, &pi) in p.set.iter().enumerate() {
+            for (j, &sj) in p.sigma.iter().enumerate() {
+                vt[(sj, pi)] = p.q[(i, j)];
+            }
+        }
+    }
+    for (i, &d) in sigma.iter().enumerate() {
+        if tail_pos[d] != usize::MAX {
+            vt[(i, tail_pos[d])] = -1.0;
+        }
+    }
+    let par = if t >= PARALLEL_SET_MIN_DOFS {
+        faer::get_global_parallelism()
+    } else {
+        Par::Seq
+    };
+    solve_lower_triangular_in_place(l_sigma, vt.as_mut(), par);
+    let mut inverse = Mat::<f64>::zeros(t, t);
+    tri_matmul(
+        inverse.as_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        vt.transpose(),
+        BlockStructure::Rectangular,
+        vt.as_ref(),
+        BlockStructure::Rectangular,
+        1.0,
+        par,
+    );
+    drop(vt);
+    // W_S: on S_h, L_SS⁻ᵀ (Y_S − X_Sᵀ W_Σ) = L_SS⁻ᵀ Y_S − Q_h W_Σ; on Σ', W_Σ.
+    let mut w_set = Mat::<f64>::zeros(t, r);
+    for p in &parts {
+        for (j, &pj) in p.set.iter().enumerate() {
+            for (i, &pi) in p.set.iter().enumerate().skip(j) {
+                inverse[(pi, pj)] += p.inverse[(i, j)];
+            }
+        }
+        let ws = Mat::<f64>::from_fn(p.sigma.len(), r, |i, c| w_sigma[(p.sigma[i], c)]);
+        let qw = &p.q * &ws;
+        for (i, &pi) in p.set.iter().enumerate() {
+            for c in 0..r {
+                w_set[(pi, c)] = p.w_set[(i, c)] - qw[(i, c)];
+            }
+        }
+    }
+    for (i, &d) in sigma.iter().enumerate() {
+        if tail_pos[d] != usize::MAX {
+            for c in 0..r {
+                w_set[(tail_pos[d], c)] = w_sigma[(i, c)];
+            }
+        }
+    }
     let factor_nnz = parts.iter().map(|p| p.factor_nnz).sum::<usize>() + g * (g + 1) / 2;
     Ok(Substructured {
-        l22,
-        y_set,
+        inverse,
+        w_set,
         gram,
         parts: parts.into_iter().map(|p| (p.k, p.dof_map)).collect(),
         factor_nnz,
     })
 }
 
-/// Factorises one part (its `nodes` in elimination order, its `elements`) with its Γ DOFs last
-/// and returns its contributions.
-#[allow(clippy::too_many_arguments)]
-fn part<const D: usize, M: FeMesh<D>>(
+/// What [`part`] needs of the split.
+struct Split<'a, F: Fn(usize) -> bool> {
+    /// The part's interior nodes in elimination order, and its elements.
+    nodes: &'a [usize],
+    elements: &'a [usize],
+    /// Per node: 1 or 2 for a set node held by that part alone, else 0.
+    class: &'a [u8],
+    /// This part's class.
+    own: u8,
+    /// The set's free DOFs (C's order) and Σ' (its order), with each DOF's position in them.
+    tail: &'a [usize],
+    sigma: &'a [usize],
+    tail_pos: &'a [usize],
+    sigma_pos: &'a [usize],
+    pinned: &'a [bool],
+    is_set: &'a F,
+}
+
+/// Factorises one part (its interior in elimination order, then its own set nodes S_h, then
+/// the Σ' nodes it touches, with αI on those) and returns its contributions.
+fn part<const D: usize, M: FeMesh<D>, F: Fn(usize) -> bool>(
     mesh: &M,
     material: &MaterialOf<D, M>,
-    nodes: &[usize],
-    elements: &[usize],
-    side: &[u8],
-    gamma: &[usize],
-    gamma_pos: &[usize],
-    pinned: &[bool],
+    split: &Split<'_, F>,
     basis: &[Vec<f64>],
 ) -> Result<Part, SolveError> {
-    let n = side.len();
-    // The part's Γ nodes in Γ's order.
+    let n = split.class.len();
+    // The part's Σ' nodes in Σ' order, its set nodes in C's order.
     let mut touches = vec![false; n];
-    for &e in elements {
+    for &e in split.elements {
         for &v in mesh.element(e) {
-            if side[v] == 0 {
-                touches[v] = true;
+            touches[v] = true;
+        }
+    }
+    let mut local_nodes: Vec<usize> = split.nodes.to_vec();
+    let mut push_in_order = |dofs: &[usize], local_nodes: &mut Vec<usize>, wanted: &dyn Fn(usize) -> bool| {
+        for &d in dofs {
+            let v = d / D;
+            if touches[v] && wanted(v) {
+                touches[v] = false;
+                local_nodes.push(v);
             }
         }
-    }
-    let mut local_nodes: Vec<usize> = nodes.to_vec();
-    for &d in gamma.iter() {
-        let v = d / D;
-        if touches[v] {
-            touches[v] = false;
-            local_nodes.push(v);
-        }
-    }
-    // (A pinned Γ node has no free DOF in `gamma`: add it through its elements.)
+    };
+    push_in_order(split.tail, &mut local_nodes, &|v| split.class[v] == split.own);
+    let first_sigma_node = local_nodes.len();
+    push_in_order(split.sigma, &mut local_nodes, &|v| split.class[v] == 0);
+    // (A node with no free DOF in Σ' or the set, e.g. a pinned one: added through its
+    // elements, after the rest; all its DOFs are fixed.)
     let mut local = vec![usize::MAX; n];
     for (i, &v) in local_nodes.iter().enumerate() {
         local[v] = i;
     }
-    for &e in elements {
+    for &e in split.elements {
         for &v in mesh.element(e) {
             if local[v] == usize::MAX {
                 local[v] = local_nodes.len();
@@ -289,8 +421,8 @@ fn part<const D: usize, M: FeMesh<D>>(
         }
     }
     let per = <M::Element as Element<D>>::NODES;
-    let mut local_elements = Vec::with_capacity(per * elements.len());
-    for &e in elements {
+    let mut local_elements = Vec::with_capacity(per * split.elements.len());
+    for &e in split.elements {
         local_elements.extend(mesh.element(e).iter().map(|&v| local[v]));
     }
     let sub = PartMesh::<D, M> {
@@ -303,14 +435,36 @@ fn part<const D: usize, M: FeMesh<D>>(
         .iter()
         .flat_map(|&v| (0..D).map(move |c| D * v + c))
         .collect();
+    let pinned = split.pinned;
     let fixed: Vec<usize> = (0..dof_map.len()).filter(|&l| pinned[dof_map[l]]).collect();
-    // α: the mean diagonal of K^h on the part's free Γ DOFs (after its interior DOFs).
-    let first_gamma = D * nodes.len();
+    let free_local =
+        |range: std::ops::Range<usize>| -> Vec<usize> { range.filter(|&l| !pinned[dof_map[l]]).collect() };
+    let first_set = D * split.nodes.len();
+    let first_sigma = D * first_sigma_node;
+    let set_local = free_local(first_set..first_sigma);
+    let sigma_local: Vec<usize> = free_local(first_sigma..dof_map.len())
+        .into_iter()
+        .filter(|&l| split.sigma_pos[dof_map[l]] != usize::MAX)
+        .collect();
+    if sigma_local.is_empty() {
+        return Err(SolveError::Factorization(
+            "a part does not touch the separator".into(),
+        ));
+    }
+    let set: Vec<usize> = set_local.iter().map(|&l| split.tail_pos[dof_map[l]]).collect();
+    let sigma: Vec<usize> = sigma_local.iter().map(|&l| split.sigma_pos[dof_map[l]]).collect();
+    let increasing = |p: &[usize]| p.iter().all(|&x| x != usize::MAX) && p.windows(2).all(|w| w[0] < w[1]);
+    if !increasing(&set) || !increasing(&sigma) || set_local.iter().any(|&l| !(split.is_set)(dof_map[l] / D))
+    {
+        return Err(SolveError::Factorization(
+            "a part's set or Σ' DOFs are not in the global order".into(),
+        ));
+    }
+    // α: the mean diagonal of K^h on the part's free Σ' DOFs, added there.
     let (cp, ri) = (k.symbolic().col_ptr(), k.symbolic().row_idx());
-    let is_gamma = |l: usize| l >= first_gamma && !pinned[dof_map[l]];
-    let diag: Vec<usize> = (first_gamma..dof_map.len())
-        .filter(|&l| is_gamma(l))
-        .filter_map(|l| (cp[l]..cp[l + 1]).find(|&p| ri[p] == l))
+    let diag: Vec<usize> = sigma_local
+        .iter()
+        .filter_map(|&l| (cp[l]..cp[l + 1]).find(|&p| ri[p] == l))
         .collect();
     let alpha = diag.iter().map(|&p| k.val()[p]).sum::<f64>() / diag.len().max(1) as f64;
     if !(alpha.is_finite() && alpha > 0.0) {
@@ -324,78 +478,88 @@ fn part<const D: usize, M: FeMesh<D>>(
     }
     let order: Vec<usize> = (0..dof_map.len()).collect();
     let solver = super::ConstrainedSolver::with_ordering(shifted, &fixed, &super::Ordering::Custom(order))?;
-    let gamma_local: Vec<usize> = (first_gamma..dof_map.len()).filter(|&l| is_gamma(l)).collect();
-    let th = gamma_local.len();
-    let positions: Vec<usize> = gamma_local.iter().map(|&l| gamma_pos[dof_map[l]]).collect();
-    if positions.contains(&usize::MAX) || positions.windows(2).any(|w| w[0] >= w[1]) {
-        return Err(SolveError::Factorization(
-            "a part's Γ DOFs are not in Γ's order".into(),
-        ));
-    }
+    let (s, sg) = (set_local.len(), sigma_local.len());
+    let th = s + sg;
     // (faer keeps a custom order as given; checked, as the global Schur path does.)
     let eliminated = solver.elimination_order();
     let m = eliminated.len();
     if th > m
-        || gamma_local
+        || set_local
             .iter()
+            .chain(&sigma_local)
             .zip(&eliminated[m - th..])
             .any(|(&l, &f)| solver.free_index(l) != Some(f))
     {
         return Err(SolveError::Factorization(
-            "a part's ordering did not eliminate its Γ DOFs last".into(),
+            "a part's ordering did not eliminate its set and Σ' DOFs last".into(),
         ));
     }
     let lt = solver.trailing_factor(th)?;
-    // S_h = L̃ L̃ᵀ − αI.
-    let mut schur = Mat::<f64>::zeros(th, th);
+    let (l_ss, x_s, l_t) = (
+        lt.submatrix(0, 0, s, s),
+        lt.submatrix(s, 0, sg, s),
+        lt.submatrix(s, s, sg, sg),
+    );
+    // S_h^Σ = L̃ L̃ᵀ − αI.
+    let mut schur = Mat::<f64>::zeros(sg, sg);
     tri_matmul(
         schur.as_mut(),
         BlockStructure::TriangularLower,
         Accum::Replace,
-        lt.as_ref(),
+        l_t,
         BlockStructure::TriangularLower,
-        lt.transpose(),
+        l_t.transpose(),
         BlockStructure::TriangularUpper,
         1.0,
         Par::Seq,
     );
-    for i in 0..th {
+    for i in 0..sg {
         schur[(i, i)] -= alpha;
     }
-    // The forward solve of [N on the part's free interior DOFs; 0 on Γ].
+    // (A_h⁻¹)_SS = (L_SS L_SSᵀ)⁻¹ and Q_h = L_SS⁻ᵀ X_Sᵀ.
+    let inverse = super::compliance::trailing_inverse(l_ss, Par::Seq)?;
+    let mut q = x_s.transpose().to_owned();
+    solve_upper_triangular_in_place(l_ss.transpose(), q.as_mut(), Par::Seq);
+    // The forward solve of [N on the part's interior and set DOFs; 0 on Σ'].
     let free = solver.free_dofs();
-    let order = eliminated;
     let r = basis.len();
     let mut rhs = Mat::<f64>::zeros(m, r);
-    for (q, &f) in order.iter().enumerate().take(m - th) {
+    for (q, &f) in eliminated.iter().enumerate().take(m - sg) {
         let d = dof_map[free[f]];
         for (c, b) in basis.iter().enumerate() {
             rhs[(q, c)] = b[d];
         }
     }
     solver.solve_l_in_place(rhs.as_mut())?;
-    let z = rhs.subrows(0, m - th);
-    let gram = z.transpose() * z;
-    // X_h Z_h = −L̃ W_h.
-    let w = rhs.subrows(m - th, th);
-    let mut coupling = Mat::<f64>::zeros(th, r);
+    let y = rhs.subrows(0, m - sg);
+    let gram = y.transpose() * y;
+    let mut w_set = rhs.subrows(m - th, s).to_owned();
+    solve_upper_triangular_in_place(l_ss.transpose(), w_set.as_mut(), Par::Seq);
+    // X_h Y_h = −L̃ W_h from the Σ' rows W_h of the solve.
+    let w = rhs.subrows(m - sg, sg);
+    let mut coupling = Mat::<f64>::zeros(sg, r);
     tri_matmul(
         coupling.as_mut(),
         BlockStructure::Rectangular,
         Accum::Replace,
-        lt.as_ref(),
+        l_t,
         BlockStructure::TriangularLower,
         w,
         BlockStructure::Rectangular,
         -1.0,
         Par::Seq,
     );
+    let factor_nnz = solver.factor_nnz();
     Ok(Part {
-        gamma: positions,
+        set,
+        sigma,
         schur,
+        inverse,
+        q,
+        w_set,
         coupling,
         gram,
-        factor_nnz: solver.factor_nnz(),
+        factor_nnz,
         k,
         dof_map,
     })
