@@ -48,14 +48,14 @@ pub const SUBSTRUCTURE_MIN_INTERIOR_NODES: usize = 1_000;
 
 /// In 3D, interiors above this many nodes are not split: a tet mesh's separators are large
 /// (about n^(2/3) nodes against n^(1/2) in 2D), so the parts' dense trailing blocks (set share
-/// and separator together, factorised inside each part) cost more than the two threads save.
-/// Measured (before the block-arrow form of the module docs; then each part's dense block was
-/// factorised and multiplied out again) on cubes with the pick-up's contact candidates (2026-12-17, the
-/// same minutes): 2,744 vertices 0.18–0.19 s substructured vs 0.17–0.20 s in one
-/// factorization (even), 10,648 vertices 2.44 vs 1.83–1.88 s, 29,791 vertices 18.7–18.8 vs
-/// 11.7–12.0 s. In 2D there is no upper limit: refined lobed solids took (set-up and map,
-/// alternating runs) 0.25–0.27 s against 0.30–0.33 s at 29,450 vertices, 1.19–1.32 s against
-/// 1.30–1.36 s at 98,024 and 3.22–3.31 s against 3.27–3.39 s at 200,000.
+/// and separator together, factorised inside each part) and the separator's dense block cost
+/// more than the two threads save. Measured on cubes with the pick-up's contact candidates
+/// (2026-12-17, the same minutes): 2,744 vertices 0.165 s substructured vs 0.18–0.19 s in one
+/// factorization, 10,648 vertices 2.08–2.23 vs 2.05–2.12 s (even), 29,791 vertices
+/// 15.2–15.4 vs 12.0–12.4 s. In 2D there is no upper limit: refined lobed solids took
+/// (set-up and map, alternating runs, before the block-arrow form of the module docs made
+/// the split cheaper still) 0.25–0.27 s against 0.30–0.33 s at 29,450 vertices, 1.19–1.32 s
+/// against 1.30–1.36 s at 98,024 and 3.22–3.31 s against 3.27–3.39 s at 200,000.
 pub const SUBSTRUCTURE_MAX_INTERIOR_NODES_3D: usize = 5_000;
 
 /// Whether [`super::ComplianceMethod::Substructured`] splits an interior of `interior` nodes
