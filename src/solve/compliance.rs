@@ -66,8 +66,8 @@ pub enum ComplianceMethod {
     Solves,
     /// As [`Self::Schur`], with the rest of the mesh split by its top separator into two parts
     /// factorised at once on two threads, C from their factors' trailing blocks and one dense
-    /// factorization on the separator (module `substructure`); the global factorization, needed for whole fields only, is built on
-    /// first use. It needs the mesh's elements ([`NodeCompliance::for_mesh`]): from an
+    /// factorization on the separator (module `substructure`); the global factorization,
+    /// needed for whole fields only, is built on first use. It needs the mesh's elements ([`NodeCompliance::for_mesh`]): from an
     /// assembled K, and where it does not pay ([`super::substructure_pays`]: interiors below
     /// [`super::SUBSTRUCTURE_MIN_INTERIOR_NODES`] nodes, 3D interiors above
     /// [`super::SUBSTRUCTURE_MAX_INTERIOR_NODES_3D`]), C is computed by [`Self::Schur`]. The
@@ -473,8 +473,8 @@ impl<const D: usize> NodeCompliance<D> {
     /// checked against: for [`ComplianceMethod::Schur`] 4.5 (D|S|)² doubles (C, the trailing
     /// block L₂₂, its inverse and faer's scratch for it, and the dense half-block the sparse
     /// factor stores), the same for [`ComplianceMethod::Substructured`] (whose peak, the two
-    /// parts' dense trailing blocks held at once, is about 3.8 (D|S|)² for a separator of 0.4×
-    /// the set's DOFs, as on the 98k-vertex lobed solid); for [`ComplianceMethod::Solves`] C
+    /// parts' dense trailing blocks held at once, counts to about 3.8 (D|S|)² for a separator
+    /// of 0.4× the set's DOFs, as on the 98k-vertex lobed solid); for [`ComplianceMethod::Solves`] C
     /// and two blocks of 64 right-hand sides.
     pub fn dense_bytes(method: ComplianceMethod, set_dofs: usize, dofs: usize) -> usize {
         let e = set_dofs.saturating_mul(set_dofs);
