@@ -202,7 +202,6 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
     // Σ' = the separator and the set nodes that both parts hold (their free DOFs: the
     // separator's in its order, then those set DOFs in C's order); every other set node
     // belongs to the one part whose elements hold it (class 1 or 2).
-    let is_set = |v: usize| (0..D).any(|c| tail_pos[D * v + c] != usize::MAX);
     let mut class = vec![0u8; n];
     let mut sigma: Vec<usize> = bisection
         .separator
@@ -227,7 +226,7 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
         return Err(SolveError::Factorization("the bisection has no separator".into()));
     }
     let one = |h: usize| {
-        part::<D, M, _>(
+        part::<D, M>(
             mesh,
             material,
             &Split {
@@ -240,7 +239,6 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
                 tail_pos: &tail_pos,
                 sigma_pos: &sigma_pos,
                 pinned: &pinned,
-                is_set: &is_set,
             },
             basis,
         )
@@ -360,7 +358,7 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
 }
 
 /// What [`part`] needs of the split.
-struct Split<'a, F: Fn(usize) -> bool> {
+struct Split<'a> {
     /// The part's interior nodes in elimination order, and its elements.
     nodes: &'a [usize],
     elements: &'a [usize],
@@ -374,15 +372,14 @@ struct Split<'a, F: Fn(usize) -> bool> {
     tail_pos: &'a [usize],
     sigma_pos: &'a [usize],
     pinned: &'a [bool],
-    is_set: &'a F,
 }
 
 /// Factorises one part (its interior in elimination order, then its own set nodes S_h, then
 /// the Σ' nodes it touches, with αI on those) and returns its contributions.
-fn part<const D: usize, M: FeMesh<D>, F: Fn(usize) -> bool>(
+fn part<const D: usize, M: FeMesh<D>>(
     mesh: &M,
     material: &MaterialOf<D, M>,
-    split: &Split<'_, F>,
+    split: &Split<'_>,
     basis: &[Vec<f64>],
 ) -> Result<Part, SolveError> {
     let n = split.class.len();
@@ -454,8 +451,7 @@ fn part<const D: usize, M: FeMesh<D>, F: Fn(usize) -> bool>(
     let set: Vec<usize> = set_local.iter().map(|&l| split.tail_pos[dof_map[l]]).collect();
     let sigma: Vec<usize> = sigma_local.iter().map(|&l| split.sigma_pos[dof_map[l]]).collect();
     let increasing = |p: &[usize]| p.iter().all(|&x| x != usize::MAX) && p.windows(2).all(|w| w[0] < w[1]);
-    if !increasing(&set) || !increasing(&sigma) || set_local.iter().any(|&l| !(split.is_set)(dof_map[l] / D))
-    {
+    if !increasing(&set) || !increasing(&sigma) {
         return Err(SolveError::Factorization(
             "a part's set or Σ' DOFs are not in the global order".into(),
         ));
