@@ -207,7 +207,9 @@ impl SqueezeSolver {
     /// The map cell of a pure squeeze (bit 0: ρ-squeeze grasp, bit 1: rigid grasp) with the
     /// still finger at loop position `i` and the moving one at `j` of loop `l`: the verdicts of
     /// [`Self::grasp_test`] (same arithmetic, same comparisons) without its per-call checks,
-    /// boundary look-ups and, away from a cone edge, its arc cosines.
+    /// boundary look-ups and, away from a cone edge, its arc cosines. A cell whose cone already
+    /// fails before the squeeze is decided without solving the squeeze (which then raises no
+    /// error for it either).
     pub(super) fn map_cell(
         &self,
         l: &crate::mesh::BoundaryLoop,
