@@ -52,8 +52,11 @@ pub enum GravityError {
 /// Which nodes hold the object.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Support {
-    /// The nodes on the base plane: height within `1e-9 ×` the object's height of the lowest
-    /// node's (the default of `softgrasp gravity`).
+    /// The nodes on the base plane: height within [`BASE_PLANE_TOL`] × the object's size (its
+    /// bounding-box diagonal) of the lowest node's, so that single-precision coordinates
+    /// count. On an object set on its resting facet ([`crate::mesh::placement`]) these are
+    /// the nodes on that facet: a flat base, a ring, feet, or a ball's three (the default of
+    /// `softgrasp gravity`).
     BasePlane,
     /// The nodes whose height is at most this value (m).
     Below(f64),
@@ -63,22 +66,30 @@ pub enum Support {
     Nodes(Vec<usize>),
 }
 
-/// Relative height tolerance of [`Support::BasePlane`].
-pub const BASE_PLANE_TOL: f64 = 1e-9;
+/// Height tolerance of [`Support::BasePlane`], relative to the bounding-box diagonal (the
+/// resting facet's, [`crate::mesh::placement::RESTING_TOL`]).
+pub const BASE_PLANE_TOL: f64 = crate::mesh::placement::RESTING_TOL;
 
 impl Support {
     /// The fixed nodes (sorted, unique) of `vertices` for this support.
     pub fn nodes<const D: usize>(&self, vertices: &[Point<f64, D>]) -> Result<Vec<usize>, GravityError> {
         let n = vertices.len();
         let h = |k: usize| vertices[k][D - 1];
-        let (lo, hi) = vertices
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p[D - 1]), hi.max(p[D - 1]))
-            });
+        let (lo, hi) = vertices.iter().fold(
+            ([f64::INFINITY; D], [f64::NEG_INFINITY; D]),
+            |(mut lo, mut hi), p| {
+                for c in 0..D {
+                    lo[c] = lo[c].min(p[c]);
+                    hi[c] = hi[c].max(p[c]);
+                }
+                (lo, hi)
+            },
+        );
+        let diag = (0..D).map(|c| (hi[c] - lo[c]).powi(2)).sum::<f64>().sqrt();
+        let lo = lo[D - 1];
         let mut nodes: Vec<usize> = match self {
             Support::BasePlane => {
-                let tol = BASE_PLANE_TOL * (hi - lo);
+                let tol = BASE_PLANE_TOL * diag;
                 (0..n).filter(|&k| h(k) <= lo + tol).collect()
             }
             Support::Below(z) => {
@@ -127,36 +138,7 @@ impl Support {
     }
 }
 
-/// Dimension of the affine hull of `points` (0 for one point, 1 for collinear ones, …), with a
-/// relative tolerance of 1e-9 of their extent.
-pub fn affine_span<const D: usize>(points: &[Point<f64, D>]) -> usize {
-    let Some(first) = points.first() else {
-        return 0;
-    };
-    let mut basis: Vec<SVector<f64, D>> = Vec::new();
-    let extent = points.iter().map(|p| (p - first).norm()).fold(0.0, f64::max);
-    if extent == 0.0 {
-        return 0;
-    }
-    // Greedy Gram–Schmidt on the offsets, largest residual first.
-    let mut rest: Vec<SVector<f64, D>> = points.iter().map(|p| p - first).collect();
-    while let Some((i, r)) = rest
-        .iter()
-        .enumerate()
-        .map(|(i, v)| (i, v.norm()))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-    {
-        if r <= 1e-9 * extent || basis.len() == D {
-            break;
-        }
-        let b = rest[i] / r;
-        for v in rest.iter_mut() {
-            *v -= b * b.dot(v);
-        }
-        basis.push(b);
-    }
-    basis.len()
-}
+pub use crate::mesh::geometry::affine_span;
 
 /// The deformation of an object under its weight, with what the workbench and the CLI report.
 #[derive(Debug, Clone, PartialEq)]

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use crate::fem::{Material, SolidMaterial};
 use crate::grasp::EngineKind;
 use crate::gravity::{GravityError, Support};
+use crate::mesh::placement::{Unit, UpAxis};
 use crate::mesh::{SolidShape, TetMesh3d, TriMesh2d};
 
 /// The scene format version written by this build.
@@ -348,9 +349,16 @@ pub struct SolidScene {
     pub object: ObjectSource,
     /// E (Pa), ν and density (kg/m³).
     pub material: SolidMaterial,
-    /// Which nodes hold the solid (default: its base plane).
+    /// Which nodes hold the solid (default: its base plane — for a file, the facet it rests
+    /// on).
     #[serde(default)]
     pub support: SolidSupport,
+    /// The unit of a file's coordinates (default m).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub unit: Unit,
+    /// The file's axis that points up (default z).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub up: UpAxis,
     /// The sag is drawn `exaggeration` × its true size (default 1).
     #[serde(default = "one")]
     pub exaggeration: f64,
@@ -431,12 +439,38 @@ pub fn builtin_solid(name: &str) -> Result<TetMesh3d, SceneError> {
     shape.mesh(size).map_err(|e| SceneError::Invalid(e.to_string()))
 }
 
+fn is_default<T: Default + PartialEq>(x: &T) -> bool {
+    *x == T::default()
+}
+
 impl SolidScene {
-    /// The solid's tetrahedral mesh.
+    /// The solid's tetrahedral mesh (a file's in metres, set down on its resting facet).
     pub fn resolve(&self) -> Result<TetMesh3d, SceneError> {
+        Ok(self.resolve_placed(None)?.mesh)
+    }
+
+    /// The solid and how it was placed: a built-in as it is; a file read in [`Self::unit`]
+    /// and [`Self::up`], meshed if it is a surface and set down on its resting facet
+    /// ([`crate::io::load_solid`], with its steps counted on `progress`).
+    pub fn resolve_placed(
+        &self,
+        progress: Option<&crate::task::Progress>,
+    ) -> Result<crate::io::PlacedSolid, SceneError> {
         match &self.object {
-            ObjectSource::Builtin(name) => builtin_solid(name),
-            ObjectSource::File(p) => Ok(crate::io::load_tet_mesh(p, None)?),
+            ObjectSource::Builtin(name) => Ok(crate::io::PlacedSolid {
+                mesh: builtin_solid(name)?,
+                placement: crate::mesh::placement::Placement::default(),
+                resting: None,
+                meshed_at: None,
+            }),
+            ObjectSource::File(p) => {
+                let options = crate::io::SolidOptions {
+                    unit: self.unit,
+                    up: self.up,
+                    ..Default::default()
+                };
+                Ok(crate::io::load_solid(p, &options, progress)?)
+            }
         }
     }
 
@@ -763,6 +797,8 @@ mod tests {
                 object: ObjectSource::Builtin("sphere".into()),
                 material: SolidMaterial::sphere(),
                 support: SolidSupport::LowestFacet,
+                unit: Unit::M,
+                up: UpAxis::Z,
                 exaggeration: 100.0,
                 clip: None,
             }),

@@ -13,6 +13,8 @@ pub struct Progress {
     /// Units of work in total (0 until the computation starts).
     pub total: Arc<AtomicUsize>,
     cancel: Arc<AtomicBool>,
+    /// What the computation is doing now (a short phrase, for a UI that shows steps).
+    stage: Arc<std::sync::Mutex<&'static str>>,
 }
 
 impl Progress {
@@ -35,6 +37,18 @@ impl Progress {
         } else {
             self.done.load(Ordering::Relaxed) as f64 / t as f64
         }
+    }
+
+    /// Names the step the computation is in (e.g. "meshing the surface").
+    pub fn set_stage(&self, stage: &'static str) {
+        if let Ok(mut g) = self.stage.lock() {
+            *g = stage;
+        }
+    }
+
+    /// The step named last by [`set_stage`](Self::set_stage) ("" before any).
+    pub fn stage(&self) -> &'static str {
+        self.stage.lock().map(|g| *g).unwrap_or("")
     }
 
     /// Asks the computation to stop at its next check.

@@ -124,7 +124,7 @@ fn opening_pickup_jelly_runs_in_the_background_and_shows_the_core_result() {
     assert_eq!(core.events, res.events);
     assert_eq!(core.lift_depth, res.lift_depth);
     assert_eq!(core.liftable_weight, res.liftable_weight);
-    let (a, c) = (core.final_state(), res.final_state());
+    let (a, c) = (core.final_state().unwrap(), res.final_state().unwrap());
     for body in [Body::Finger1, Body::Finger2] {
         assert!((a.contacts.body_force(body) - c.contacts.body_force(body)).norm() < 1e-12);
     }

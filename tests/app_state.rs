@@ -473,7 +473,8 @@ fn a_surface_file_is_meshed_in_the_background_and_can_be_cancelled() {
     assert!(
         tasks
             .iter()
-            .any(|(label, _)| label.starts_with("meshing the surface")),
+            .any(|(label, _)| label.starts_with("opening the surface")
+                && label.contains("isosurface stuffing")),
         "{tasks:?}"
     );
     assert!(!b.is_idle());
@@ -495,4 +496,45 @@ fn a_surface_file_is_meshed_in_the_background_and_can_be_cancelled() {
     let b = bench(&app);
     assert!(b.solid.is_none() && b.error.is_none(), "{:?}", b.error);
     assert!(b.current.is_some(), "the 2D squeeze stays on the bench");
+}
+
+#[test]
+fn open_offers_every_format_the_core_reads() {
+    // Every mesh, surface and outline file in tests/data that the core reads must be choosable in
+    // Open… (the dialogs filter by these extensions): an STL or PLY left out of the list cannot
+    // be opened by a click at all.
+    use softgrasp::app::files::OPEN_TYPES;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut seen = std::collections::BTreeSet::new();
+    let mut stack = vec![root];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            let Some(ext) = p
+                .extension()
+                .and_then(|x| x.to_str())
+                .map(str::to_ascii_lowercase)
+            else {
+                continue;
+            };
+            if ext != "json" && softgrasp::io::read_any(&p).is_ok() {
+                assert!(
+                    OPEN_TYPES.contains(&ext.as_str()),
+                    "{} reads but Open… does not offer .{ext}",
+                    p.display()
+                );
+                seen.insert(ext);
+            }
+        }
+    }
+    for ext in ["stl", "ply", "obj", "msh"] {
+        assert!(
+            seen.contains(ext),
+            "no .{ext} file in tests/data was read: {seen:?}"
+        );
+    }
 }

@@ -630,7 +630,11 @@ fn info_json_on_a_tet_mesh_has_the_3d_keys() {
     assert_eq!(v["nodes"], 367);
     let bbox: Vec<Vec<f64>> = serde_json::from_value(v["bbox"].clone()).unwrap();
     assert_eq!(bbox[0][2], 0.0, "rests on the table");
-    assert!((bbox[1][2] - 0.1).abs() < 1e-12);
+    // The sphere's lowest point is a vertex: it is set down on its resting facet (a little
+    // lower than its diameter, 0.1 m, above the table).
+    assert!(bbox[1][2] > 0.095 && bbox[1][2] < 0.1, "{bbox:?}");
+    assert_eq!(v["placement"]["moved"], true);
+    assert_eq!(v["placement"]["resting_facet"]["support_count"], 3);
     let exact = 4.0 / 3.0 * std::f64::consts::PI * 0.05f64.powi(3);
     let vol = v["volume"].as_f64().unwrap();
     assert!(vol < exact && vol > 0.95 * exact, "{vol}");

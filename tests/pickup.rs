@@ -53,7 +53,7 @@ fn foam_cube_lifts_with_every_state_verified() {
     assert!(phases[1..first_lift].iter().all(|&p| p == Phase::Squeeze));
     assert!(phases[first_lift..].iter().all(|&p| p == Phase::Lift));
     // Hanging free: the fingers carry the weight (the table force is zero).
-    let last = &r.final_state().contacts;
+    let last = &r.final_state().unwrap().contacts;
     assert!(!last.active().any(|p| p.body == Body::Table));
     let up = last.body_force(Body::Finger1).z + last.body_force(Body::Finger2).z;
     assert!(
@@ -122,7 +122,10 @@ fn mirrored_object_and_placement_give_mirrored_forces_and_events() {
     };
     assert_eq!(key(&a), key(&b));
     let mirror = |v: Vector3<f64>| Vector3::new(-v.x, v.y, v.z);
-    let (fa, fb) = (&a.final_state().contacts, &b.final_state().contacts);
+    let (fa, fb) = (
+        &a.final_state().unwrap().contacts,
+        &b.final_state().unwrap().contacts,
+    );
     for body in [Body::Finger1, Body::Finger2, Body::Table] {
         let (x, y) = (mirror(fa.body_force(body)), fb.body_force(body));
         assert!((x - y).norm() < 1e-6 * x.norm().max(1e-3), "{body:?}: {x} vs {y}");
@@ -368,7 +371,7 @@ fn bad_input_is_a_clear_error() {
     );
     p.resting_triangle = Some(inner);
     let e = pickup(&torus, &m, &p, None).unwrap_err();
-    assert!(matches!(e, PickupError::NoRestingTriangle(_)), "{e}");
+    assert!(matches!(e, PickupError::CannotRestOn { .. }), "{e}");
     // A bad material.
     let bad = SolidMaterial {
         young: -1.0,
@@ -395,7 +398,7 @@ fn the_default_resting_triangle_of_a_curved_mesh_is_a_hull_facet() {
     p.lift = 5e-4;
     let r = pickup(&sphere, &foam(), &p, None).unwrap();
     let posed = r.mesh.vertices();
-    let t = r.mesh.surface_triangles()[r.resting_triangle];
+    let t = r.table_triangle.nodes;
     for k in t {
         assert!(posed[k].z.abs() < 1e-12);
     }

@@ -23,8 +23,11 @@ pub enum FilePurpose {
     Measurement,
 }
 
-/// Extensions the workbench opens.
-pub const OPEN_TYPES: [&str; 8] = ["json", "msh", "obj", "svg", "xy", "txt", "outline", "csv"];
+/// Extensions the workbench opens: scenes, tet meshes, closed surfaces, planar meshes and
+/// outlines (every format [`crate::io::read_any`] reads).
+pub const OPEN_TYPES: [&str; 13] = [
+    "json", "msh", "mesh", "node", "ele", "stl", "ply", "obj", "svg", "xy", "txt", "outline", "csv",
+];
 
 /// Extensions offered for measured points.
 pub const MEASUREMENT_TYPES: [&str; 3] = ["csv", "txt", "xy"];
@@ -151,9 +154,9 @@ impl FileDialogs {
                         d = d.set_directory(dir);
                     }
                     match purpose {
-                        FilePurpose::Open => {
-                            d.add_filter("scenes, meshes, outlines", &OPEN_TYPES).pick_file()
-                        }
+                        FilePurpose::Open => d
+                            .add_filter("scenes, meshes, surfaces, outlines", &OPEN_TYPES)
+                            .pick_file(),
                         FilePurpose::SaveScene => d
                             .add_filter("scene", &["json"])
                             .set_file_name("scene.json")
@@ -186,9 +189,9 @@ impl FileDialogs {
         }
         d = match purpose {
             FilePurpose::Open => d
-                .title("Open a scene, mesh or outline")
-                .add_file_filter_extensions("scenes, meshes, outlines", OPEN_TYPES.to_vec())
-                .default_file_filter("scenes, meshes, outlines"),
+                .title("Open a scene, mesh, surface or outline")
+                .add_file_filter_extensions("scenes, meshes, surfaces, outlines", OPEN_TYPES.to_vec())
+                .default_file_filter("scenes, meshes, surfaces, outlines"),
             FilePurpose::SaveScene => d
                 .title("Save the scene")
                 .add_save_extension("scene (.json)", "json")

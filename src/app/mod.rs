@@ -24,6 +24,7 @@ use bevy::window::WindowResolution;
 
 pub use state::{Workbench, WorkbenchCommand};
 
+use crate::mesh::placement::{Unit, UpAxis};
 use crate::report::raster::{self, ImageDiff};
 
 /// The window size of the workbench, its screenshots and animations (logical pixels).
@@ -53,11 +54,36 @@ pub fn plugin(app: &mut App) {
         );
 }
 
+/// What the workbench opens at start: a scene (`.json`), mesh, outline or surface file (none:
+/// the built-in default scene) and, for a solid's mesh or surface file, the unit of its
+/// coordinates and its up axis (`--unit`, `--up`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Launch {
+    pub path: Option<PathBuf>,
+    pub unit: Unit,
+    pub up: UpAxis,
+}
+
+impl Launch {
+    /// Opens `path` (or the default scene) as it is: metres, +z up.
+    pub fn file(path: Option<PathBuf>) -> Self {
+        Self {
+            path,
+            ..Self::default()
+        }
+    }
+}
+
 /// The workbench on a scene (`.json`) or a mesh/outline file, or on the built-in default scene.
 pub fn workbench_for(path: Option<PathBuf>) -> anyhow::Result<Workbench> {
+    workbench_for_launch(&Launch::file(path))
+}
+
+/// The workbench on what `launch` names; a file that cannot be opened is an error.
+pub fn workbench_for_launch(launch: &Launch) -> anyhow::Result<Workbench> {
     let mut bench = Workbench::default_scene();
-    if let Some(p) = path {
-        bench.open(&p);
+    if let Some(p) = &launch.path {
+        bench.open_placed(p, launch.unit, launch.up);
         if let Some(e) = bench.error.take() {
             anyhow::bail!(e);
         }
@@ -65,9 +91,9 @@ pub fn workbench_for(path: Option<PathBuf>) -> anyhow::Result<Workbench> {
     Ok(bench)
 }
 
-fn base_app(path: Option<PathBuf>, title: &str) -> anyhow::Result<App> {
+fn base_app(launch: &Launch, title: &str) -> anyhow::Result<App> {
     let mut app = App::new();
-    app.insert_resource(workbench_for(path)?);
+    app.insert_resource(workbench_for_launch(launch)?);
     app.add_plugins(DefaultPlugins.set(WindowPlugin {
         primary_window: Some(Window {
             title: title.into(),
@@ -117,8 +143,8 @@ fn save_recent(bench: Res<Workbench>, store: Res<RecentStore>, mut last: Local<O
 }
 
 /// Opens the workbench window (on a scene or mesh file, or on the built-in default scene).
-pub fn run(path: Option<PathBuf>) -> anyhow::Result<()> {
-    let mut app = base_app(path, "softgrasp workbench")?;
+pub fn run(launch: &Launch) -> anyhow::Result<()> {
+    let mut app = base_app(launch, "softgrasp workbench")?;
     if let Some(store) = RecentStore::default_location() {
         let stored = store.load();
         let mut bench = app.world_mut().resource_mut::<Workbench>();
@@ -152,8 +178,8 @@ pub const DEFAULT_SNAPSHOT_TOLERANCE: f64 = 2e-4;
 
 /// Renders the workbench on a scene or mesh (or the default scene) into a PNG once its
 /// background work is done and after a warm-up; refuses to write a blank image.
-pub fn run_screenshot(path: Option<PathBuf>, output: PathBuf) -> anyhow::Result<PathBuf> {
-    let mut app = base_app(path, "softgrasp screenshot")?;
+pub fn run_screenshot(launch: &Launch, output: PathBuf) -> anyhow::Result<PathBuf> {
+    let mut app = base_app(launch, "softgrasp screenshot")?;
     let outcome = screenshot::ScreenshotOutcome::default();
     app.insert_resource(screenshot::ScreenshotRequest::new(output))
         .insert_resource(outcome.clone())
@@ -175,9 +201,9 @@ pub fn compare_snapshot(image: &Path, check: &SnapshotCheck) -> anyhow::Result<I
 
 /// Renders the scene's animation headless (see [`record`]) into a GIF or a directory of PNG
 /// frames: the scene's own track ([`record::Track::for_scene`]) followed by `settings.tracks`.
-pub fn run_animation(path: Option<PathBuf>, mut settings: record::RecordSettings) -> anyhow::Result<PathBuf> {
+pub fn run_animation(launch: &Launch, mut settings: record::RecordSettings) -> anyhow::Result<PathBuf> {
     settings.validate().map_err(anyhow::Error::msg)?;
-    let mut app = base_app(path, "softgrasp animate")?;
+    let mut app = base_app(launch, "softgrasp animate")?;
     let mut tracks = record::Track::for_scene(app.world().resource::<Workbench>());
     tracks.append(&mut settings.tracks);
     settings.tracks = tracks;

@@ -41,6 +41,12 @@ pub struct SolidBench {
     pub sag: Option<SagRun>,
     /// Picked surface nodes, oldest first (at most [`MAX_PICKS`]).
     pub picked: Vec<usize>,
+    /// How a file's coordinates became the mesh's (unit, up axis, resting motion).
+    pub placement: crate::mesh::placement::Placement,
+    /// Support nodes of the facet it rests on (a file set down on the table).
+    pub resting_support: Option<usize>,
+    /// The element size a surface file was meshed at (m).
+    pub meshed_at: Option<f64>,
     /// Bumped when the drawn shape changes (sag, exaggeration, clipping plane, colours).
     pub shape_revision: u64,
     /// The tetrahedron across each face of each tetrahedron (for the clipping plane).
@@ -65,6 +71,20 @@ impl std::fmt::Debug for SolidBench {
 }
 
 impl SolidBench {
+    /// A solid read from a file and set on the table ([`crate::io::load_solid`]), on the
+    /// scene's support; starts the gravity solve.
+    pub fn placed(
+        placed: crate::io::PlacedSolid,
+        scene: &SolidScene,
+        source: String,
+    ) -> Result<Self, String> {
+        let mut b = Self::new(placed.mesh, scene, source)?;
+        b.placement = placed.placement;
+        b.resting_support = placed.resting.map(|f| f.support.len());
+        b.meshed_at = placed.meshed_at;
+        Ok(b)
+    }
+
     /// The solid of `scene` on its support; starts the gravity solve.
     pub fn new(mesh: TetMesh3d, scene: &SolidScene, source: String) -> Result<Self, String> {
         let fixed = scene
@@ -79,6 +99,9 @@ impl SolidBench {
             fixed,
             sag: None,
             picked: Vec::new(),
+            placement: Default::default(),
+            resting_support: None,
+            meshed_at: None,
             shape_revision: 0,
             task: None,
             restart: None,

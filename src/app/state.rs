@@ -15,6 +15,7 @@ use crate::contact::{AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult};
 use crate::fem::Material;
 use crate::fem::SolidMaterial;
 use crate::grasp::{EngineKind, GraspMap, GraspTest, IndependentSegments, SqueezeSolver};
+use crate::mesh::placement::{Unit, UpAxis};
 use crate::mesh::{BoundaryPicker, MeshInfo, TriMesh2d};
 use crate::scene::{
     ClipPlane, ColorMode, ContactModel, ObjectSource, PlanTarget, PlanningScene, Scene, SolidScene,
@@ -96,7 +97,7 @@ pub struct Workbench {
 
 /// A solid being read or meshed in the background, the scene it goes into, and its path.
 type Opening = (
-    BackgroundTask<Result<crate::mesh::TetMesh3d, String>>,
+    BackgroundTask<Result<crate::io::PlacedSolid, String>>,
     Scene,
     PathBuf,
 );
@@ -229,7 +230,14 @@ impl Workbench {
     pub fn tasks(&self) -> Vec<(String, f64)> {
         let mut t = Vec::new();
         if let Some((o, _, _)) = &self.opening {
-            t.push((o.label.clone(), o.progress.fraction()));
+            // The step it is in ("meshing the surface", …), as the task counts them.
+            let stage = o.progress.stage();
+            let label = if stage.is_empty() {
+                o.label.clone()
+            } else {
+                format!("{}: {stage}", o.label)
+            };
+            t.push((label, o.progress.fraction()));
         }
         if let Some(s) = &self.solver_task {
             t.push((s.label.clone(), s.progress.fraction()));
@@ -351,11 +359,11 @@ impl Workbench {
     fn set_solid(
         &mut self,
         scene: Scene,
-        mesh: crate::mesh::TetMesh3d,
+        placed: crate::io::PlacedSolid,
         source: String,
     ) -> Result<(), String> {
         let settings = scene.solid.clone().ok_or("not a 3D scene")?;
-        let solid = SolidBench::new(mesh, &settings, source.clone())?;
+        let solid = SolidBench::placed(placed, &settings, source.clone())?;
         if let Some(mut s) = self.solid.take() {
             s.cancel();
         }
@@ -391,30 +399,76 @@ impl Workbench {
 
     /// Opens a solid: a 3D scene's, or a tet-mesh or closed-surface file with the current
     /// solid settings (or the foam's).
+    /// The scene of a solid read from `path`: the current solid's material, support, unit and
+    /// view settings (the foam and the resting facet when the bench shows no solid).
+    fn scene_for_solid_file(&self, path: &Path) -> Scene {
+        let mesh_file = ObjectSource::File(path.to_path_buf());
+        let settings = match &self.scene.solid {
+            Some(s) => SolidScene {
+                object: mesh_file,
+                ..s.clone()
+            },
+            None => SolidScene {
+                object: mesh_file,
+                material: SolidMaterial::foam(),
+                support: SolidSupport::BasePlane,
+                unit: Default::default(),
+                up: Default::default(),
+                exaggeration: 1.0,
+                clip: None,
+            },
+        };
+        Scene {
+            solid: Some(settings),
+            fingers: None,
+            ..self.scene.clone()
+        }
+    }
+
+    /// Opens a solid's mesh or surface file whose coordinates are in `unit` with `up` as its
+    /// up axis (`softgrasp gui --unit --up`). With the defaults (metres, +z) this is
+    /// [`Self::open`]; otherwise a scene file (which stores its own) or a planar file is
+    /// refused with the reason in [`Self::error`].
+    pub fn open_placed(&mut self, path: &Path, unit: Unit, up: UpAxis) {
+        if unit == Unit::default() && up == UpAxis::default() {
+            return self.open(path);
+        }
+        let is_scene = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let result = if is_scene {
+            Err(
+                "a scene stores its own unit and up axis (--unit and --up apply to a mesh or surface file)"
+                    .to_string(),
+            )
+        } else {
+            match crate::io::read_any(path) {
+                Ok(crate::io::AnyMeshSource::Solid(_)) => {
+                    let mut scene = self.scene_for_solid_file(path);
+                    if let Some(s) = scene.solid.as_mut() {
+                        s.unit = unit;
+                        s.up = up;
+                    }
+                    self.open_solid(path, Some(scene))
+                }
+                Ok(_) => Err("--unit and --up apply to a solid; this file is planar".to_string()),
+                Err(e) => Err(e.to_string()),
+            }
+        };
+        match result {
+            Ok(()) => {
+                self.remember(path);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(format!("cannot open {}: {e}", path.display())),
+        }
+    }
+
     fn open_solid(&mut self, path: &Path, scene: Option<Scene>) -> Result<(), String> {
         let scene = match scene {
             Some(s) => s,
-            None => {
-                let mesh_file = ObjectSource::File(path.to_path_buf());
-                let settings = match &self.scene.solid {
-                    Some(s) => SolidScene {
-                        object: mesh_file,
-                        ..s.clone()
-                    },
-                    None => SolidScene {
-                        object: mesh_file,
-                        material: SolidMaterial::foam(),
-                        support: SolidSupport::BasePlane,
-                        exaggeration: 1.0,
-                        clip: None,
-                    },
-                };
-                Scene {
-                    solid: Some(settings),
-                    fingers: None,
-                    ..self.scene.clone()
-                }
-            }
+            None => self.scene_for_solid_file(path),
         };
         let settings = scene.solid.as_ref().ok_or("not a 3D scene")?;
         if let ObjectSource::File(file) = &settings.object {
@@ -426,19 +480,21 @@ impl Workbench {
                 .and_then(|e| e.to_str())
                 .is_some_and(|e| ["obj", "stl", "ply"].iter().any(|x| e.eq_ignore_ascii_case(x)));
             let label = if surface {
-                format!("meshing the surface {name} (isosurface stuffing)")
+                format!("opening the surface {name} (meshed by isosurface stuffing)")
             } else {
-                format!("reading {name}")
+                format!("opening {name}")
             };
             if let Some((t, _, _)) = self.opening.take() {
                 t.cancel();
             }
-            let task = BackgroundTask::spawn(label, move |_p| settings.resolve().map_err(|e| e.to_string()));
+            let task = BackgroundTask::spawn(label, move |p| {
+                settings.resolve_placed(Some(p)).map_err(|e| e.to_string())
+            });
             self.opening = Some((task, scene, path.to_path_buf()));
             return Ok(());
         }
-        let mesh = settings.resolve().map_err(|e| e.to_string())?;
-        self.set_solid(scene, mesh, path.display().to_string())
+        let placed = settings.resolve_placed(None).map_err(|e| e.to_string())?;
+        self.set_solid(scene, placed, path.display().to_string())
     }
 
     /// Puts a solid opened in the background on the bench once it is ready.
@@ -449,7 +505,7 @@ impl Workbench {
         let Some((_, scene, path)) = self.opening.take() else {
             return;
         };
-        match result.and_then(|mesh| self.set_solid(scene, mesh, path.display().to_string())) {
+        match result.and_then(|placed| self.set_solid(scene, placed, path.display().to_string())) {
             Ok(()) => {
                 self.remember(&path);
                 self.error = None;
@@ -474,7 +530,11 @@ impl Workbench {
         } else {
             match crate::io::read_any(path) {
                 Ok(crate::io::AnyMeshSource::Solid(_)) => Some(self.open_solid(path, None)),
-                _ => None,
+                Ok(_) => None,
+                // Neither a solid nor a planar mesh: the general reader's reason (e.g. a surface
+                // that is not closed), not the planar reader's.
+                Err(e) if crate::io::load_mesh(path, None).is_err() => Some(Err(e.to_string())),
+                Err(_) => None,
             }
         };
         if let Some(r) = solid {
@@ -747,6 +807,32 @@ impl Workbench {
                         solid.solve(*m);
                     }
                     _ => {}
+                }
+            }
+            WorkbenchCommand::SetSolidPlacement { unit, up } => {
+                // A file read in another unit or with another up axis: opened anew (in the
+                // background; the solid on the bench stays until it is ready).
+                let reopen = match self.scene.solid.as_ref().map(|s| &s.object) {
+                    Some(ObjectSource::File(path)) => {
+                        let path = path.clone();
+                        let mut scene = self.scene.clone();
+                        if let Some(s) = scene.solid.as_mut() {
+                            s.unit = *unit;
+                            s.up = *up;
+                        }
+                        Some((path, scene))
+                    }
+                    _ => None,
+                };
+                match reopen {
+                    Some((path, scene)) => {
+                        if let Err(e) = self.open_solid(&path, Some(scene)) {
+                            self.error = Some(format!("cannot open {}: {e}", path.display()));
+                        }
+                    }
+                    None => {
+                        self.error = Some("the unit and up axis apply to a solid read from a file".into())
+                    }
                 }
             }
             WorkbenchCommand::SetExaggeration(x) => {
@@ -1071,6 +1157,11 @@ pub enum WorkbenchCommand {
     DismissError,
     /// E, ν and density of the solid (re-solves its sag in the background).
     SetSolidMaterial(SolidMaterial),
+    /// Read the solid's file in this unit and with this up axis (opened anew).
+    SetSolidPlacement {
+        unit: crate::mesh::placement::Unit,
+        up: crate::mesh::placement::UpAxis,
+    },
     /// Drawn sag of the solid = this × its true size.
     SetExaggeration(f64),
     /// Pick a surface node of the solid (a click on its drawn surface).

@@ -27,6 +27,13 @@ pub struct UiLayout {
     pub clip: Option<Rect>,
     /// A solid's standard views, in the order of [`STANDARD_VIEWS`].
     pub standard_views: Vec<Rect>,
+    /// The error banner's Dismiss button.
+    pub dismiss_error: Option<Rect>,
+    /// A solid file's rows of unit and up-axis buttons, and the button that takes the
+    /// suggested unit.
+    pub solid_unit: Option<Rect>,
+    pub solid_up: Option<Rect>,
+    pub suggested_unit: Option<Rect>,
 }
 
 /// The standard views of a solid (z up): name, yaw and pitch of the [`OrbitCamera`].
@@ -314,7 +321,7 @@ fn panels(
                 {
                     // The direction from the target to the camera: a clipping normal "facing the view".
                     let toward_eye = st.orbit.transform().rotation * Vec3::Z;
-                    let clip = solid_panel(ui, &bench, &legend, toward_eye, &mut out);
+                    let clip = solid_panel(ui, &bench, &legend, toward_eye, &mut layout, to_logical, &mut out);
                     layout.clip = clip.map(|r| logical(r, to_logical));
                     super::restore_mode::entry(ui, &bench, &mut out);
                     super::pickup_mode::entry(ui, &bench, &mut out);
@@ -529,6 +536,16 @@ fn panels(
         });
     });
 
+    // An error stays at the top of the view until dismissed (a file that does not open, a
+    // solve that fails), over the view so that it does not move it.
+    if let Some(e) = &bench.error {
+        let (x0, x1) = (
+            left.response.rect.right(),
+            ctx.viewport_rect().right() - right_width,
+        );
+        error_banner(&ctx, e, x0, x1, &mut layout, to_logical, &mut out);
+    }
+
     // The 3D view fills the window between the panels (egui points → physical pixels).
     let ppp = ctx.pixels_per_point();
     let l = (left.response.rect.width() * ppp).round() as u32;
@@ -555,6 +572,42 @@ fn panels(
     Ok(())
 }
 
+/// The error banner across the top of the 3D view (between x0 and x1, egui points), with its
+/// Dismiss button.
+fn error_banner(
+    ctx: &egui::Context,
+    message: &str,
+    x0: f32,
+    x1: f32,
+    layout: &mut UiLayout,
+    to_logical: f32,
+    out: &mut MessageWriter<WorkbenchCommand>,
+) {
+    let width = (x1 - x0 - 24.0).max(120.0);
+    egui::Area::new("error-banner".into())
+        .order(egui::Order::Foreground)
+        .fixed_pos(egui::pos2(x0 + 12.0, 10.0))
+        .show(ctx, |ui| {
+            egui::Frame::new()
+                .fill(egui::Color32::from_rgb(120, 28, 24))
+                .stroke(egui::Stroke::new(1.0, egui::Color32::from_rgb(240, 110, 100)))
+                .inner_margin(egui::Margin::same(8))
+                .corner_radius(4.0)
+                .show(ui, |ui| {
+                    ui.set_width(width);
+                    ui.horizontal_wrapped(|ui| {
+                        ui.label(egui::RichText::new("⚠").color(egui::Color32::WHITE).strong());
+                        ui.label(egui::RichText::new(message).color(egui::Color32::WHITE));
+                    });
+                    let dismiss = ui.button("Dismiss");
+                    layout.dismiss_error = Some(logical(dismiss.rect, to_logical));
+                    if dismiss.clicked() {
+                        out.write(WorkbenchCommand::DismissError);
+                    }
+                });
+        });
+}
+
 /// The running background tasks with progress and Cancel, and the last error.
 fn tasks_and_error(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<WorkbenchCommand>) {
     for (label, frac) in bench.tasks() {
@@ -571,12 +624,12 @@ fn tasks_and_error(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter
             }
         });
     }
-    if let Some(e) = &bench.error {
+    if bench.error.is_some() {
         ui.separator();
-        ui.colored_label(egui::Color32::from_rgb(230, 80, 70), e);
-        if ui.button("Dismiss").clicked() {
-            out.write(WorkbenchCommand::DismissError);
-        }
+        ui.colored_label(
+            egui::Color32::from_rgb(230, 80, 70),
+            "an error is shown at the top of the view",
+        );
     }
 }
 
@@ -615,6 +668,76 @@ fn color_bar(ui: &mut egui::Ui) {
     }
 }
 
+/// A solid file's unit and up axis (each change opens the file anew), a note with a button
+/// when its size suggests another unit, and how it was set on the table.
+fn placement_controls(
+    ui: &mut egui::Ui,
+    solid: &super::solid::SolidBench,
+    settings: &crate::scene::SolidScene,
+    layout: &mut UiLayout,
+    to_logical: f32,
+    out: &mut MessageWriter<WorkbenchCommand>,
+) {
+    use crate::mesh::placement::{Unit, UpAxis};
+    // One click each (no pop-up menus): the file's unit, then its up axis.
+    let (mut unit, mut up) = (settings.unit, settings.up);
+    let row = ui.horizontal(|ui| {
+        ui.label("file in");
+        for x in Unit::ALL {
+            ui.selectable_value(&mut unit, x, x.name());
+        }
+    });
+    layout.solid_unit = Some(logical(row.response.rect, to_logical));
+    let row = ui.horizontal(|ui| {
+        ui.label("up axis");
+        for x in UpAxis::ALL {
+            ui.selectable_value(&mut up, x, x.name());
+        }
+    });
+    layout.solid_up = Some(logical(row.response.rect, to_logical));
+    let (lo, hi) = solid.mesh.bounding_box();
+    let extent = (hi - lo).norm();
+    if let Some(better) = settings.unit.suggestion(extent) {
+        let other = extent / settings.unit.metres() * better.metres();
+        ui.colored_label(
+            egui::Color32::from_rgb(240, 190, 80),
+            format!(
+                "read in {}, the object is {extent:.3e} m across: if its file is in {better} it is {other:.3} m across",
+                settings.unit
+            ),
+        );
+        let b = ui.button(format!("Read it in {better}"));
+        layout.suggested_unit = Some(logical(b.rect, to_logical));
+        if b.clicked() {
+            unit = better;
+        }
+    }
+    if (unit, up) != (settings.unit, settings.up) {
+        out.write(WorkbenchCommand::SetSolidPlacement { unit, up });
+    }
+    let support = solid
+        .resting_support
+        .map(|n| format!(", resting on {n} support nodes"))
+        .unwrap_or_default();
+    if solid.placement.moved {
+        let t = solid.placement.translation();
+        ui.small(format!(
+            "set down on its resting facet (turned and moved by ({:.4}, {:.4}, {:.4}) m){support}",
+            t[0], t[1], t[2]
+        ));
+    } else if settings.up != UpAxis::Z {
+        ui.small(format!(
+            "turned so that the file's {} points up, then on the table as it lies{support}",
+            settings.up
+        ));
+    } else {
+        ui.small(format!("on the table as in the file{support}"));
+    }
+    if let Some(h) = solid.meshed_at {
+        ui.small(format!("surface meshed at {h:.4} m"));
+    }
+}
+
 /// The 3D object: mesh statistics, material, the sag under gravity with its numbers, the
 /// exaggeration, the colour field with its bar, the clipping plane and the picked points.
 /// Returns where the clipping checkbox was drawn.
@@ -623,6 +746,8 @@ fn solid_panel(
     bench: &Workbench,
     legend: &Legend,
     toward_eye: Vec3,
+    layout: &mut UiLayout,
+    to_logical: f32,
     out: &mut MessageWriter<WorkbenchCommand>,
 ) -> Option<egui::Rect> {
     let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
@@ -643,6 +768,9 @@ fn solid_panel(
         i.bbox[1][2] - i.bbox[0][2],
         i.volume
     ));
+    if let crate::scene::ObjectSource::File(_) = &settings.object {
+        placement_controls(ui, solid, settings, layout, to_logical, out);
+    }
 
     ui.separator();
     ui.label(egui::RichText::new("Material").strong());

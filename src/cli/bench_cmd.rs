@@ -88,6 +88,10 @@ pub enum BenchKind {
         /// Vertex count of the large sphere (0 to skip).
         #[arg(long, default_value_t = 10_000)]
         large: usize,
+        /// Also pick up every object of a corpus directory (its objects.json manifest, e.g.
+        /// tests/data/objects), at the two opposite surface points the corpus test uses.
+        #[arg(long, value_name = "DIR")]
+        corpus: Option<std::path::PathBuf>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -303,7 +307,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
             json,
         } => fem3d_bench(sizes, mesh.as_deref(), *reps, *json),
         BenchKind::Restore { large, plot, json } => restore_bench(*large, plot.as_deref(), *json),
-        BenchKind::Pickup { large, json } => pickup_bench(*large, *json),
+        BenchKind::Pickup { large, corpus, json } => pickup_bench(*large, corpus.as_deref(), *json),
         BenchKind::FingerMove {
             vertices,
             engine,
@@ -511,6 +515,8 @@ fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
         object: ObjectSource::Builtin("bench cube".into()),
         material: SolidMaterial::foam(),
         support: SolidSupport::BasePlane,
+        unit: Default::default(),
+        up: Default::default(),
         exaggeration: 1.0,
         clip: None,
     };
@@ -1071,7 +1077,76 @@ struct PickupBenchRow {
     krylov_iterations: usize,
 }
 
-fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
+/// One object of a corpus manifest, placed and meshed, with its pick-up.
+struct CorpusCase {
+    name: String,
+    mesh: softgrasp::mesh::TetMesh3d,
+    material: softgrasp::fem::SolidMaterial,
+    params: softgrasp::pickup::PickupParams,
+}
+
+/// The pick-ups of a corpus directory's `objects.json` (entries with `skip` left out): each
+/// object read in its unit and up axis, set down on its resting facet (meshed at its `size_m`),
+/// the fingers at [`softgrasp::pickup::opposite_points`], the manifest's tips and friction.
+fn corpus_cases(dir: &std::path::Path) -> anyhow::Result<Vec<CorpusCase>> {
+    use anyhow::Context;
+    use softgrasp::fem::SolidMaterial;
+    use softgrasp::io::SolidOptions;
+    use softgrasp::pickup::PickupParams;
+    let manifest = dir.join("objects.json");
+    let text =
+        std::fs::read_to_string(&manifest).with_context(|| format!("cannot read {}", manifest.display()))?;
+    let entries: Vec<serde_json::Value> = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a list of objects", manifest.display()))?;
+    let mut out = Vec::new();
+    for e in entries.iter().filter(|e| e.get("skip").is_none()) {
+        let field = |k: &str| {
+            e.get(k)
+                .with_context(|| format!("{}: an object without `{k}`", manifest.display()))
+        };
+        let num = |v: &serde_json::Value, k: &str| {
+            v.get(k)
+                .and_then(serde_json::Value::as_f64)
+                .with_context(|| format!("{}: `{k}` is not a number", manifest.display()))
+        };
+        let text_of = |k: &str| -> anyhow::Result<String> {
+            field(k)?
+                .as_str()
+                .map(str::to_string)
+                .with_context(|| format!("{}: `{k}` is not a string", manifest.display()))
+        };
+        let name = text_of("name")?;
+        let options = SolidOptions {
+            unit: text_of("unit")?.parse()?,
+            up: text_of("up")?.parse()?,
+            size: e.get("size_m").and_then(serde_json::Value::as_f64),
+            rest: true,
+        };
+        let solid = softgrasp::io::load_solid(&dir.join(text_of("file")?), &options, None)
+            .with_context(|| format!("cannot load the corpus object {name}"))?;
+        let m = field("material")?;
+        let material = SolidMaterial::new(num(m, "young")?, num(m, "poisson")?, num(m, "density")?)?;
+        let k = field("pickup")?;
+        let radius = num(k, "radius")?;
+        let at = softgrasp::pickup::opposite_points(&solid.mesh, radius)
+            .with_context(|| format!("{name}: no two opposite surface points"))?;
+        let mut params = PickupParams::new(at, radius);
+        params.mu_finger = num(k, "mu_finger")?;
+        params.mu_table = num(k, "mu_table")?;
+        params.step = num(k, "step")?;
+        params.max_depth = num(k, "max_depth")?;
+        params.lift = num(k, "lift")?;
+        out.push(CorpusCase {
+            name,
+            mesh: solid.mesh,
+            material,
+            params,
+        });
+    }
+    Ok(out)
+}
+
+fn pickup_bench(large: usize, corpus: Option<&std::path::Path>, json: bool) -> anyhow::Result<()> {
     use nalgebra::Point3;
     use softgrasp::fem::SolidMaterial;
     use softgrasp::mesh::{SolidShape, TetMesh3d};
@@ -1131,6 +1206,12 @@ fn pickup_bench(large: usize, json: bool) -> anyhow::Result<()> {
         p.step = 5e-4;
         p.lift = 0.01;
         rows.push(run("sphere", &sphere, &SolidMaterial::sphere(), &p)?);
+    }
+    if let Some(dir) = corpus {
+        for c in corpus_cases(dir)? {
+            spinner.set_message(c.name.clone());
+            rows.push(run(&c.name, &c.mesh, &c.material, &c.params)?);
+        }
     }
     spinner.finish_and_clear();
     if json {

@@ -11,8 +11,11 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 
-use softgrasp::io::{AnyMeshSource, MeshSource, SolidSource};
-use softgrasp::mesh::{MeshOptions, Shape, SolidShape, TetMesh3d, TriMesh2d, mesh_outline};
+use softgrasp::io::{AnyMeshSource, MeshSource, PlacedSolid};
+use softgrasp::mesh::placement::Placement;
+use softgrasp::mesh::{MeshOptions, Shape, SolidShape, TriMesh2d, mesh_outline};
+
+use super::object::PlaceArgs;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ShapeKind {
@@ -123,10 +126,14 @@ pub struct MeshArgs {
     /// Tube radius (m) of a torus.
     #[arg(long, default_value_t = 0.015)]
     pub tube: f64,
-    /// Target element size (m). Default: 1/200 of the perimeter (2D); a tenth of the cube
-    /// root of the volume (3D).
+    /// Target element size (m; for an input file in --unit). Default: 1/200 of the perimeter
+    /// (2D); a tenth of the cube root of the volume (3D).
     #[arg(long)]
     pub size: Option<f64>,
+    /// The unit and up axis of an input file (a solid read from a file is set down on its
+    /// resting facet and written in metres, z up).
+    #[command(flatten)]
+    pub place: PlaceArgs,
     /// Boundary vertex spacing (m, 2D only). Default: --size.
     #[arg(long)]
     pub boundary_size: Option<f64>,
@@ -210,14 +217,25 @@ impl MeshArgs {
 
 enum Meshed {
     Planar(TriMesh2d),
-    Solid(TetMesh3d),
+    Solid(Box<PlacedSolid>),
 }
 
 pub fn run(a: &MeshArgs) -> anyhow::Result<()> {
     let mesh = if let Some(kind) = a.shape {
+        if a.place.unit != softgrasp::mesh::placement::Unit::M
+            || a.place.up != softgrasp::mesh::placement::UpAxis::Z
+        {
+            bail!("--unit and --up describe an input file; a --shape is given in metres, z up");
+        }
         if kind.is_solid() {
             let solid = a.solid(kind).context("not a solid")?;
-            Meshed::Solid(solid.mesh(a.size.unwrap_or_else(|| solid.default_size()))?)
+            let mesh = solid.mesh(a.size.unwrap_or_else(|| solid.default_size()))?;
+            Meshed::Solid(Box::new(PlacedSolid {
+                mesh,
+                placement: Placement::default(),
+                resting: None,
+                meshed_at: None,
+            }))
         } else {
             let shape = a.shape(kind).context("not a 2D shape")?;
             let perimeter = match a.size {
@@ -229,15 +247,18 @@ pub fn run(a: &MeshArgs) -> anyhow::Result<()> {
         }
     } else if let Some(input) = &a.input {
         match softgrasp::io::read_any(input).with_context(|| format!("cannot load {}", input.display()))? {
-            AnyMeshSource::Planar(MeshSource::Mesh(m)) => Meshed::Planar(m),
+            AnyMeshSource::Planar(MeshSource::Mesh(m)) => Meshed::Planar(a.place.planar(m)?),
             AnyMeshSource::Planar(MeshSource::Outline(o)) => {
-                Meshed::Planar(mesh_outline(&o, &a.options(o.perimeter()))?)
+                Meshed::Planar(a.place.planar(mesh_outline(&o, &a.options(o.perimeter()))?)?)
             }
-            AnyMeshSource::Solid(SolidSource::Tets(m)) => Meshed::Solid(m),
-            AnyMeshSource::Solid(SolidSource::Surface(s)) => Meshed::Solid(
-                s.mesh(a.size.unwrap_or_else(|| s.default_size()))
-                    .with_context(|| format!("cannot mesh the surface of {}", input.display()))?,
-            ),
+            AnyMeshSource::Solid(src) => {
+                let solid = softgrasp::io::place_solid(src, &a.place.options(a.size, true), None)
+                    .with_context(|| format!("cannot mesh or place the solid of {}", input.display()))?;
+                if let Some(note) = super::object::unit_note(&solid) {
+                    eprintln!("note: {note}");
+                }
+                Meshed::Solid(Box::new(solid))
+            }
         }
     } else {
         bail!("give an input file or --shape (see softgrasp mesh --help)");
@@ -248,10 +269,10 @@ pub fn run(a: &MeshArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot write {}", a.output.display()))?;
             super::info::print_info(&m, a.json)
         }
-        Meshed::Solid(m) => {
-            softgrasp::io::write_tet_mesh(&a.output, &m)
+        Meshed::Solid(s) => {
+            softgrasp::io::write_tet_mesh(&a.output, &s.mesh)
                 .with_context(|| format!("cannot write {}", a.output.display()))?;
-            super::info::print_solid_info(&m, a.json)
+            super::info::print_solid_info(&s, a.json)
         }
     }
 }

@@ -29,6 +29,7 @@ mod calib_cmd;
 mod grasp_cmd;
 mod info;
 mod mesh_cmd;
+mod object;
 mod pickup_cmd;
 mod plan_cmd;
 mod solid_cmd;
@@ -52,6 +53,8 @@ pub enum Command {
     Gui {
         /// A scene (.json), mesh or outline file to open instead of the built-in default scene.
         mesh: Option<PathBuf>,
+        #[command(flatten)]
+        place: object::PlaceArgs,
     },
     /// Generate a mesh from a shape or an outline file, or convert a mesh file; writes MSH or VTK.
     Mesh(mesh_cmd::MeshArgs),
@@ -97,6 +100,8 @@ pub enum Command {
 pub struct ScreenshotArgs {
     /// A scene (.json), mesh or outline file (default: the built-in scene).
     pub mesh: Option<PathBuf>,
+    #[command(flatten)]
+    pub place: object::PlaceArgs,
     /// Output PNG file.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -117,6 +122,8 @@ pub struct ScreenshotArgs {
 pub struct AnimateArgs {
     /// A scene (.json), mesh or outline file (default: the built-in scene).
     pub mesh: Option<PathBuf>,
+    #[command(flatten)]
+    pub place: object::PlaceArgs,
     /// Output: FILE.gif, or a directory for frame_0000.png, frame_0001.png, …
     #[arg(short, long)]
     pub output: PathBuf,
@@ -142,8 +149,8 @@ where
 {
     let cli = Cli::parse_from(args);
     match cli.command {
-        None => run_gui(None),
-        Some(Command::Gui { mesh }) => run_gui(mesh),
+        None => run_gui(None, &object::PlaceArgs::default()),
+        Some(Command::Gui { mesh, place }) => run_gui(mesh, &place),
         Some(Command::Mesh(a)) => mesh_cmd::run(&a),
         Some(Command::Info(a)) => info::run(&a),
         Some(Command::Squeeze(a)) => grasp_cmd::squeeze(&a),
@@ -176,7 +183,7 @@ fn screenshot(a: ScreenshotArgs) -> anyhow::Result<()> {
     {
         anyhow::bail!("reference image {} not found", r.display());
     }
-    let p = softgrasp::app::run_screenshot(a.mesh, a.output)?;
+    let p = softgrasp::app::run_screenshot(&a.place.launch(a.mesh.clone()), a.output)?;
     outln!("wrote {}", p.display());
     let Some(reference) = a.compare else {
         return Ok(());
@@ -230,17 +237,17 @@ fn animate(a: AnimateArgs) -> anyhow::Result<()> {
         downscale: a.downscale,
         output,
     };
-    let p = softgrasp::app::run_animation(a.mesh, settings)?;
+    let p = softgrasp::app::run_animation(&a.place.launch(a.mesh.clone()), settings)?;
     outln!("wrote {} ({} frames at {} fps)", p.display(), a.frames, a.fps);
     Ok(())
 }
 
 #[cfg(feature = "gui")]
-fn run_gui(mesh: Option<PathBuf>) -> anyhow::Result<()> {
-    softgrasp::app::run(mesh)
+fn run_gui(mesh: Option<PathBuf>, place: &object::PlaceArgs) -> anyhow::Result<()> {
+    softgrasp::app::run(&place.launch(mesh))
 }
 
 #[cfg(not(feature = "gui"))]
-fn run_gui(_mesh: Option<PathBuf>) -> anyhow::Result<()> {
+fn run_gui(_mesh: Option<PathBuf>, _place: &object::PlaceArgs) -> anyhow::Result<()> {
     anyhow::bail!("this softgrasp was built without the `gui` feature; run a subcommand (see --help)")
 }

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::sync::atomic::Ordering::Relaxed;
 use std::time::Duration;
 
-use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::{Point3, Vector3};
@@ -17,14 +16,16 @@ use softgrasp::report::{self, ProfileCurve};
 use softgrasp::task::Progress;
 
 use super::mesh_cmd::triple;
+use super::object::{PlaceArgs, PlacementOut};
 
 #[derive(Debug, Args)]
 #[command(allow_negative_numbers = true)]
 pub struct PickupArgs {
     /// Tet mesh (.msh, .mesh, .node/.ele) or closed surface (.obj, .stl, .ply; meshed first).
     pub mesh: PathBuf,
-    /// Where a fingertip first touches the object, X,Y,Z in the file's frame (twice: F1, F2);
-    /// snapped to the nearest surface node.
+    /// Where a fingertip first touches the object, X,Y,Z in the file's frame and --unit (twice:
+    /// F1, F2): within half the local element size of the surface, snapped to the nearest
+    /// surface node.
     #[arg(long = "at", value_parser = triple, allow_hyphen_values = true, num_args = 1, required = true)]
     pub at: Vec<[f64; 3]>,
     /// Squeeze directions d̂1, d̂2 in the resting frame (twice; default: F1 toward F2 and back).
@@ -63,12 +64,15 @@ pub struct PickupArgs {
     /// Squeeze until w(ρ) ≥ FACTOR × m g before lifting (1: the thesis's rule).
     #[arg(long, default_value_t = 1.0)]
     pub lift_factor: f64,
-    /// The surface triangle the object rests on (default: the lowest under its centre of mass).
+    /// The surface triangle the object rests on, in the file's frame (default: the object is
+    /// set down on its resting facet, three support nodes under its centre of mass).
     #[arg(long)]
     pub resting_triangle: Option<usize>,
-    /// Element size for meshing a surface file (m).
+    /// Element size for meshing a surface file (in --unit).
     #[arg(long)]
     pub size: Option<f64>,
+    #[command(flatten)]
+    pub place: PlaceArgs,
     /// Check every recorded state (equilibrium, penetration, cones, stick, slip).
     #[arg(long)]
     pub verify: bool,
@@ -134,17 +138,43 @@ struct Report {
     lifted_height: f64,
     #[serde(rename = "final")]
     final_: Final,
-    resting_triangle: usize,
+    /// The surface triangle the object rests on, when the table triangle is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    resting_triangle: Option<usize>,
+    /// The three nodes the object rests on first.
+    table_triangle: [usize; 3],
     finger_nodes: [usize; 2],
+    /// The finger points in the resting frame, the nodes they snapped to and the distances.
+    fingers: [FingerOut; 2],
     states: usize,
+    /// The phase the run ended in: rest, squeeze or lift.
+    phase: Phase,
+    /// The run ended because a state could not be solved (exit code 1).
+    unsolved: bool,
+    /// How the file's coordinates became the resting frame's.
+    placement: PlacementOut,
+}
+
+#[derive(Debug, Serialize)]
+struct FingerOut {
+    node: usize,
+    point: [f64; 3],
+    surface_distance: f64,
+    node_distance: f64,
 }
 
 fn arr(v: Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-fn report_of(r: &Pickup) -> Report {
-    let last = &r.final_state().contacts;
+fn report_of(r: &Pickup, placement: PlacementOut) -> Report {
+    let last = r.final_state().map(|s| s.contacts.clone());
+    let finger = |f: &pickup::FingerSnap| FingerOut {
+        node: f.node,
+        point: [f.point.x, f.point.y, f.point.z],
+        surface_distance: f.surface_distance,
+        node_distance: f.node_distance,
+    };
     Report {
         success: r.success,
         reason: r.reason.clone(),
@@ -176,10 +206,15 @@ fn report_of(r: &Pickup) -> Report {
         lift_depth: r.lift_depth,
         lifted_height: r.lifted_height,
         final_: Final {
-            force_finger1: arr(last.body_force(Body::Finger1)),
-            force_finger2: arr(last.body_force(Body::Finger2)),
+            force_finger1: last
+                .as_ref()
+                .map_or([0.0; 3], |l| arr(l.body_force(Body::Finger1))),
+            force_finger2: last
+                .as_ref()
+                .map_or([0.0; 3], |l| arr(l.body_force(Body::Finger2))),
             contacts: last
-                .active()
+                .iter()
+                .flat_map(|l| l.active())
                 .map(|p| ContactOut {
                     node: p.node,
                     body: p.body,
@@ -188,9 +223,14 @@ fn report_of(r: &Pickup) -> Report {
                 })
                 .collect(),
         },
-        resting_triangle: r.resting_triangle,
+        resting_triangle: r.table_triangle.surface_triangle,
+        table_triangle: r.table_triangle.nodes,
         finger_nodes: r.finger_nodes,
+        fingers: r.fingers.each_ref().map(finger),
         states: r.states.len(),
+        phase: r.phase,
+        unsolved: r.unsolved,
+        placement,
     }
 }
 
@@ -227,9 +267,10 @@ pub fn pickup(a: &PickupArgs) -> anyhow::Result<()> {
         anyhow::bail!("give no --dir or exactly two (got {})", a.dir.len());
     }
     let material = SolidMaterial::new(a.young, a.poisson, a.density)?;
-    let mesh = softgrasp::io::load_tet_mesh(&a.mesh, a.size)
-        .with_context(|| format!("cannot load {}", a.mesh.display()))?;
-    let p = |x: [f64; 3]| Point3::new(x[0], x[1], x[2]);
+    // Set down on its resting facet unless a surface triangle of the file is named.
+    let solid = super::object::load_solid(&a.mesh, &a.place, a.size, a.resting_triangle.is_none())?;
+    let mesh = &solid.mesh;
+    let p = |x: [f64; 3]| solid.placement.to_table(&Point3::new(x[0], x[1], x[2]));
     let mut params = PickupParams::new([p(a.at[0]), p(a.at[1])], a.radius);
     if a.dir.len() == 2 {
         let v = |x: [f64; 3]| Vector3::new(x[0], x[1], x[2]);
@@ -250,7 +291,7 @@ pub fn pickup(a: &PickupArgs) -> anyhow::Result<()> {
         "{bar:30} {pos}/{len} steps of the pick-up",
     )?);
     let result = std::thread::scope(|s| {
-        let h = s.spawn(|| pickup::pickup(&mesh, &material, &params, Some(&progress)));
+        let h = s.spawn(|| pickup::pickup(mesh, &material, &params, Some(&progress)));
         while !h.is_finished() {
             bar.set_length(progress.total.load(Relaxed) as u64);
             bar.set_position(progress.done.load(Relaxed) as u64);
@@ -272,10 +313,28 @@ pub fn pickup(a: &PickupArgs) -> anyhow::Result<()> {
             .collect();
         report::pickup_profile_png(&lift, r.weight, &curves, r.lift_depth, path)?;
     }
-    let out = report_of(&r);
+    let placement = solid
+        .placement
+        .then(&r.pose, r.pose != nalgebra::Isometry3::identity());
+    let out = report_of(&r, PlacementOut::with(&solid, &placement));
     if a.json {
         println!("{}", serde_json::to_string(&out)?);
     } else {
+        if let Some(line) = out.placement.text() {
+            println!("{line}");
+        }
+        for (i, f) in r.fingers.iter().enumerate() {
+            println!(
+                "finger {}: at ({:.5}, {:.5}, {:.5}) m, {:.3e} m from the surface, on node {} ({:.3e} m away)",
+                i + 1,
+                f.point.x,
+                f.point.y,
+                f.point.z,
+                f.surface_distance,
+                f.node,
+                f.node_distance
+            );
+        }
         println!(
             "{}: {}",
             if r.success { "lifted" } else { "not lifted" },
@@ -310,6 +369,13 @@ pub fn pickup(a: &PickupArgs) -> anyhow::Result<()> {
             "final finger forces F1 {:?} N, F2 {:?} N",
             out.final_.force_finger1.map(|x| (x * 1e4).round() / 1e4),
             out.final_.force_finger2.map(|x| (x * 1e4).round() / 1e4)
+        );
+    }
+    if r.unsolved {
+        anyhow::bail!(
+            "the pick-up stopped in the {} phase: {}",
+            r.phase.name(),
+            r.reason
         );
     }
     Ok(())

@@ -11,7 +11,9 @@ use serde::Serialize;
 
 use softgrasp::fem::{SolidMaterial, strain_energy_density};
 use softgrasp::gravity::{self, GravitySolver, Support};
-use softgrasp::io::VtuField;
+use softgrasp::io::{PlacedSolid, VtuField};
+
+use super::object::{PlaceArgs, PlacementOut};
 use softgrasp::mesh::TetMesh3d;
 use softgrasp::restore::{self, RestoreOptions, ShapeMeasures};
 use softgrasp::solve::Precision;
@@ -37,12 +39,14 @@ impl SolidMaterialArgs {
     }
 }
 
-/// Which nodes hold the solid (default: the nodes on its lowest plane).
+/// Which nodes hold the solid (default: every node on its resting facet). An explicit support
+/// keeps the object in the file's own frame (after --unit and --up) instead of setting it
+/// down on its resting facet.
 #[derive(Debug, Args)]
 #[group(multiple = false)]
 #[command(allow_negative_numbers = true)]
 pub struct FixArgs {
-    /// Fix the nodes whose z is at most Z (m).
+    /// Fix the nodes whose z is at most Z (in --unit, the file's frame).
     #[arg(long, value_name = "Z")]
     pub fix_below: Option<f64>,
     /// Fix the N lowest nodes.
@@ -55,9 +59,21 @@ pub struct FixArgs {
 }
 
 impl FixArgs {
-    fn nodes(&self, mesh: &TetMesh3d) -> anyhow::Result<Vec<usize>> {
+    /// Whether a support was given (then the object stays in the file's frame).
+    pub fn is_explicit(&self) -> bool {
+        self.fix_below.is_some() || self.fix_lowest.is_some() || self.fix_facet.is_some()
+    }
+
+    /// The fixed nodes: the explicit support, or the resting facet's support nodes.
+    fn nodes(&self, solid: &PlacedSolid, place: &PlaceArgs) -> anyhow::Result<Vec<usize>> {
+        let mesh = &solid.mesh;
+        if !self.is_explicit()
+            && let Some(f) = &solid.resting
+        {
+            return Ok(Support::Nodes(f.support.clone()).nodes(mesh.vertices())?);
+        }
         let support = if let Some(z) = self.fix_below {
-            Support::Below(z)
+            Support::Below(place.metres(z))
         } else if let Some(n) = self.fix_lowest {
             Support::Lowest(n)
         } else if let Some(i) = self.fix_facet {
@@ -85,7 +101,9 @@ pub struct GravityArgs {
     pub material: SolidMaterialArgs,
     #[command(flatten)]
     pub fix: FixArgs,
-    /// Element size for meshing a surface file (m).
+    #[command(flatten)]
+    pub place: PlaceArgs,
+    /// Element size for meshing a surface file (in --unit).
     #[arg(long)]
     pub size: Option<f64>,
     /// Print JSON.
@@ -132,6 +150,8 @@ struct GravityReport {
     weight: f64,
     /// The factorization's precision: "double", or "mixed" (f32 factor, solve refined in f64).
     precision: &'static str,
+    /// How the file's coordinates became these (unit, up axis, resting facet).
+    placement: PlacementOut,
 }
 
 fn xyz(points: &[Point3<f64>]) -> Vec<[f64; 3]> {
@@ -140,10 +160,6 @@ fn xyz(points: &[Point3<f64>]) -> Vec<[f64; 3]> {
 
 fn triples(v: &[f64]) -> Vec<[f64; 3]> {
     v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
-}
-
-fn load(path: &Path, size: Option<f64>) -> anyhow::Result<TetMesh3d> {
-    softgrasp::io::load_tet_mesh(path, size).with_context(|| format!("cannot load {}", path.display()))
 }
 
 /// Writes `mesh` at `vertices` as MSH, or as VTU with the given point and cell fields.
@@ -171,20 +187,21 @@ fn write_solid(
 
 pub fn gravity(a: &GravityArgs) -> anyhow::Result<()> {
     let material = a.material.material()?;
-    let mesh = load(&a.mesh, a.size)?;
-    let fixed = a.fix.nodes(&mesh)?;
-    let solver = GravitySolver::with_precision(&mesh, &material, &fixed, a.precision.precision())?;
+    let solid = super::object::load_solid(&a.mesh, &a.place, a.size, !a.fix.is_explicit())?;
+    let fixed = a.fix.nodes(&solid, &a.place)?;
+    let mesh = &solid.mesh;
+    let solver = GravitySolver::with_precision(mesh, &material, &fixed, a.precision.precision())?;
     let precision = match solver.constrained().precision() {
         Precision::Double => "double",
         Precision::Mixed => "mixed",
     };
-    let sag = solver.solve(&mesh, &material)?;
+    let sag = solver.solve(mesh, &material)?;
     drop(solver);
     if let Some(out) = &a.output {
-        let sed = strain_energy_density(&mesh, &material, &sag.displacement);
+        let sed = strain_energy_density(mesh, &material, &sag.displacement);
         write_solid(
             out,
-            &mesh,
+            mesh,
             gravity::moved_vertices(mesh.vertices(), &sag.displacement, 1.0),
             &[VtuField::Vector {
                 name: "displacement",
@@ -205,10 +222,14 @@ pub fn gravity(a: &GravityArgs) -> anyhow::Result<()> {
         volume: sag.volume,
         weight: sag.weight,
         precision,
+        placement: PlacementOut::of(&solid),
     };
     if a.json {
         outln!("{}", serde_json::to_string(&report)?);
     } else {
+        if let Some(line) = report.placement.text() {
+            outln!("{line}");
+        }
         outln!(
             "{} nodes ({} fixed), weight {:.4e} N: max |δ| {:.4e} m, height {:.6e} → {:.6e} m, volume {:.6e} → {:.6e} m³ ({} precision)",
             mesh.num_vertices(),
@@ -245,11 +266,13 @@ pub struct RestoreArgs {
     pub max_iter: usize,
     #[command(flatten)]
     pub fix: FixArgs,
+    #[command(flatten)]
+    pub place: PlaceArgs,
     /// Also predict the shape of the object turned upside down, from the observed and from
     /// the restored mesh (Table 7.1).
     #[arg(long)]
     pub flip: bool,
-    /// Element size for meshing a surface file (m).
+    /// Element size for meshing a surface file (in --unit).
     #[arg(long)]
     pub size: Option<f64>,
     /// Print JSON.
@@ -310,12 +333,15 @@ struct RestoreReport {
     /// Anderson steps taken and safeguard fallbacks (0 without --anderson).
     anderson_steps: usize,
     safeguard_fallbacks: usize,
+    /// How the file's coordinates became these (unit, up axis, resting facet).
+    placement: PlacementOut,
 }
 
 pub fn restore(a: &RestoreArgs) -> anyhow::Result<()> {
     let material = a.material.material()?;
-    let mesh = load(&a.mesh, a.size)?;
-    let fixed = a.fix.nodes(&mesh)?;
+    let solid = super::object::load_solid(&a.mesh, &a.place, a.size, !a.fix.is_explicit())?;
+    let fixed = a.fix.nodes(&solid, &a.place)?;
+    let mesh = &solid.mesh;
     let options = RestoreOptions {
         r: a.r,
         anderson: a.anderson,
@@ -330,7 +356,7 @@ pub fn restore(a: &RestoreArgs) -> anyhow::Result<()> {
         "{spinner} restoring: iteration {pos} {msg}",
     )?);
     let res = std::thread::scope(|s| {
-        let job = s.spawn(|| restore::restore(&mesh, &material, &fixed, &options, Some(&progress)));
+        let job = s.spawn(|| restore::restore(mesh, &material, &fixed, &options, Some(&progress)));
         while !job.is_finished() {
             bar.set_position(progress.done.load(std::sync::atomic::Ordering::Relaxed) as u64);
             std::thread::sleep(std::time::Duration::from_millis(80));
@@ -340,14 +366,14 @@ pub fn restore(a: &RestoreArgs) -> anyhow::Result<()> {
     .map_err(|_| anyhow::anyhow!("the restoration thread panicked"))??;
     bar.finish_and_clear();
     let (top, bottom) = restore::face_nodes(mesh.vertices());
-    let before = ShapeMeasures::of(&mesh, mesh.vertices(), &top, &bottom);
-    let after = ShapeMeasures::of(&mesh, &res.restored, &top, &bottom);
+    let before = ShapeMeasures::of(mesh, mesh.vertices(), &top, &bottom);
+    let after = ShapeMeasures::of(mesh, &res.restored, &top, &bottom);
     let flipped = if a.flip {
         Some(Flipped {
-            from_observed: restore::flipped_prediction(&mesh, mesh.vertices(), &material, &top, &bottom)
+            from_observed: restore::flipped_prediction(mesh, mesh.vertices(), &material, &top, &bottom)
                 .context("predicting the flipped shape from the observed mesh")?
                 .into(),
-            from_restored: restore::flipped_prediction(&mesh, &res.restored, &material, &top, &bottom)
+            from_restored: restore::flipped_prediction(mesh, &res.restored, &material, &top, &bottom)
                 .context("predicting the flipped shape from the restored mesh")?
                 .into(),
         })
@@ -373,7 +399,7 @@ pub fn restore(a: &RestoreArgs) -> anyhow::Result<()> {
         if res.converged {
             write_solid(
                 out,
-                &mesh,
+                mesh,
                 res.restored.clone(),
                 &[VtuField::Vector {
                     name: "gravity_sag",
@@ -407,10 +433,14 @@ pub fn restore(a: &RestoreArgs) -> anyhow::Result<()> {
         flipped,
         anderson_steps: res.anderson_steps,
         safeguard_fallbacks: res.safeguard_fallbacks,
+        placement: PlacementOut::of(&solid),
     };
     if a.json {
         outln!("{}", serde_json::to_string(&report)?);
         return Ok(());
+    }
+    if let Some(line) = report.placement.text() {
+        outln!("{line}");
     }
     let pct = |x: [f64; 2]| 100.0 * (x[1] / x[0] - 1.0);
     if res.converged {

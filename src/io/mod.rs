@@ -19,6 +19,7 @@
 mod medit;
 mod msh;
 mod obj;
+mod object;
 mod points;
 mod polyline;
 mod surface;
@@ -32,6 +33,7 @@ use std::path::{Path, PathBuf};
 pub use medit::parse_medit;
 pub use msh::{parse_msh, parse_tet_msh, write_msh, write_tet_msh};
 pub use obj::{parse_obj, parse_obj_surface};
+pub use object::{PlacedSolid, SolidOptions, load_solid, place_solid};
 pub use points::{PointSet, Table, parse_points, parse_table, read_points};
 pub use polyline::parse_polyline;
 pub use surface::{Surface, read_ply_surface, read_stl_surface};
@@ -88,6 +90,12 @@ pub enum IoError {
     /// The data parsed but do not make a valid tetrahedral mesh or closed surface.
     #[error(transparent)]
     TetMesh(#[from] TetMeshError),
+    /// The solid cannot be put on the table.
+    #[error(transparent)]
+    Placement(#[from] crate::mesh::placement::PlacementError),
+    /// Cancelled through the progress handle.
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// What a file holds: a mesh, or an outline that still has to be meshed.

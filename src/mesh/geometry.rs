@@ -1,6 +1,6 @@
-//! Small planar geometry helpers shared by the mesh code (f64, nalgebra points).
+//! Small geometry helpers shared by the mesh code (f64, nalgebra points).
 
-use nalgebra::Point2;
+use nalgebra::{Point, Point2, SVector};
 
 /// Twice the signed area of the triangle (a, b, c): positive when counter-clockwise.
 #[inline]
@@ -179,6 +179,37 @@ pub fn ensure_no_crossing(loops: &[&[Point2<f64>]]) -> Result<(), super::MeshErr
             y: x.y,
         }),
     }
+}
+
+/// Dimension of the affine hull of `points` (0 for one point, 1 for collinear ones, …), with a
+/// relative tolerance of 1e-9 of their extent.
+pub fn affine_span<const D: usize>(points: &[Point<f64, D>]) -> usize {
+    let Some(first) = points.first() else {
+        return 0;
+    };
+    let mut basis: Vec<SVector<f64, D>> = Vec::new();
+    let extent = points.iter().map(|p| (p - first).norm()).fold(0.0, f64::max);
+    if extent == 0.0 {
+        return 0;
+    }
+    // Greedy Gram–Schmidt on the offsets, largest residual first.
+    let mut rest: Vec<SVector<f64, D>> = points.iter().map(|p| p - first).collect();
+    while let Some((i, r)) = rest
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (i, v.norm()))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+    {
+        if r <= 1e-9 * extent || basis.len() == D {
+            break;
+        }
+        let b = rest[i] / r;
+        for v in rest.iter_mut() {
+            *v -= b * b.dot(v);
+        }
+        basis.push(b);
+    }
+    basis.len()
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@ mod generate;
 pub mod geometry;
 mod info;
 mod picker;
+pub mod placement;
 mod quality;
 pub mod reference;
 mod solid;

@@ -108,6 +108,21 @@ impl ClosedSurface {
         bounding_box(&self.vertices)
     }
 
+    /// The centre of mass of the enclosed homogeneous solid.
+    pub fn centroid(&self) -> Point3<f64> {
+        super::placement::surface_centroid(&self.vertices, &self.triangles)
+    }
+
+    /// The same surface under the similarity `sim` (scaling s > 0: the volume scales by s³ and
+    /// the orientation stays outward).
+    pub fn similar(&self, sim: &nalgebra::Similarity3<f64>) -> Self {
+        Self {
+            vertices: self.vertices.iter().map(|p| sim * p).collect(),
+            triangles: self.triangles.clone(),
+            volume: self.volume * sim.scaling().powi(3),
+        }
+    }
+
     /// The element size used when none is given: a tenth of the cube root of the volume
     /// (some 12,000 tetrahedra).
     pub fn default_size(&self) -> f64 {

@@ -230,6 +230,17 @@ impl TetMesh3d {
         m
     }
 
+    /// The same mesh under the similarity `sim` (a positive scaling, a rotation and a
+    /// translation keep the orientation of every tetrahedron and the outward surface): how a
+    /// file's coordinates become metres on the table ([`super::placement::Placement`]).
+    pub fn similar(&self, sim: &nalgebra::Similarity3<f64>) -> Self {
+        let mut m = self.clone();
+        for p in &mut m.vertices {
+            *p = sim * *p;
+        }
+        m
+    }
+
     /// The vertex positions moved by `displacement` (3 entries per vertex) times `scale`:
     /// unvalidated geometry for drawing a deformed shape.
     ///

@@ -228,6 +228,38 @@ pub struct ContactModel {
     lu_cache: LuCache,
 }
 
+/// Where Newton starts a contact solve.
+#[derive(Debug, Clone, Copy)]
+pub enum Start<'a> {
+    /// From the previous state's forces and rigid coefficients.
+    Previous,
+    /// From a predicted state's forces and rigid coefficients (its statuses are tried, frozen,
+    /// when the natural ones leave the object unheld).
+    Guess(&'a ContactState),
+    /// From a state's forces with its statuses frozen for the first Newton steps: from a
+    /// sticking guess the first step solves the bonded problem exactly, and the branches are
+    /// then freed and checked — the start for settling a base with many contacts.
+    Frozen(&'a ContactState),
+}
+
+impl<'a> Start<'a> {
+    fn state(self) -> Option<&'a ContactState> {
+        match self {
+            Start::Previous => None,
+            Start::Guess(g) | Start::Frozen(g) => Some(g),
+        }
+    }
+}
+
+/// The augmentation of the Alart–Curnier functions in one Newton solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Augmentation {
+    /// The model's r for every pair (the inverse mean diagonal compliance of the candidates).
+    Uniform,
+    /// Each pair's own: the inverse mean diagonal compliance of its node.
+    PerPair,
+}
+
 /// The factorised Newton matrix of the last solve and its pair set.
 type Lu = faer::linalg::solvers::PartialPivLu<f32>;
 
@@ -465,12 +497,19 @@ pub static ITERATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::Atomi
 /// BiCGSTAB iterations of the Newton steps.
 pub static KRYLOV: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
-/// BiCGSTAB iterations allowed per Newton step before a fresh factorization.
-const KRYLOV_MAX: usize = 10;
+/// BiCGSTAB iterations allowed per Newton step before a fresh factorization, for a reduced
+/// system of `n` unknowns: 10 up to 400 (where a single-precision LU of the reduced Jacobian
+/// costs about five iterations), then n / 30 up to 80 (the LU's n³ against an iteration's n²:
+/// on a flat base with hundreds of table contacts an LU costs hundreds of iterations).
+fn krylov_max(n: usize) -> usize {
+    if n < 400 { 10 } else { (n / 30).min(80) }
+}
 
 /// A Newton step whose BiCGSTAB solve took more iterations than this refactorises at the next
-/// step (a single-precision LU of the reduced Jacobian costs about five iterations).
-const KRYLOV_REFACTOR: usize = 6;
+/// step: 6 up to 400 unknowns, then n / 60 up to 40.
+fn krylov_refactor(n: usize) -> usize {
+    if n < 400 { 6 } else { (n / 60).min(40) }
+}
 
 /// Relative tolerance of the Newton solve (on forces, relative to the weight).
 const NEWTON_TOL: f64 = 1e-10;
@@ -761,6 +800,24 @@ impl ContactModel {
         band: f64,
         guess: Option<&ContactState>,
     ) -> Result<ContactState, ContactError> {
+        self.solve_with(
+            prev,
+            bodies,
+            gamma,
+            band,
+            guess.map_or(Start::Previous, Start::Guess),
+        )
+    }
+
+    /// [`solve`](Self::solve) with Newton started as `start` says.
+    pub fn solve_with(
+        &self,
+        prev: &ContactState,
+        bodies: Bodies,
+        gamma: f64,
+        band: f64,
+        start: Start<'_>,
+    ) -> Result<ContactState, ContactError> {
         let prev_u: Vec<Vector3<f64>> = {
             let nodes: Vec<usize> = prev.pairs.iter().map(|p| self.index[p.node]).collect();
             let forces: Vec<Vector3<f64>> = prev.pairs.iter().map(|p| p.force).collect();
@@ -789,7 +846,15 @@ impl ContactModel {
                 }
             }
         }
-        self.newton(prev, bodies, gamma, pairs, guess)
+        // With the model's one augmentation first (the states of the built-in scenes come
+        // from it); where that does not converge or finds nothing holding the object, once more
+        // with every pair's own.
+        match self.newton(prev, bodies, gamma, pairs.clone(), start, Augmentation::Uniform) {
+            Err(ContactError::NoConvergence { .. } | ContactError::NotHeld { .. }) => {
+                self.newton(prev, bodies, gamma, pairs, start, Augmentation::PerPair)
+            }
+            x => x,
+        }
     }
 
     fn newton(
@@ -798,8 +863,10 @@ impl ContactModel {
         bodies: Bodies,
         gamma: f64,
         pairs: Vec<(usize, Body, Vector3<f64>, Vector3<f64>)>,
-        guess: Option<&ContactState>,
+        start: Start<'_>,
+        augmentation: Augmentation,
     ) -> Result<ContactState, ContactError> {
+        let guess = start.state();
         let np = pairs.len();
         let dim = 3 * np + 6;
         SOLVES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -837,7 +904,19 @@ impl ContactModel {
             Some(g) if g.rigid.iter().all(|x| x.is_finite()) => g.rigid,
             _ => prev.rigid,
         };
-        let r = self.r;
+        // The augmentation of each pair: the model's r, or the inverse of the pair node's own
+        // mean diagonal compliance (the usual choice for the Alart–Curnier functions when the
+        // candidates' compliances differ widely: slivers, thin feet, stiff and soft parts).
+        let rs: Vec<f64> = match augmentation {
+            Augmentation::Uniform => vec![self.r; np],
+            Augmentation::PerPair => nodes
+                .iter()
+                .map(|&c| {
+                    let d = (0..3).map(|a| self.w[(3 * c + a, 3 * c + a)]).sum::<f64>() / 3.0;
+                    if d > 0.0 && d.is_finite() { 1.0 / d } else { self.r }
+                })
+                .collect(),
+        };
         // Residual and (optionally) Jacobian at (f, b).
         // The compliance, gravity field and rigid rows gathered for the pairs' nodes, so that
         // u = W f + γ K⁺G + N b is one dense product per evaluation.
@@ -893,6 +972,8 @@ impl ContactModel {
             tau: f64,
             q: Vector3<f64>,
             mu: f64,
+            /// The pair's augmentation.
+            r: f64,
         }
         impl Local {
             fn natural(&self) -> Status {
@@ -919,9 +1000,8 @@ impl ContactModel {
         fn ac_residual(
             l: &Local,
             branch: Status,
-            r: f64,
         ) -> (Vector3<f64>, nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>) {
-            let (n, f_n, f_t, q, g_n, mu) = (l.n, l.f_n, l.f_t, l.q, l.g_n, l.mu);
+            let (n, f_n, f_t, q, g_n, mu, r) = (l.n, l.f_n, l.f_t, l.q, l.g_n, l.mu, l.r);
             let pt = nalgebra::Matrix3::identity() - n * n.transpose();
             let qn = q.norm();
             let (proj, a_t, b_t) = match branch {
@@ -951,6 +1031,7 @@ impl ContactModel {
         }
         let local = |p: usize, f: &Vector3<f64>, u: &Vector3<f64>| -> Local {
             let (ci, body, prev_rel, _) = pairs[p];
+            let r = rs[p];
             let x = self.reference[self.candidates[ci]] + u;
             let (g_n, n, rel) = bodies.gap(body, &x);
             let ds = rel - prev_rel;
@@ -966,6 +1047,7 @@ impl ContactModel {
                 tau,
                 q: f_t - ds_t * r,
                 mu: self.mu(body),
+                r,
             }
         };
         // The residual at (f, b) and, when asked, the pairs' linearization: J = A + B [W N]
@@ -986,7 +1068,7 @@ impl ContactModel {
             for p in 0..np {
                 let l = local(p, &f[p], &us[p]);
                 let branch = forced.map(|s| s[p]).unwrap_or_else(|| l.natural());
-                let (rp, a_blk, mut b_blk) = ac_residual(&l, branch, r);
+                let (rp, a_blk, mut b_blk) = ac_residual(&l, branch);
                 if lin.is_some() && pairs[p].1 != Body::Table && branch != Status::Free {
                     // On a sphere the normal turns with the node: differentiate the local
                     // residual in u numerically (same branch) for Newton's quadratic rate.
@@ -996,8 +1078,8 @@ impl ContactModel {
                         let mut um = us[p];
                         up[e] += h;
                         um[e] -= h;
-                        let rp_plus = ac_residual(&local(p, &f[p], &up), branch, r).0;
-                        let rp_minus = ac_residual(&local(p, &f[p], &um), branch, r).0;
+                        let rp_plus = ac_residual(&local(p, &f[p], &up), branch).0;
+                        let rp_minus = ac_residual(&local(p, &f[p], &um), branch).0;
                         let col = (rp_plus - rp_minus) / (2.0 * h);
                         for i in 0..3 {
                             b_blk[(i, e)] = col[i];
@@ -1120,6 +1202,7 @@ impl ContactModel {
         // frozen (a smooth system, solved by plain Newton) and checked afterwards.
         let mut forced: Option<Vec<Status>> = None;
         let mut switches = 0;
+        let mut stalled = 0;
         let natural_statuses = |f: &[Vector3<f64>], b: &[f64; 6]| -> Vec<Status> {
             let us = pair_u(f, b);
             (0..np).map(|p| local(p, &f[p], &us[p]).natural()).collect()
@@ -1139,7 +1222,12 @@ impl ContactModel {
                 .collect();
             (st, f.clone(), b)
         });
-        let mut res = eval(&f, &b, None, None);
+        if let Start::Frozen(_) = start
+            && let Some((st, _, _)) = restart.take()
+        {
+            forced = Some(st);
+        }
+        let mut res = eval(&f, &b, None, forced.as_deref());
         let mut iterations = 0;
         'newton: loop {
             if norm_inf(&res) <= NEWTON_TOL * scale {
@@ -1196,16 +1284,19 @@ impl ContactModel {
             let (jr, rhs, act) = reduced(&lin, &res);
             let act_key: Vec<(usize, Body)> = act.iter().map(|&p| key[p]).collect();
             precond = precond.and_then(|pc| pc.remap(&act_key)).filter(|_| !refactor);
+            let n_red = jr.nrows();
             let reduced_step = precond.as_ref().and_then(|pc| {
                 pc.solve(
                     jr.as_ref(),
                     rhs.as_ref(),
                     forcing(norm_inf(&res) / scale),
-                    KRYLOV_MAX,
+                    krylov_max(n_red),
                 )
             });
             // A preconditioner that needed many iterations is replaced at the next iteration.
-            refactor = reduced_step.as_ref().is_some_and(|(_, k)| *k > KRYLOV_REFACTOR);
+            refactor = reduced_step
+                .as_ref()
+                .is_some_and(|(_, k)| *k > krylov_refactor(n_red));
             let mut reduced_step = reduced_step.map(|(x, _)| x);
             if reduced_step.is_none() {
                 FACTORIZATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -1218,7 +1309,7 @@ impl ContactModel {
                             jr.as_ref(),
                             rhs.as_ref(),
                             forcing(norm_inf(&res) / scale),
-                            KRYLOV_MAX,
+                            krylov_max(n_red),
                         )
                     })
                     .map(|(x, _)| x);
@@ -1292,11 +1383,28 @@ impl ContactModel {
                     f = ft;
                     b = bt;
                     res = rt;
-                    break r1 > 0.25 * r0 && forced.is_none() && iterations > 4;
+                    // Frozen branches that hold Newton back (a pair frozen sliding that has
+                    // come to rest: its cone-edge law is sharply curved there) for five steps
+                    // in a row are frozen anew at the natural branches.
+                    if forced.is_some() {
+                        stalled = if r1 > 0.81 * r0 { stalled + 1 } else { 0 };
+                        break stalled >= 5;
+                    }
+                    break r1 > 0.25 * r0 && iterations > 4;
                 }
                 alpha *= 0.5;
             };
             if creeping {
+                if forced.is_some() {
+                    switches += 1;
+                    stalled = 0;
+                    if switches > 8 {
+                        return Err(ContactError::NoConvergence {
+                            iterations,
+                            residual: norm_inf(&res),
+                        });
+                    }
+                }
                 forced = Some(natural_statuses(&f, &b));
                 res = eval(&f, &b, None, forced.as_deref());
             }
@@ -1314,6 +1422,7 @@ impl ContactModel {
             let x = self.reference[v] + u;
             let (g_n, n, rel) = bodies.gap(body, &x);
             let f_n = f[p].dot(&n);
+            let r = rs[p];
             let tau = f_n - r * g_n;
             let status = if let Some(st) = chosen {
                 st

@@ -22,10 +22,11 @@ pub mod contact;
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::fem::{ElasticMaterial, SolidMaterial};
+use crate::mesh::placement::{PlacementError, TableTriangle, resting_facet, table_triangle};
 use crate::mesh::{TetMesh3d, TetMeshError};
 use crate::task::Progress;
 pub use closure::{ClosureError, ForceClosure, PointContact, force_closure};
-pub use contact::{Bodies, Body, ContactError, ContactModel, ContactState, Pair, Status, Violation};
+pub use contact::{Bodies, Body, ContactError, ContactModel, ContactState, Pair, Start, Status, Violation};
 
 /// Events are located within this fraction of the step (by bisection).
 pub const EVENT_TOLERANCE: f64 = 1.0;
@@ -42,7 +43,7 @@ pub enum PickupError {
     },
     /// A finger point is not on the object's surface.
     #[error(
-        "finger point {index} ({x}, {y}, {z}) is {distance:.3e} m from the nearest surface node {nearest}; place fingers on the surface (within {limit:.3e} m)"
+        "finger point {index} ({x}, {y}, {z}) is {distance:.3e} m from the surface (nearest surface node {nearest}); place fingers on the surface (within {limit:.3e} m, half the local element size)"
     )]
     NotOnSurface {
         index: usize,
@@ -56,9 +57,12 @@ pub enum PickupError {
     /// Both fingers snap to the same node.
     #[error("both fingers are on surface node {node}; place them apart")]
     CoincidentFingers { node: usize },
-    /// No surface triangle can carry the object with its centre of mass above it.
-    #[error("no resting triangle under the centre of mass: {0}")]
-    NoRestingTriangle(String),
+    /// The given surface triangle cannot carry the object.
+    #[error("the object cannot rest on surface triangle {triangle}: {why}")]
+    CannotRestOn { triangle: usize, why: RestingFailure },
+    /// The object cannot be set down on a facet of its hull.
+    #[error(transparent)]
+    Placement(#[from] PlacementError),
     /// The given resting triangle does not exist.
     #[error("surface triangle {index} does not exist (the surface has {count})")]
     NoSuchTriangle { index: usize, count: usize },
@@ -91,6 +95,22 @@ pub enum PickupError {
     /// Cancelled through the progress handle.
     #[error("cancelled")]
     Cancelled,
+}
+
+/// Why an object cannot rest on a given surface triangle.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RestingFailure {
+    /// A node would be below the table: the triangle is not a facet of the convex hull.
+    #[error("it is not on the convex hull: node {node} would be {depth:.3e} m below the table")]
+    NotOnHull { node: usize, depth: f64 },
+    /// The centre of mass does not project inside the triangle.
+    #[error(
+        "the vertical projection of the centre of mass ({x:.4}, {y:.4}) lies outside it: the object would tip over"
+    )]
+    Tips { x: f64, y: f64 },
+    /// The turned mesh is not valid (a degenerate triangle).
+    #[error(transparent)]
+    Mesh(#[from] TetMeshError),
 }
 
 /// Parameters of a pick-up (SI units).
@@ -239,6 +259,17 @@ pub enum Phase {
     Lift,
 }
 
+impl Phase {
+    /// The phase's name: rest, squeeze or lift.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Rest => "rest",
+            Phase::Squeeze => "squeeze",
+            Phase::Lift => "lift",
+        }
+    }
+}
+
 /// The four events of §5.2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -289,16 +320,27 @@ pub struct Pickup {
     pub success: bool,
     /// Why it failed (empty on success).
     pub reason: String,
+    /// The phase the run ended in.
+    pub phase: Phase,
+    /// The run ended because a state could not be solved (the contact problem did not
+    /// converge even on refined steps, or a state failed its verification): `reason` says which
+    /// and where; `states` holds every state solved before it.
+    pub unsolved: bool,
     pub force_closure: ForceClosure,
     /// m g (N).
     pub weight: f64,
-    /// The object as it rests on the table (before deformation): the mesh turned so its
-    /// resting triangle lies on z = 0, and the transform from the file's frame.
+    /// The object as it rests on the table (before deformation): the mesh set down on its
+    /// table triangle in z = 0, and the transform from the frame it was given in.
     pub mesh: TetMesh3d,
     pub pose: Isometry3<f64>,
-    /// The resting triangle (surface index) and the finger nodes p_i, p_j.
-    pub resting_triangle: usize,
+    /// The three nodes the object rests on first (the thesis's resting triangle: a surface
+    /// triangle of the resting facet, or three support nodes around the centre of mass on a
+    /// ring or on feet).
+    pub table_triangle: TableTriangle,
+    /// The finger nodes p_i, p_j.
     pub finger_nodes: [usize; 2],
+    /// The finger points as given and where they snapped.
+    pub fingers: [FingerSnap; 2],
     /// Finger squeeze directions (F2's scaled by s).
     pub directions: [Vector3<f64>; 2],
     /// Fingertip centres at ρ = 0.
@@ -313,14 +355,14 @@ pub struct Pickup {
     pub lift_depth: Option<f64>,
     /// Height of the object's lowest point above the table at the end (m).
     pub lifted_height: f64,
-    /// Every accepted state (rest first).
+    /// Every accepted state (rest first; none when the resting state could not be solved).
     pub states: Vec<RecordedState>,
 }
 
 impl Pickup {
-    /// The last state.
-    pub fn final_state(&self) -> &RecordedState {
-        self.states.last().expect("a pick-up records its resting state")
+    /// The last state (none when the resting state could not be solved).
+    pub fn final_state(&self) -> Option<&RecordedState> {
+        self.states.last()
     }
 }
 
@@ -347,7 +389,7 @@ pub fn surface_normals(mesh: &TetMesh3d, x: &[Point3<f64>]) -> Vec<Vector3<f64>>
 
 /// Turns `mesh` so that surface triangle `tri` lies on z = 0 facing down, and checks that the
 /// centre of mass is above it and the object above the table.
-fn level_on(mesh: &TetMesh3d, tri: usize) -> Result<(TetMesh3d, Isometry3<f64>), String> {
+fn level_on(mesh: &TetMesh3d, tri: usize) -> Result<(TetMesh3d, Isometry3<f64>), RestingFailure> {
     let t = mesh.surface_triangles()[tri];
     let v = mesh.vertices();
     let n = (v[t[1]] - v[t[0]]).cross(&(v[t[2]] - v[t[0]])).normalize();
@@ -363,12 +405,12 @@ fn level_on(mesh: &TetMesh3d, tri: usize) -> Result<(TetMesh3d, Isometry3<f64>),
     let placed: Vec<Point3<f64>> = v.iter().map(|p| iso * p).collect();
     let h = placed.iter().map(|p| p.z).fold(0.0, f64::max);
     if let Some(k) = (0..placed.len()).find(|&k| placed[k].z < -1e-9 * h.max(1e-300)) {
-        return Err(format!(
-            "surface triangle {tri} is not on the convex hull: node {k} would be {:.3e} m below the table",
-            -placed[k].z
-        ));
+        return Err(RestingFailure::NotOnHull {
+            node: k,
+            depth: -placed[k].z,
+        });
     }
-    let posed = TetMesh3d::new(placed, mesh.tets().to_vec()).map_err(|e| e.to_string())?;
+    let posed = TetMesh3d::new(placed, mesh.tets().to_vec())?;
     let c = posed.centroid();
     let [a, b, cc] = t.map(|k| posed.vertices()[k]);
     let side = |p: Point3<f64>, q: Point3<f64>| (q.x - p.x) * (c.y - p.y) - (q.y - p.y) * (c.x - p.x);
@@ -377,89 +419,49 @@ fn level_on(mesh: &TetMesh3d, tri: usize) -> Result<(TetMesh3d, Isometry3<f64>),
     let (s1, s2, s3) = (side(a, b), side(b, cc), side(cc, a));
     let inside = (s1 >= -eps && s2 >= -eps && s3 >= -eps) || (s1 <= eps && s2 <= eps && s3 <= eps);
     if !inside {
-        return Err(format!(
-            "the vertical projection of the centre of mass ({:.4}, {:.4}) lies outside surface triangle {tri}: the object would tip over",
-            c.x, c.y
-        ));
+        return Err(RestingFailure::Tips { x: c.x, y: c.y });
     }
     Ok((posed, iso))
 }
 
-/// The default resting triangle: the lowest surface triangle whose vertical projection
-/// contains that of the centre of mass, when the object can rest on it (it is a facet of the
-/// convex hull with the centre of mass above it). Curved meshes often have no such triangle
-/// exactly below the centre of mass (a node a few µm lower beside it); then the object rests
-/// on the hull facet that faces most downward among those with the centre of mass above them.
-fn default_resting_triangle(mesh: &TetMesh3d) -> Result<usize, PickupError> {
-    let c = mesh.centroid();
-    let v = mesh.vertices();
-    let tris = mesh.surface_triangles();
-    let mut best: Option<(f64, usize)> = None;
-    for (i, t) in tris.iter().enumerate() {
-        let [a, b, d] = t.map(|k| v[k]);
-        let det = (b.x - a.x) * (d.y - a.y) - (d.x - a.x) * (b.y - a.y);
-        if det.abs() < 1e-300 {
-            continue;
-        }
-        let l1 = ((b.x - c.x) * (d.y - c.y) - (d.x - c.x) * (b.y - c.y)) / det;
-        let l2 = ((d.x - c.x) * (a.y - c.y) - (a.x - c.x) * (d.y - c.y)) / det;
-        let l3 = 1.0 - l1 - l2;
-        if l1 >= -1e-12 && l2 >= -1e-12 && l3 >= -1e-12 {
-            let z = l1 * a.z + l2 * b.z + l3 * d.z;
-            if best.is_none_or(|(bz, _)| z < bz) {
-                best = Some((z, i));
-            }
-        }
-    }
-    if let Some((_, i)) = best
-        && can_rest_on(mesh, i)
-    {
-        return Ok(i);
-    }
-    // The hull facets with the centre of mass above them, the most downward-facing first.
-    let mut order: Vec<(f64, usize)> = tris
-        .iter()
-        .enumerate()
-        .filter_map(|(i, t)| {
-            let n = (v[t[1]] - v[t[0]]).cross(&(v[t[2]] - v[t[0]]));
-            let len = n.norm();
-            (len > 0.0).then(|| (-n.z / len, i))
-        })
-        .collect();
-    order.sort_by(|x, y| y.0.total_cmp(&x.0));
-    order
-        .into_iter()
-        .map(|(_, i)| i)
-        .find(|&i| can_rest_on(mesh, i))
-        .ok_or_else(|| {
-            PickupError::NoRestingTriangle(
-                "no surface triangle is a facet of the convex hull with the centre of mass above it".into(),
-            )
-        })
+/// A finger point snapped to the surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FingerSnap {
+    /// The surface node the fingertip first touches.
+    pub node: usize,
+    /// The given point in the resting frame (m).
+    pub point: Point3<f64>,
+    /// Its distance to the surface (m).
+    pub surface_distance: f64,
+    /// Its distance to the node (m).
+    pub node_distance: f64,
 }
 
-/// Whether the object can rest on surface triangle `tri`: every node on the inner side of its
-/// plane (to a relative 1e-9 of the object's size) and the centre of mass projecting inside it.
-fn can_rest_on(mesh: &TetMesh3d, tri: usize) -> bool {
+/// The surface node nearest to `q`, the distance from `q` to the surface and the size of the
+/// surface triangle nearest to it (its mean edge length).
+fn snap_to_surface(mesh: &TetMesh3d, q: &Point3<f64>) -> (usize, f64, f64, f64) {
+    use parry3d_f64::math::Vector as PVector;
+    use parry3d_f64::query::PointQuery;
     let v = mesh.vertices();
-    let t = mesh.surface_triangles()[tri];
-    let [a, b, d] = t.map(|k| v[k]);
-    let n = (b - a).cross(&(d - a));
-    let area2 = n.norm();
-    if area2.is_nan() || area2 <= 0.0 {
-        return false;
+    let pv = |p: &Point3<f64>| PVector::new(p.x, p.y, p.z);
+    let at = pv(q);
+    let mut nearest_tri = (f64::INFINITY, 0.0);
+    for t in mesh.surface_triangles() {
+        let [a, b, c] = t.map(|k| v[k]);
+        let tri = parry3d_f64::shape::Triangle::new(pv(&a), pv(&b), pv(&c));
+        let d = tri.distance_to_local_point(at, true);
+        if d < nearest_tri.0 {
+            let size = ((b - a).norm() + (c - b).norm() + (a - c).norm()) / 3.0;
+            nearest_tri = (d, size);
+        }
     }
-    let n = n / area2;
-    let (lo, hi) = mesh.bounding_box();
-    let tol = 1e-9 * (hi - lo).norm();
-    if v.iter().any(|p| (p - a).dot(&n) > tol) {
-        return false;
-    }
-    // The centre of mass projected on the plane, in barycentric coordinates.
-    let c = mesh.centroid();
-    let q = c - n * (c - a).dot(&n);
-    let inside = |p: Point3<f64>, r: Point3<f64>| (r - p).cross(&(q - p)).dot(&n) >= -1e-12 * area2;
-    inside(a, b) && inside(b, d) && inside(d, a)
+    let (node, node_distance) = mesh
+        .surface_nodes()
+        .iter()
+        .map(|&k| (k, (v[k] - q).norm()))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or((0, f64::INFINITY));
+    (node, node_distance, nearest_tri.0, nearest_tri.1)
 }
 
 /// The failure reason when the contacts cannot hold the object in place.
@@ -518,7 +520,6 @@ type Advance = (
 /// The stepping machinery shared by the squeeze and the lift.
 struct Driver<'a> {
     model: ContactModel,
-    mesh: &'a TetMesh3d,
     params: &'a PickupParams,
     band: f64,
     gap_tol: f64,
@@ -580,9 +581,20 @@ impl Driver<'_> {
         gamma: f64,
         guess: Option<&ContactState>,
     ) -> Result<(ContactState, Vec<f64>), PickupError> {
+        self.solve_with(prev, bodies, gamma, guess.map_or(Start::Previous, Start::Guess))
+    }
+
+    /// [`solve_from`](Self::solve_from) with Newton started as `start` says.
+    fn solve_with(
+        &mut self,
+        prev: &ContactState,
+        bodies: Bodies,
+        gamma: f64,
+        start: Start<'_>,
+    ) -> Result<(ContactState, Vec<f64>), PickupError> {
         let mut band = self.band;
         for _ in 0..6 {
-            let s = self.model.solve_from(prev, bodies, gamma, band, guess)?;
+            let s = self.model.solve_with(prev, bodies, gamma, band, start)?;
             let u = self.model.field(&s)?;
             let hits = self.model.untracked_penetrations(&s, &u, self.gap_tol);
             if hits.is_empty() {
@@ -599,7 +611,7 @@ impl Driver<'_> {
                 self.model.add_candidates(&new)?;
             }
         }
-        let s = self.model.solve_from(prev, bodies, gamma, band, guess)?;
+        let s = self.model.solve_with(prev, bodies, gamma, band, start)?;
         let u = self.model.field(&s)?;
         Ok((s, u))
     }
@@ -786,7 +798,12 @@ fn liftable_weight(
     w_prev + (k - 1) as f64 * h
 }
 
-/// Runs Algorithm 2 on `mesh` (in its file's frame) with `material` and `params`.
+/// Runs Algorithm 2 on `mesh` with `material` and `params` (finger points in `mesh`'s frame;
+/// the object is first set down on its resting facet, [`resting_pose`]).
+///
+/// Bad input is an error. A run that fails — no force closure, a finger that slips, the
+/// squeeze limit, or a state that cannot be solved even on refined steps
+/// ([`Pickup::unsolved`]) — returns its whole report with the states so far.
 pub fn pickup(
     mesh: &TetMesh3d,
     material: &SolidMaterial,
@@ -798,40 +815,19 @@ pub fn pickup(
         .validate()
         .map_err(crate::fem::FemError::from)
         .map_err(ContactError::from)?;
-    // The resting pose.
-    let (tri, posed, pose) = posed_on(mesh, params.resting_triangle)?;
+    let (table, posed, pose) = posed_on(mesh, params.resting_triangle)?;
+    let fingers = snap_fingers(&posed, &pose, &params.at)?;
+    let finger_nodes = fingers.map(|f| f.node);
     let v = posed.vertices();
     let (lo, hi) = posed.bounding_box();
     let diag = (hi - lo).norm();
-    // Finger nodes.
-    let limit = 0.02 * diag;
-    let mut finger_nodes = [0usize; 2];
-    for (index, p) in params.at.iter().enumerate() {
-        let q = pose * p;
-        let (nearest, distance) = posed
-            .surface_nodes()
-            .iter()
-            .map(|&k| (k, (v[k] - q).norm()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap_or((0, f64::INFINITY));
-        if distance > limit {
-            return Err(PickupError::NotOnSurface {
-                index,
-                x: p.x,
-                y: p.y,
-                z: p.z,
-                distance,
-                nearest,
-                limit,
-            });
-        }
-        finger_nodes[index] = nearest;
-    }
-    if finger_nodes[0] == finger_nodes[1] {
-        return Err(PickupError::CoincidentFingers {
-            node: finger_nodes[0],
-        });
-    }
+    // The nodes on the table plane (the resting facet's support).
+    let support: Vec<usize> = posed
+        .surface_nodes()
+        .iter()
+        .copied()
+        .filter(|&k| v[k].z <= crate::mesh::placement::RESTING_TOL * diag)
+        .collect();
     // Candidates: the nodes near the table and near the finger points.
     let height = hi.z - lo.z;
     let reach = (0.6 * params.radius).max(4.0 * params.step).min(0.5 * diag);
@@ -845,27 +841,300 @@ pub fn pickup(
     let weight = model.weight();
     let mut driver = Driver {
         model,
-        mesh: &posed,
         params,
         band: 0.05 * height,
         gap_tol: 1e-9 * diag,
         progress,
         trail: None,
     };
-    let _ = driver.mesh;
     // Step 2: the resting configuration.
     let rest_bodies = Bodies {
         table: true,
         fingers: [None, None],
         radius: params.radius,
     };
+    let (rest, rest_failure) = match settle(&mut driver, &posed, &table, &support, rest_bodies) {
+        Ok(r) => (Some(r), None),
+        Err(PickupError::Cancelled) => return Err(PickupError::Cancelled),
+        Err(e) => (None, Some(e)),
+    };
+    let mut events = Vec::new();
+    let (rest_max_displacement, rest_table_contacts) = match &rest {
+        Some((state, u)) => {
+            events = rest_events(&driver.model, rest_bodies, state, &table.nodes);
+            let max = u
+                .chunks_exact(3)
+                .map(|c| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
+                .fold(0.0, f64::max);
+            (max, state.active().filter(|p| p.body == Body::Table).count())
+        }
+        None => (0.0, 0),
+    };
+    // Fingertips touching the resting object at p_i, p_j (the undeformed object when the
+    // resting state could not be solved).
+    let x_rest: Vec<Point3<f64>> = match &rest {
+        Some((_, u)) => crate::gravity::moved_vertices(v, u, 1.0),
+        None => v.to_vec(),
+    };
+    let normals = surface_normals(&posed, &x_rest);
+    let [pi, pj] = finger_nodes;
+    let finger_start = [
+        x_rest[pi] + normals[pi] * params.radius,
+        x_rest[pj] + normals[pj] * params.radius,
+    ];
+    let directions = match params.dirs {
+        Some([d1, d2]) => [d1.normalize(), d2.normalize() * params.s],
+        None => {
+            let d = (x_rest[pj] - x_rest[pi]).normalize();
+            [d, -d * params.s]
+        }
+    };
+    for (index, (c, d)) in finger_start.iter().zip(&directions).enumerate() {
+        for depth in [0.0, params.max_depth] {
+            let centre_z = c.z + d.z * depth;
+            if centre_z < params.radius * (1.0 - 1e-9) {
+                return Err(PickupError::FingerThroughTable {
+                    index: index + 1,
+                    centre_z,
+                    depth,
+                    radius: params.radius,
+                });
+            }
+        }
+    }
+    // Step 1: force closure on the rigid (resting) shape.
+    let tri_centre = Point3::from(
+        table
+            .nodes
+            .iter()
+            .map(|&k| x_rest[k].coords)
+            .sum::<Vector3<f64>>()
+            / 3.0,
+    );
+    let com = posed.centroid();
+    let fc = force_closure(
+        &[
+            PointContact {
+                point: x_rest[pi],
+                normal: -normals[pi],
+                mu: params.mu_finger,
+            },
+            PointContact {
+                point: x_rest[pj],
+                normal: -normals[pj],
+                mu: params.mu_finger,
+            },
+            PointContact {
+                point: tri_centre,
+                normal: Vector3::z(),
+                mu: params.mu_table,
+            },
+        ],
+        com,
+        diag,
+    )?;
+    let mut report = Pickup {
+        success: false,
+        reason: String::new(),
+        phase: Phase::Rest,
+        unsolved: false,
+        force_closure: fc.clone(),
+        weight,
+        mesh: posed.clone(),
+        pose,
+        table_triangle: table,
+        finger_nodes,
+        fingers,
+        directions,
+        finger_start,
+        radius: params.radius,
+        rest_table_contacts,
+        rest_max_displacement,
+        events,
+        liftable_weight: vec![Liftable { depth: 0.0, w: 0.0 }],
+        lift_depth: None,
+        lifted_height: 0.0,
+        states: Vec::new(),
+    };
+    let Some((rest, rest_u)) = rest else {
+        let e = rest_failure.map(|e| e.to_string()).unwrap_or_default();
+        report.reason = format!("the resting state could not be solved: {e}");
+        report.unsolved = true;
+        return Ok(report);
+    };
+    report.states.push(RecordedState {
+        phase: Phase::Rest,
+        depth: 0.0,
+        lift: 0.0,
+        contacts: rest.clone(),
+        displacement: params.record_fields.then(|| rest_u.clone()),
+    });
+    if !fc.closure {
+        report.reason = format!("no force closure: {}", fc.reason);
+        return Ok(report);
+    }
+    let (radius, step) = (params.radius, params.step);
+    let squeeze_at = move |rho: f64| Bodies {
+        table: true,
+        fingers: [
+            Some(finger_start[0] + directions[0] * rho),
+            Some(finger_start[1] + directions[1] * rho),
+        ],
+        radius,
+    };
+    if let Some(p) = progress {
+        p.start(((params.max_depth + params.lift) / step).ceil() as usize + 1);
+    }
+    // Steps 3–4: squeeze until liftable.
+    let mut state = rest;
+    state.bodies = squeeze_at(0.0);
+    report.phase = Phase::Squeeze;
+    let Some((state, u, rho)) = squeeze(&mut driver, &mut report, state, rest_u, &squeeze_at)? else {
+        report.lifted_height = 0.0;
+        return Ok(report);
+    };
+    // Step 5: lift.
+    report.lift_depth = Some(rho);
+    report.phase = Phase::Lift;
+    let lift_at = move |l: f64| {
+        let mut b = squeeze_at(rho);
+        for c in b.fingers.iter_mut().flatten() {
+            c.z += l;
+        }
+        b
+    };
+    let (state, u) = lift(&mut driver, &mut report, state, u, rho, &lift_at)?;
+    let lowest = v
+        .iter()
+        .enumerate()
+        .map(|(k, p)| p.z + u[3 * k + 2])
+        .fold(f64::INFINITY, f64::min);
+    report.lifted_height = lowest.max(0.0);
+    if report.reason.is_empty() {
+        if state.active().any(|p| p.body == Body::Table) {
+            report.reason = format!(
+                "after lifting the fingers by {:.4e} m the object still touches the table",
+                params.lift
+            );
+        } else {
+            report.success = true;
+        }
+    }
+    Ok(report)
+}
+
+/// Two opposite points of the surface of an object resting on z = 0 where two fingertips of
+/// radius `radius` can take it: on a horizontal line through the centre of mass (at the
+/// centre of mass's height, at least `radius` above the table and at most 90 % of the
+/// height), the outermost surface points on either side. Of eight directions (every 22.5°)
+/// the line whose two surfaces face each other best (outward normals within 25° of
+/// opposite), the narrowest of those; else the best facing. `None` if no line meets the
+/// surface.
+pub fn opposite_points(mesh: &TetMesh3d, radius: f64) -> Option<[Point3<f64>; 2]> {
+    use parry3d_f64::math::Vector as PVector;
+    use parry3d_f64::query::{Ray, RayCast};
+    let v = mesh.vertices();
+    let pv: Vec<PVector> = v.iter().map(|p| PVector::new(p.x, p.y, p.z)).collect();
+    let idx: Vec<[u32; 3]> = mesh
+        .surface_triangles()
+        .iter()
+        .map(|t| t.map(|k| k as u32))
+        .collect();
+    let tm = parry3d_f64::shape::TriMesh::new(pv, idx).ok()?;
+    let (lo, hi) = mesh.bounding_box();
+    let reach = 2.0 * (hi - lo).norm();
+    let c = mesh.centroid();
+    let z = c.z.max(lo.z + radius).min(lo.z + 0.9 * (hi.z - lo.z));
+    let centre = Point3::new(c.x, c.y, z);
+    // (facing, width, points): facing = −n₁·n₂ of the outward normals at the two hits.
+    let mut lines: Vec<(f64, f64, [Point3<f64>; 2])> = Vec::new();
+    for k in 0..8 {
+        let a = k as f64 * std::f64::consts::PI / 8.0;
+        let d = Vector3::new(a.cos(), a.sin(), 0.0);
+        let hit = |dir: Vector3<f64>| {
+            let o = centre - dir * reach;
+            let ray = Ray::new(PVector::new(o.x, o.y, o.z), PVector::new(dir.x, dir.y, dir.z));
+            tm.cast_local_ray_and_get_normal(&ray, 2.0 * reach, false)
+                .map(|h| {
+                    let n = Vector3::new(h.normal.x, h.normal.y, h.normal.z);
+                    (o + dir * h.time_of_impact, n)
+                })
+        };
+        if let (Some((p, n)), Some((q, m))) = (hit(d), hit(-d)) {
+            let width = (q - p).norm();
+            let facing = -n.dot(&m) / (n.norm() * m.norm()).max(1e-300);
+            if width > 0.0 && facing.is_finite() {
+                lines.push((facing, width, [p, q]));
+            }
+        }
+    }
+    let good = 25f64.to_radians().cos();
+    lines
+        .iter()
+        .filter(|l| l.0 >= good)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .or_else(|| lines.iter().max_by(|a, b| a.0.total_cmp(&b.0)))
+        .map(|l| l.2)
+}
+
+/// Snaps the finger points (in `mesh`'s frame, set down by `pose` onto `posed`) to surface
+/// nodes: a point must lie within half the local element size of the surface.
+fn snap_fingers(
+    posed: &TetMesh3d,
+    pose: &Isometry3<f64>,
+    at: &[Point3<f64>; 2],
+) -> Result<[FingerSnap; 2], PickupError> {
+    let mut out = [FingerSnap {
+        node: 0,
+        point: Point3::origin(),
+        surface_distance: 0.0,
+        node_distance: 0.0,
+    }; 2];
+    for (index, p) in at.iter().enumerate() {
+        let q = pose * p;
+        let (node, node_distance, surface_distance, size) = snap_to_surface(posed, &q);
+        let limit = 0.5 * size;
+        if surface_distance.is_nan() || surface_distance > limit {
+            return Err(PickupError::NotOnSurface {
+                index,
+                x: p.x,
+                y: p.y,
+                z: p.z,
+                distance: surface_distance,
+                nearest: node,
+                limit,
+            });
+        }
+        out[index] = FingerSnap {
+            node,
+            point: q,
+            surface_distance,
+            node_distance,
+        };
+    }
+    if out[0].node == out[1].node {
+        return Err(PickupError::CoincidentFingers { node: out[0].node });
+    }
+    Ok(out)
+}
+
+/// Step 2: the object settles on the table under its weight. Returns the resting state and
+/// its displacement field.
+fn settle(
+    driver: &mut Driver<'_>,
+    posed: &TetMesh3d,
+    table: &TableTriangle,
+    support: &[usize],
+    rest_bodies: Bodies,
+) -> Result<(ContactState, Vec<f64>), PickupError> {
+    let weight = driver.model.weight();
     let mut zero = driver.model.initial_state(rest_bodies);
     zero.gamma = 0.0;
-    // The weight carried by the resting triangle's corners (in proportion to the barycentric
+    // The weight carried by the table triangle's corners (in proportion to the barycentric
     // coordinates of the centre of mass's projection), a start for Newton when from zero
     // forces every table pair is on the free branch and nothing resists the rigid motions.
     let carried = |scale: f64| -> ContactState {
-        let corners = posed.surface_triangles()[tri];
+        let corners = table.nodes;
         let p: Vec<Point3<f64>> = corners.iter().map(|&k| posed.vertices()[k]).collect();
         let com = posed.centroid();
         let area = |a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>| {
@@ -896,11 +1165,66 @@ pub fn pickup(
             .collect();
         s
     };
+    // The weight carried by every node on the resting facet, in proportion to its share of
+    // the facet's area (a third of each facet triangle's), all sticking: the start for a base
+    // with many contacts (a flat base, a ring, feet), close to the bonded solution.
+    let spread = |scale: f64| -> ContactState {
+        let v = posed.vertices();
+        let on: std::collections::HashSet<usize> = support.iter().copied().collect();
+        let mut share: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
+        for t in posed.surface_triangles() {
+            if t.iter().all(|k| on.contains(k)) {
+                let a = 0.5 * (v[t[1]] - v[t[0]]).cross(&(v[t[2]] - v[t[0]])).norm();
+                for &k in t {
+                    *share.entry(k).or_default() += a / 3.0;
+                }
+            }
+        }
+        let total: f64 = share.values().sum();
+        let mut s = zero.clone();
+        s.gamma = scale;
+        s.pairs = support
+            .iter()
+            .map(|&node| {
+                let w = if total > 0.0 {
+                    share.get(&node).copied().unwrap_or(0.0) / total
+                } else {
+                    1.0 / support.len() as f64
+                };
+                Pair {
+                    node,
+                    body: Body::Table,
+                    status: Status::Stick,
+                    force: Vector3::new(0.0, 0.0, scale * weight * w),
+                    relative: v[node].coords,
+                    gap: 0.0,
+                }
+            })
+            .collect();
+        s
+    };
     // The weight at once (from zero forces; from the corners carrying it when that start
-    // leaves the object unheld); if Newton cannot settle the table contacts that way (nodes
-    // exactly at the kink g = f_N = 0), the weight applied gradually in 4, 16, 64 steps.
-    let mut settled = driver.solve_from(&zero, rest_bodies, 1.0, None);
-    if matches!(settled, Err(PickupError::Contact(ContactError::NotHeld { .. }))) {
+    // leaves the object unheld; from the whole facet carrying it when that does not settle);
+    // if Newton cannot settle the table contacts that way (nodes exactly at the kink
+    // g = f_N = 0), the weight applied gradually in 4, 16, 64 steps, from the facet.
+    let unsettled = |s: &Result<(ContactState, Vec<f64>), PickupError>| {
+        matches!(
+            s,
+            Err(PickupError::Contact(
+                ContactError::NotHeld { .. } | ContactError::NoConvergence { .. }
+            ))
+        )
+    };
+    let many = support.len() > 3;
+    let mut settled = if many {
+        driver.solve_with(&zero, rest_bodies, 1.0, Start::Frozen(&spread(1.0)))
+    } else {
+        driver.solve_from(&zero, rest_bodies, 1.0, None)
+    };
+    if many && unsettled(&settled) {
+        settled = driver.solve_from(&zero, rest_bodies, 1.0, None);
+    }
+    if unsettled(&settled) {
         settled = driver.solve_from(&zero, rest_bodies, 1.0, Some(&carried(1.0)));
     }
     for n in [4, 16, 64] {
@@ -911,21 +1235,39 @@ pub fn pickup(
             break;
         }
         let mut s = (zero.clone(), Vec::new());
-        let first = carried(1.0 / n as f64);
+        let first = if support.len() > 3 {
+            spread(1.0 / n as f64)
+        } else {
+            carried(1.0 / n as f64)
+        };
         settled = (1..=n)
             .try_for_each(|k| {
-                let guess = (k == 1).then_some(&first);
-                s = driver.solve_from(&s.0, rest_bodies, k as f64 / n as f64, guess)?;
+                let start = match k {
+                    1 if many => Start::Frozen(&first),
+                    1 => Start::Guess(&first),
+                    _ => Start::Previous,
+                };
+                s = driver.solve_with(&s.0, rest_bodies, k as f64 / n as f64, start)?;
                 Ok::<(), PickupError>(())
             })
             .map(|()| s);
     }
     let (rest, rest_u) = settled?;
     driver.check(&zero, &rest, &rest_u, 0, Phase::Rest)?;
-    let triangle_nodes = posed.surface_triangles()[tri];
-    let mut events: Vec<Event> = changes(&driver.model.initial_state(rest_bodies), &rest)
+    Ok((rest, rest_u))
+}
+
+/// The events of settling: contacts beyond the table triangle's corners, and sliding at rest
+/// (shown as a slip status).
+fn rest_events(
+    model: &ContactModel,
+    rest_bodies: Bodies,
+    rest: &ContactState,
+    corners: &[usize; 3],
+) -> Vec<Event> {
+    let mut events: Vec<Event> = changes(&model.initial_state(rest_bodies), rest)
         .into_iter()
-        .filter(|(node, _, kind)| !(*kind == EventKind::NewContact && triangle_nodes.contains(node)))
+        .filter(|(node, _, kind)| !(*kind == EventKind::NewContact && corners.contains(node)))
         .map(|(node, body, kind)| Event {
             depth: 0.0,
             lift: 0.0,
@@ -935,7 +1277,6 @@ pub fn pickup(
             phase: Phase::Rest,
         })
         .collect();
-    // Sliding at rest shows as a slip status.
     for p in rest.active() {
         if p.status == Status::Slip {
             events.push(Event {
@@ -948,147 +1289,107 @@ pub fn pickup(
             });
         }
     }
-    let rest_max_displacement = rest_u
-        .chunks_exact(3)
-        .map(|c| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt())
-        .fold(0.0, f64::max);
-    let rest_table_contacts = rest.active().filter(|p| p.body == Body::Table).count();
-    // Fingertips touching the resting object at p_i, p_j.
-    let x_rest: Vec<Point3<f64>> = crate::gravity::moved_vertices(v, &rest_u, 1.0);
-    let normals = surface_normals(&posed, &x_rest);
-    let [pi, pj] = finger_nodes;
-    let finger_start = [
-        x_rest[pi] + normals[pi] * params.radius,
-        x_rest[pj] + normals[pj] * params.radius,
-    ];
-    let directions = match params.dirs {
-        Some([d1, d2]) => [d1.normalize(), d2.normalize() * params.s],
-        None => {
-            let d = (x_rest[pj] - x_rest[pi]).normalize();
-            [d, -d * params.s]
+    events
+}
+
+/// The finger (0 or 1) all of whose contacts slide, if one does.
+/// Why the liftable weight stayed zero when a fingertip touches the object at one or two
+/// nodes only (empty otherwise): such point-like contacts do not resist the object turning
+/// about the line through them.
+fn point_contact_note(s: &ContactState, w: f64) -> String {
+    if w > 0.0 {
+        return String::new();
+    }
+    let counts = [Body::Finger1, Body::Finger2].map(|b| s.active().filter(|p| p.body == b).count());
+    if counts.iter().all(|&n| n > 2) {
+        return String::new();
+    }
+    format!(
+        " (the fingertips touch {} and {} nodes: point-like contacts give no resistance to turning about the line through them; larger tips or a finer mesh give contact patches)",
+        counts[0], counts[1]
+    )
+}
+
+fn slipped_out(s: &ContactState) -> Option<usize> {
+    (0..2).find(|&i| {
+        let body = if i == 0 { Body::Finger1 } else { Body::Finger2 };
+        let mut on = s.active().filter(|p| p.body == body).peekable();
+        on.peek().is_some() && on.all(|p| p.status == Status::Slip)
+    })
+}
+
+/// One step of the march from `state` at `t0` toward `target`, its state checked; `Ok(None)`
+/// when the run ends there (the reason is in the report: the contacts no longer hold the
+/// object, or the state could not be solved).
+fn march(
+    driver: &mut Driver<'_>,
+    report: &mut Pickup,
+    state: &ContactState,
+    (t0, target): (f64, f64),
+    what: &str,
+    at: &dyn Fn(f64) -> Bodies,
+) -> Result<Option<Advance>, PickupError> {
+    let phase = report.phase;
+    let index = report.states.len();
+    let step = driver
+        .advance(state, t0, target, at)
+        .and_then(|(from, s, su, t, ev)| {
+            driver.check(&from, &s, &su, index, phase)?;
+            Ok((from, s, su, t, ev))
+        });
+    match step {
+        Ok(x) => Ok(Some(x)),
+        Err(PickupError::Contact(ContactError::NotHeld { pairs })) => {
+            report.reason = not_held(pairs, what, target);
+            Ok(None)
         }
-    };
-    for (index, (c, d)) in finger_start.iter().zip(&directions).enumerate() {
-        for depth in [0.0, params.max_depth] {
-            let centre_z = c.z + d.z * depth;
-            if centre_z < params.radius * (1.0 - 1e-9) {
-                return Err(PickupError::FingerThroughTable {
-                    index: index + 1,
-                    centre_z,
-                    depth,
-                    radius: params.radius,
-                });
-            }
+        Err(PickupError::Cancelled) => Err(PickupError::Cancelled),
+        Err(e) => {
+            report.reason = format!(
+                "the {what} state at {target:.4e} m could not be solved, even on steps halved six times: {e}"
+            );
+            report.unsolved = true;
+            Ok(None)
         }
     }
-    // Step 1: force closure on the rigid (resting) shape.
-    let tri_centre = Point3::from(
-        (x_rest[triangle_nodes[0]].coords
-            + x_rest[triangle_nodes[1]].coords
-            + x_rest[triangle_nodes[2]].coords)
-            / 3.0,
-    );
-    let com = posed.centroid();
-    let fc = force_closure(
-        &[
-            PointContact {
-                point: x_rest[pi],
-                normal: -normals[pi],
-                mu: params.mu_finger,
-            },
-            PointContact {
-                point: x_rest[pj],
-                normal: -normals[pj],
-                mu: params.mu_finger,
-            },
-            PointContact {
-                point: tri_centre,
-                normal: Vector3::z(),
-                mu: params.mu_table,
-            },
-        ],
-        com,
-        diag,
-    )?;
-    let mut states = vec![RecordedState {
-        phase: Phase::Rest,
-        depth: 0.0,
-        lift: 0.0,
-        contacts: rest.clone(),
-        displacement: params.record_fields.then(|| rest_u.clone()),
-    }];
-    let mut report = Pickup {
-        success: false,
-        reason: String::new(),
-        force_closure: fc.clone(),
-        weight,
-        mesh: posed.clone(),
-        pose,
-        resting_triangle: tri,
-        finger_nodes,
-        directions,
-        finger_start,
-        radius: params.radius,
-        rest_table_contacts,
-        rest_max_displacement,
-        events,
-        liftable_weight: vec![Liftable { depth: 0.0, w: 0.0 }],
-        lift_depth: None,
-        lifted_height: 0.0,
-        states: Vec::new(),
-    };
-    if !fc.closure {
-        report.reason = format!("no force closure: {}", fc.reason);
-        report.states = states;
-        return Ok(report);
-    }
+}
+
+/// Steps 3–4: squeeze from `state` until the object is liftable. Returns the state, field and
+/// depth the lift starts from, or `None` when the run ends in the squeeze (reason in the
+/// report).
+fn squeeze(
+    driver: &mut Driver<'_>,
+    report: &mut Pickup,
+    mut state: ContactState,
+    mut u: Vec<f64>,
+    squeeze_at: &dyn Fn(f64) -> Bodies,
+) -> Result<Option<(ContactState, Vec<f64>, f64)>, PickupError> {
+    let params = driver.params;
+    let weight = report.weight;
     let h_w = params.weight_step.unwrap_or(weight / 50.0);
-    let (radius, step) = (params.radius, params.step);
-    let squeeze_at = move |rho: f64| Bodies {
-        table: true,
-        fingers: [
-            Some(finger_start[0] + directions[0] * rho),
-            Some(finger_start[1] + directions[1] * rho),
-        ],
-        radius,
-    };
-    if let Some(p) = progress {
-        p.start(((params.max_depth + params.lift) / step).ceil() as usize + 1);
-    }
-    // Steps 3–4: squeeze until liftable.
-    let mut state = rest;
-    let mut u = rest_u;
-    state.bodies = squeeze_at(0.0);
+    let needed = params.lift_factor * weight;
     let mut rho = 0.0;
     let mut w = 0.0;
-    let slipped_out = |s: &ContactState| -> Option<usize> {
-        (0..2).find(|&i| {
-            let body = if i == 0 { Body::Finger1 } else { Body::Finger2 };
-            let mut on = s.active().filter(|p| p.body == body).peekable();
-            on.peek().is_some() && on.all(|p| p.status == Status::Slip)
-        })
-    };
-    let needed = params.lift_factor * weight;
     loop {
         if w >= needed {
-            break;
+            return Ok(Some((state, u, rho)));
         }
         if rho >= params.max_depth - 1e-12 * params.max_depth {
             report.reason = format!(
-                "squeeze limit reached: at depth {:.4e} m the liftable weight is {:.4e} N, less than the {:.4e} N needed",
-                rho, w, needed
+                "squeeze limit reached: at depth {:.4e} m the liftable weight is {:.4e} N, less than the {:.4e} N needed{}",
+                rho,
+                w,
+                needed,
+                point_contact_note(&state, w)
             );
-            break;
+            return Ok(None);
         }
-        let target = (rho + step).min(params.max_depth);
-        let (from, s, su, t, ev) = match driver.advance(&state, rho, target, &squeeze_at) {
-            Err(PickupError::Contact(ContactError::NotHeld { pairs })) => {
-                report.reason = not_held(pairs, "squeeze depth", target);
-                break;
-            }
-            x => x?,
+        let target = (rho + params.step).min(params.max_depth);
+        let Some((_, s, su, t, ev)) =
+            march(driver, report, &state, (rho, target), "squeeze depth", squeeze_at)?
+        else {
+            return Ok(None);
         };
-        driver.check(&from, &s, &su, states.len(), Phase::Squeeze)?;
         for (node, body, kind) in ev {
             report.events.push(Event {
                 depth: t,
@@ -1112,16 +1413,16 @@ pub fn pickup(
             1.05 * needed,
         );
         report.liftable_weight.push(Liftable { depth: rho, w });
-        states.push(RecordedState {
+        report.states.push(RecordedState {
             phase: Phase::Squeeze,
             depth: rho,
             lift: 0.0,
             contacts: state.clone(),
             displacement: params.record_fields.then(|| u.clone()),
         });
-        if let Some(p) = progress {
+        if let Some(p) = driver.progress {
             p.done
-                .store((rho / step) as usize, std::sync::atomic::Ordering::Relaxed);
+                .store((rho / params.step) as usize, std::sync::atomic::Ordering::Relaxed);
         }
         if let Some(i) = slipped_out(&state) {
             report.reason = format!(
@@ -1129,35 +1430,29 @@ pub fn pickup(
                 i + 1,
                 rho
             );
-            break;
+            return Ok(None);
         }
     }
-    if !report.reason.is_empty() {
-        report.lifted_height = 0.0;
-        report.states = states;
-        return Ok(report);
-    }
-    // Step 5: lift.
-    report.lift_depth = Some(rho);
-    let lift_at = move |l: f64| {
-        let mut b = squeeze_at(rho);
-        for c in b.fingers.iter_mut().flatten() {
-            c.z += l;
-        }
-        b
-    };
+}
+
+/// Step 5: lift the fingers from `state` at squeeze depth `rho`. Returns the last state and
+/// its field (the reason in the report when the lift ended early).
+fn lift(
+    driver: &mut Driver<'_>,
+    report: &mut Pickup,
+    mut state: ContactState,
+    mut u: Vec<f64>,
+    rho: f64,
+    lift_at: &dyn Fn(f64) -> Bodies,
+) -> Result<(ContactState, Vec<f64>), PickupError> {
+    let params = driver.params;
     let mut l = 0.0;
-    let mut free_at: Option<f64> = None;
     while l < params.lift - 1e-12 * params.lift.max(1e-300) {
-        let target = (l + step).min(params.lift);
-        let (from, s, su, t, ev) = match driver.advance(&state, l, target, &lift_at) {
-            Err(PickupError::Contact(ContactError::NotHeld { pairs })) => {
-                report.reason = not_held(pairs, "lift height", target);
-                break;
-            }
-            x => x?,
+        let target = (l + params.step).min(params.lift);
+        let Some((_, s, su, t, ev)) = march(driver, report, &state, (l, target), "lift height", lift_at)?
+        else {
+            break;
         };
-        driver.check(&from, &s, &su, states.len(), Phase::Lift)?;
         for (node, body, kind) in ev {
             report.events.push(Event {
                 depth: rho,
@@ -1171,16 +1466,16 @@ pub fn pickup(
         state = s;
         u = su;
         l = t;
-        states.push(RecordedState {
+        report.states.push(RecordedState {
             phase: Phase::Lift,
             depth: rho,
             lift: l,
             contacts: state.clone(),
             displacement: params.record_fields.then(|| u.clone()),
         });
-        if let Some(p) = progress {
+        if let Some(p) = driver.progress {
             p.done.store(
-                ((params.max_depth + l) / step) as usize,
+                ((params.max_depth + l) / params.step) as usize,
                 std::sync::atomic::Ordering::Relaxed,
             );
         }
@@ -1192,53 +1487,59 @@ pub fn pickup(
             );
             break;
         }
-        if free_at.is_none() && !state.active().any(|p| p.body == Body::Table) {
-            free_at = Some(l);
-        }
     }
-    let lowest = v
-        .iter()
-        .enumerate()
-        .map(|(k, p)| p.z + u[3 * k + 2])
-        .fold(f64::INFINITY, f64::min);
-    report.lifted_height = lowest.max(0.0);
-    if report.reason.is_empty() {
-        if state.active().any(|p| p.body == Body::Table) {
-            report.reason = format!(
-                "after lifting the fingers by {:.4e} m the object still touches the table",
-                params.lift
-            );
-        } else {
-            report.success = true;
-        }
-    }
-    report.states = states;
-    Ok(report)
+    Ok((state, u))
 }
 
-/// The pose in which [`pickup`] puts `mesh` on the table: the resting triangle (`triangle`, or
-/// the default one) and the rigid transform from the mesh file's frame that lays it on z = 0
-/// (what [`Pickup::resting_triangle`] and [`Pickup::pose`] report after a run). The workbench
+/// The pose in which [`pickup`] puts `mesh` on the table: its table triangle (on surface
+/// triangle `triangle` when given, else on the resting facet of
+/// [`crate::mesh::placement`]) and the rigid transform from `mesh`'s frame that sets it down
+/// (what [`Pickup::table_triangle`] and [`Pickup::pose`] report after a run). The workbench
 /// draws the object in this pose before running.
 pub fn resting_pose(
     mesh: &TetMesh3d,
     triangle: Option<usize>,
-) -> Result<(usize, Isometry3<f64>), PickupError> {
+) -> Result<(TableTriangle, Isometry3<f64>), PickupError> {
     posed_on(mesh, triangle).map(|(tri, _, pose)| (tri, pose))
 }
 
-/// The resting triangle (`triangle`, or the default under the centre of mass), the mesh
-/// turned so that it lies on z = 0, and the transform from the file's frame.
+/// The table triangle, the mesh set down on the table and the transform from `mesh`'s frame:
+/// on surface triangle `triangle` (turned so that it lies on z = 0), or by default on the
+/// resting facet (an object already resting on a horizontal facet at its lowest z is not
+/// moved) with three support nodes under the centre of mass.
 fn posed_on(
     mesh: &TetMesh3d,
     triangle: Option<usize>,
-) -> Result<(usize, TetMesh3d, Isometry3<f64>), PickupError> {
+) -> Result<(TableTriangle, TetMesh3d, Isometry3<f64>), PickupError> {
     let count = mesh.surface_triangles().len();
-    let tri = match triangle {
-        Some(i) if i >= count => return Err(PickupError::NoSuchTriangle { index: i, count }),
-        Some(i) => i,
-        None => default_resting_triangle(mesh)?,
-    };
-    let (posed, pose) = level_on(mesh, tri).map_err(PickupError::NoRestingTriangle)?;
-    Ok((tri, posed, pose))
+    match triangle {
+        Some(i) if i >= count => Err(PickupError::NoSuchTriangle { index: i, count }),
+        Some(i) => {
+            let (posed, pose) =
+                level_on(mesh, i).map_err(|why| PickupError::CannotRestOn { triangle: i, why })?;
+            let table = TableTriangle {
+                nodes: mesh.surface_triangles()[i],
+                surface_triangle: Some(i),
+            };
+            Ok((table, posed, pose))
+        }
+        None => {
+            let com = mesh.centroid();
+            let facet = resting_facet(mesh.vertices(), mesh.surface_nodes(), &com)?;
+            let (pose, moved) = facet.rest_motion(&com);
+            let posed = if moved {
+                mesh.transformed(&pose)
+            } else {
+                mesh.clone()
+            };
+            let facet = facet.moved_by(&pose);
+            let table = table_triangle(
+                posed.vertices(),
+                posed.surface_triangles(),
+                &facet.support,
+                &posed.centroid(),
+            )?;
+            Ok((table, posed, pose))
+        }
+    }
 }
