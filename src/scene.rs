@@ -444,6 +444,20 @@ fn is_default<T: Default + PartialEq>(x: &T) -> bool {
 }
 
 impl SolidScene {
+    /// `object` in the §5.5 foam on its resting facet, drawn at true scale, read in metres
+    /// with +z up: the settings of a solid opened on a bench that shows none.
+    pub fn foam(object: ObjectSource) -> Self {
+        Self {
+            object,
+            material: SolidMaterial::foam(),
+            support: SolidSupport::BasePlane,
+            unit: Default::default(),
+            up: Default::default(),
+            exaggeration: 1.0,
+            clip: None,
+        }
+    }
+
     /// The solid's tetrahedral mesh (a file's in metres, set down on its resting facet).
     pub fn resolve(&self) -> Result<TetMesh3d, SceneError> {
         Ok(self.resolve_placed(None)?.mesh)

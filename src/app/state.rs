@@ -19,7 +19,6 @@ use crate::mesh::placement::{Unit, UpAxis};
 use crate::mesh::{BoundaryPicker, MeshInfo, TriMesh2d};
 use crate::scene::{
     ClipPlane, ColorMode, ContactModel, ObjectSource, PlanTarget, PlanningScene, Scene, SolidScene,
-    SolidSupport,
 };
 
 /// Seconds for a full squeeze (depth 0 → ρ) when playing.
@@ -408,15 +407,7 @@ impl Workbench {
                 object: mesh_file,
                 ..s.clone()
             },
-            None => SolidScene {
-                object: mesh_file,
-                material: SolidMaterial::foam(),
-                support: SolidSupport::BasePlane,
-                unit: Default::default(),
-                up: Default::default(),
-                exaggeration: 1.0,
-                clip: None,
-            },
+            None => SolidScene::foam(mesh_file),
         };
         Scene {
             solid: Some(settings),

@@ -503,23 +503,14 @@ struct ViewReport {
 fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
     use softgrasp::app::solid::SolidBench;
     use softgrasp::app::solid_view;
-    use softgrasp::fem::SolidMaterial;
     use softgrasp::mesh::SolidShape;
-    use softgrasp::scene::{ColorMode, ObjectSource, SolidScene, SolidSupport};
+    use softgrasp::scene::{ColorMode, ObjectSource, SolidScene};
     use std::time::Instant;
     anyhow::ensure!((2..=60).contains(&cells), "--cells must be in 2..=60");
     anyhow::ensure!(frames >= 1, "--frames must be at least 1");
     let side = 0.1;
     let mesh = SolidShape::Box { extent: [side; 3] }.mesh(side / cells as f64)?;
-    let scene = SolidScene {
-        object: ObjectSource::Builtin("bench cube".into()),
-        material: SolidMaterial::foam(),
-        support: SolidSupport::BasePlane,
-        unit: Default::default(),
-        up: Default::default(),
-        exaggeration: 1.0,
-        clip: None,
-    };
+    let scene = SolidScene::foam(ObjectSource::Builtin("bench cube".into()));
     let t0 = Instant::now();
     let mut solid = SolidBench::new(mesh, &scene, "bench".into()).map_err(anyhow::Error::msg)?;
     while solid.sag.is_none() {
