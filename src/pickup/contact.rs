@@ -497,19 +497,28 @@ pub static ITERATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::Atomi
 /// BiCGSTAB iterations of the Newton steps.
 pub static KRYLOV: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
-/// BiCGSTAB iterations allowed per Newton step before a fresh factorization, for a reduced
-/// system of `n` unknowns: 10 up to 400 (where a single-precision LU of the reduced Jacobian
-/// costs about five iterations), then n / 30 up to 80 (the LU's n³ against an iteration's n²:
-/// on a flat base with hundreds of table contacts an LU costs hundreds of iterations).
-fn krylov_max(n: usize) -> usize {
-    if n < 400 { 10 } else { (n / 30).min(80) }
-}
+/// BiCGSTAB iterations allowed per Newton step before a fresh factorization. Measured on the
+/// cup of the corpus (reduced systems of 850–1,440 unknowns: hundreds of table contacts), a
+/// single-precision LU costs 6–8 iterations (each iteration is two products with the dense
+/// double-precision matrix and two triangular solves); on the jelly (≤ 400 unknowns) about
+/// five.
+const KRYLOV_MAX: usize = 10;
 
 /// A Newton step whose BiCGSTAB solve took more iterations than this refactorises at the next
-/// step: 6 up to 400 unknowns, then n / 60 up to 40.
-fn krylov_refactor(n: usize) -> usize {
-    if n < 400 { 6 } else { (n / 60).min(40) }
-}
+/// step.
+const KRYLOV_REFACTOR: usize = 6;
+
+/// BiCGSTAB iterations allowed with a fresh single-precision LU of the same matrix: it
+/// converges in one to three unless the matrix is too ill-conditioned for single precision
+/// (contacts about to lift off a table all at once); then a double-precision LU solves the
+/// step directly instead.
+const KRYLOV_FRESH: usize = 4;
+
+/// Newton iterations after which a solve must keep making progress, and the window over
+/// which it must: the best residual of the last `STALL_WINDOW` iterations at most a tenth of
+/// the best before them.
+const STALL_START: usize = 40;
+const STALL_WINDOW: usize = 25;
 
 /// Relative tolerance of the Newton solve (on forces, relative to the weight).
 const NEWTON_TOL: f64 = 1e-10;
@@ -934,26 +943,30 @@ impl ContactModel {
         let base: Vec<f64> = (0..3 * np)
             .map(|i| gamma * self.kg[3 * self.candidates[nodes[i / 3]] + i % 3])
             .collect();
-        // W x for the pairs' DOFs (sequential: at these sizes threads cost more than they save).
-        let w_times = |x: &Mat<f64>| -> Mat<f64> {
-            let mut y = Mat::<f64>::zeros(3 * np, 1);
-            faer::linalg::matmul::matmul(
-                y.as_mut(),
-                faer::Accum::Replace,
-                wsub.as_ref(),
-                x.as_ref(),
-                1.0,
-                faer::Par::Seq,
-            );
+        // W x for the pairs' DOFs, x given per pair: a sum of W's columns over the nonzero
+        // entries (the free pairs, often most of those tracked near a flat base, carry none),
+        // sequential (at these sizes threads cost more than they save).
+        let w_times = |x: &[Vector3<f64>]| -> Vec<f64> {
+            let mut y = vec![0.0; 3 * np];
+            for (p, xp) in x.iter().enumerate() {
+                for (c, &s) in xp.iter().enumerate() {
+                    if s != 0.0 {
+                        let col = wsub.col(3 * p + c);
+                        for (yi, wi) in y.iter_mut().zip(col.iter()) {
+                            *yi += wi * s;
+                        }
+                    }
+                }
+            }
             y
         };
-        let pair_u = |f: &[Vector3<f64>], b: &[f64; 6]| -> Vec<Vector3<f64>> {
-            let wf = w_times(&Mat::<f64>::from_fn(3 * np, 1, |i, _| f[i / 3][i % 3]));
+        // The pairs' displacements u = W f + γ K⁺G + N b from W f.
+        let pair_u = |wf: &[f64], b: &[f64; 6]| -> Vec<Vector3<f64>> {
             (0..np)
                 .map(|p| {
                     Vector3::from_fn(|a, _| {
                         let i = 3 * p + a;
-                        let mut x = wf[(i, 0)] + base[i];
+                        let mut x = wf[i] + base[i];
                         for (m, bm) in b.iter().enumerate() {
                             x += rows[p][a][m] * bm;
                         }
@@ -1053,12 +1066,13 @@ impl ContactModel {
         // The residual at (f, b) and, when asked, the pairs' linearization: J = A + B [W N]
         // with A, B block diagonal (3 × 3 per pair) and the branch each pair was evaluated on.
         let eval = |f: &[Vector3<f64>],
+                    wf: &[f64],
                     b: &[f64; 6],
                     lin: Option<&mut Linearization>,
                     forced: Option<&[Status]>|
          -> Vec<f64> {
             let mut res = vec![0.0; dim];
-            let us = pair_u(f, b);
+            let us = pair_u(wf, b);
             let mut lin = lin;
             if let Some(l) = lin.as_deref_mut() {
                 l.a.clear();
@@ -1118,24 +1132,19 @@ impl ContactModel {
             let mut j = Mat::<f64>::zeros(rd, rd);
             let mut rhs = Mat::<f64>::zeros(rd, 1);
             // W (−δf_free) = W f_free for the right-hand side.
-            let mut g = Mat::<f64>::zeros(3 * np, 1);
-            let mut any_free = false;
-            for p in 0..np {
-                if lin.branch[p] == Status::Free {
-                    any_free = true;
-                    for a in 0..3 {
-                        g[(3 * p + a, 0)] = res[3 * p + a];
+            let g: Vec<Vector3<f64>> = (0..np)
+                .map(|p| {
+                    if lin.branch[p] == Status::Free {
+                        Vector3::new(res[3 * p], res[3 * p + 1], res[3 * p + 2])
+                    } else {
+                        Vector3::zeros()
                     }
-                }
-            }
-            let wg = if any_free {
-                w_times(&g)
-            } else {
-                Mat::<f64>::zeros(3 * np, 1)
-            };
+                })
+                .collect();
+            let wg = w_times(&g);
             for (ii, &p) in act.iter().enumerate() {
                 let bp = &lin.b[p];
-                let w3 = Vector3::new(wg[(3 * p, 0)], wg[(3 * p + 1, 0)], wg[(3 * p + 2, 0)]);
+                let w3 = Vector3::new(wg[3 * p], wg[3 * p + 1], wg[3 * p + 2]);
                 let corr = bp * w3;
                 for a in 0..3 {
                     rhs[(3 * ii + a, 0)] = -res[3 * p + a] + corr[a];
@@ -1198,13 +1207,14 @@ impl ContactModel {
             .and_then(|(old, lu)| StaleLu::new(old, lu, &key));
         let mut lin = Linearization::default();
         let mut refactor = false;
+        let mut double = false;
         // At a kink of the semismooth functions Newton may only creep; then the branches are
         // frozen (a smooth system, solved by plain Newton) and checked afterwards.
         let mut forced: Option<Vec<Status>> = None;
         let mut switches = 0;
         let mut stalled = 0;
-        let natural_statuses = |f: &[Vector3<f64>], b: &[f64; 6]| -> Vec<Status> {
-            let us = pair_u(f, b);
+        let natural_statuses = |f: &[Vector3<f64>], wf: &[f64], b: &[f64; 6]| -> Vec<Status> {
+            let us = pair_u(wf, b);
             (0..np).map(|p| local(p, &f[p], &us[p]).natural()).collect()
         };
         // A guess's statuses, for a restart with its branches frozen when the natural ones give
@@ -1227,15 +1237,20 @@ impl ContactModel {
         {
             forced = Some(st);
         }
-        let mut res = eval(&f, &b, None, forced.as_deref());
+        // W f, carried with f: a step δ updates it by W δ, and the line search's trials along δ
+        // are linear in W δ, so each Newton iteration costs one product with W.
+        let mut wf = w_times(&f);
+        let mut res = eval(&f, &wf, &b, None, forced.as_deref());
         let mut iterations = 0;
+        // The residual norm at the start of each iteration.
+        let mut history: Vec<f64> = Vec::new();
         'newton: loop {
             if norm_inf(&res) <= NEWTON_TOL * scale {
                 match &forced {
                     None => break,
                     Some(st) => {
                         // Accept the frozen branches if the solution admits them.
-                        let us = pair_u(&f, &b);
+                        let us = pair_u(&wf, &b);
                         let bad: Vec<usize> = (0..np)
                             .filter(|&p| !local(p, &f[p], &us[p]).admits(st[p], scale, 1e-7))
                             .collect();
@@ -1246,7 +1261,7 @@ impl ContactModel {
                         if switches > 8 {
                             // Branches cycling at a kink: accept the natural branches when
                             // their residual is as small (the pair sits on the boundary).
-                            let natural = eval(&f, &b, None, None);
+                            let natural = eval(&f, &wf, &b, None, None);
                             if norm_inf(&natural) <= 1e2 * NEWTON_TOL * scale {
                                 forced = None;
                                 break;
@@ -1257,14 +1272,28 @@ impl ContactModel {
                             });
                         }
                         let mut st = st.clone();
-                        let nat = natural_statuses(&f, &b);
+                        let nat = natural_statuses(&f, &wf, &b);
                         for p in bad {
                             st[p] = nat[p];
                         }
                         forced = Some(st);
-                        res = eval(&f, &b, None, forced.as_deref());
+                        res = eval(&f, &wf, &b, None, forced.as_deref());
                         continue;
                     }
+                }
+            }
+            // A solve whose best residual has not fallen tenfold in its last 25 iterations is
+            // cycling among branches (contacts lifting off a table all at once): it ends here,
+            // as a shorter step (the caller's remedy) is cheaper than more iterations. Every
+            // converging solve of the corpus and the built-in scenes passes this test.
+            if iterations >= STALL_START {
+                let (old, recent) = history.split_at(history.len() - STALL_WINDOW);
+                let best = |h: &[f64]| h.iter().copied().fold(f64::INFINITY, f64::min);
+                if best(recent) > 0.1 * best(old) {
+                    return Err(ContactError::NoConvergence {
+                        iterations,
+                        residual: norm_inf(&res),
+                    });
                 }
             }
             if iterations >= 120 {
@@ -1279,26 +1308,29 @@ impl ContactModel {
                 });
             }
             iterations += 1;
+            history.push(norm_inf(&res));
             ITERATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            eval(&f, &b, Some(&mut lin), forced.as_deref());
+            eval(&f, &wf, &b, Some(&mut lin), forced.as_deref());
             let (jr, rhs, act) = reduced(&lin, &res);
             let act_key: Vec<(usize, Body)> = act.iter().map(|&p| key[p]).collect();
             precond = precond.and_then(|pc| pc.remap(&act_key)).filter(|_| !refactor);
-            let n_red = jr.nrows();
+            // Once single precision has failed on a fresh LU, this solve's systems are solved
+            // by double-precision LUs (they are too ill-conditioned for the preconditioner).
+            if double {
+                precond = None;
+            }
             let reduced_step = precond.as_ref().and_then(|pc| {
                 pc.solve(
                     jr.as_ref(),
                     rhs.as_ref(),
                     forcing(norm_inf(&res) / scale),
-                    krylov_max(n_red),
+                    KRYLOV_MAX,
                 )
             });
             // A preconditioner that needed many iterations is replaced at the next iteration.
-            refactor = reduced_step
-                .as_ref()
-                .is_some_and(|(_, k)| *k > krylov_refactor(n_red));
+            refactor = reduced_step.as_ref().is_some_and(|(_, k)| *k > KRYLOV_REFACTOR);
             let mut reduced_step = reduced_step.map(|(x, _)| x);
-            if reduced_step.is_none() {
+            if reduced_step.is_none() && !double {
                 FACTORIZATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let lu = single_precision(jr.as_ref()).partial_piv_lu();
                 precond = StaleLu::new(act_key.clone(), lu, &act_key);
@@ -1309,15 +1341,17 @@ impl ContactModel {
                             jr.as_ref(),
                             rhs.as_ref(),
                             forcing(norm_inf(&res) / scale),
-                            krylov_max(n_red),
+                            KRYLOV_FRESH,
                         )
                     })
                     .map(|(x, _)| x);
-                if reduced_step.is_none() {
-                    let mut x = rhs.clone();
-                    jr.partial_piv_lu().solve_in_place(x.as_mut());
-                    reduced_step = Some(x);
-                }
+                double = reduced_step.is_none();
+            }
+            if reduced_step.is_none() {
+                FACTORIZATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let mut x = rhs.clone();
+                jr.partial_piv_lu().solve_in_place(x.as_mut());
+                reduced_step = Some(x);
             }
             let Some(xr) = reduced_step else {
                 return Err(ContactError::NotHeld { pairs: np });
@@ -1342,11 +1376,16 @@ impl ContactModel {
             if (0..dim).any(|i| !step[(i, 0)].is_finite()) {
                 if let Some((st, f0, b0)) = restart.take().filter(|_| forced.is_none()) {
                     (forced, f, b) = (Some(st), f0, b0);
-                    res = eval(&f, &b, None, forced.as_deref());
+                    wf = w_times(&f);
+                    res = eval(&f, &wf, &b, None, forced.as_deref());
                     continue 'newton;
                 }
                 return Err(ContactError::NotHeld { pairs: np });
             }
+            let step_f: Vec<Vector3<f64>> = (0..np)
+                .map(|p| Vector3::new(step[(3 * p, 0)], step[(3 * p + 1, 0)], step[(3 * p + 2, 0)]))
+                .collect();
+            let wstep = w_times(&step_f);
             let trial = |alpha: f64| {
                 let ft: Vec<Vector3<f64>> = f
                     .iter()
@@ -1360,14 +1399,15 @@ impl ContactModel {
                 for (m, x) in bt.iter_mut().enumerate() {
                     *x += alpha * step[(3 * np + m, 0)];
                 }
-                let rt = eval(&ft, &bt, None, forced.as_deref());
-                (ft, bt, rt)
+                let wft: Vec<f64> = wf.iter().zip(&wstep).map(|(x, d)| x + alpha * d).collect();
+                let rt = eval(&ft, &wft, &bt, None, forced.as_deref());
+                (ft, bt, rt, wft)
             };
             let r0 = res.iter().map(|x| x * x).sum::<f64>();
             // Backtracking on the residual norm.
             let mut alpha = 1.0;
             let creeping = loop {
-                let (ft, bt, rt) = trial(alpha);
+                let (ft, bt, rt, wft) = trial(alpha);
                 let r1 = rt.iter().map(|x| x * x).sum::<f64>();
                 if r1 <= (1.0 - 1e-4 * alpha) * r0 || alpha < 1e-6 {
                     if alpha < 1e-6 && r1 > r0 && r1.sqrt() / scale > 1e3 {
@@ -1375,12 +1415,14 @@ impl ContactModel {
                         // the guess's branches, frozen, hold it: then Newton goes on from there).
                         if let Some((st, f0, b0)) = restart.take().filter(|_| forced.is_none()) {
                             (forced, f, b) = (Some(st), f0, b0);
-                            res = eval(&f, &b, None, forced.as_deref());
+                            wf = w_times(&f);
+                            res = eval(&f, &wf, &b, None, forced.as_deref());
                             continue 'newton;
                         }
                         return Err(ContactError::NotHeld { pairs: np });
                     }
                     f = ft;
+                    wf = wft;
                     b = bt;
                     res = rt;
                     // Frozen branches that hold Newton back (a pair frozen sliding that has
@@ -1405,8 +1447,8 @@ impl ContactModel {
                         });
                     }
                 }
-                forced = Some(natural_statuses(&f, &b));
-                res = eval(&f, &b, None, forced.as_deref());
+                forced = Some(natural_statuses(&f, &wf, &b));
+                res = eval(&f, &wf, &b, None, forced.as_deref());
             }
         }
         if let Some(pc) = precond {
@@ -1414,7 +1456,7 @@ impl ContactModel {
         }
         // The converged statuses.
         let mut out = Vec::with_capacity(np);
-        let us = pair_u(&f, &b);
+        let us = pair_u(&wf, &b);
         for (p, &(ci, body, prev_rel, _)) in pairs.iter().enumerate() {
             let v = self.candidates[ci];
             let u = us[p];
