@@ -318,6 +318,16 @@ def geo_cup():
     occ.synchronize()
 
 
+def geo_mug_thin():
+    """Mug with thin walls: outer R 40, height 95, wall 4 mm, bottom 4 mm, torus handle."""
+    body = occ.addCylinder(0, 0, 0, 0, 0, 95, 40)
+    handle = occ.addTorus(46, 0, 50, 24, 5.5, zAxis=[0, 1, 0])
+    fused, _ = occ.fuse([(3, body)], [(3, handle)])
+    cavity = occ.addCylinder(0, 0, 4, 0, 0, 95, 36)
+    occ.cut(fused, [(3, cavity)])
+    occ.synchronize()
+
+
 def geo_bottle():
     """Solid bottle, 205 mm: body R 32 + shoulder cone + neck R 13, with a
     punt (spherical recess, 12 mm deep, R 22 at the base) so that only a ring
@@ -447,6 +457,18 @@ def build_all(tmp):
         covers=["cup_handle", "flat_base"], size_m=0.0045,
         material={"young": 5.0e5, "poisson": 0.45, "density": 1100.0},
         notes="Mug 80 mm diameter x 95 mm tall, wall 8 mm, bottom 8 mm, torus handle (tube 11 mm). Binary STL.")
+
+    # 1b. thin-walled mug ------------------------------------------------------
+    gmsh_reset(4.0)
+    geo_mug_thin()
+    surf_mesh(5.0, curvature=10)
+    V, F = surface_triangles()
+    write_surface("mug_thin.stl", "stl", V * 1e-3, F, "softgrasp thin mug: Gmsh 4.15.2 OCC, metres, z up")
+    add(name="mug_thin", file="mug_thin.stl", unit="m", up="z", kind="surface",
+        source=OCC_SRC + ": geo_mug_thin()", licence=GEN_LIC,
+        covers=["cup_handle", "flat_base", "thin_wall"], size_m=0.005,
+        material={"young": 5.0e5, "poisson": 0.45, "density": 1100.0},
+        notes="Mug 80 mm diameter x 95 mm tall, wall 4 mm, bottom 4 mm, torus handle (tube 11 mm): walls thinner than the element size. Binary STL.")
 
     # 2. bottle ---------------------------------------------------------------
     gmsh_reset(5.0)
@@ -632,8 +654,11 @@ def build_all(tmp):
 
 # Objects the corpus test does not run yet, and why.
 SKIP = {
-    "gmsh_t13_data": "its walls are thinner than isosurface stuffing on a uniform lattice resolves at any "
-                     "size down to 1.5 mm (a non-manifold edge in the stuffed mesh); graded meshing is issue 29",
+    "gmsh_t13_data": "its walls (down to 0.45 mm) are thinner than isosurface stuffing on a uniform lattice "
+                     "resolves at any size down to 1.5 mm (a non-manifold edge in the stuffed mesh); it meshes "
+                     "with --mesher graded (issue 29), which is not yet the corpus default",
+    "mug_thin": "its 4 mm walls are thinner than isosurface stuffing on a uniform lattice resolves at 5 mm; "
+                "it meshes with --mesher graded (issue 29), which is not yet the corpus default",
 }
 
 
