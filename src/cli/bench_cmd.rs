@@ -20,6 +20,26 @@ pub struct BenchArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum BenchKind {
+    /// The corpus surfaces (a directory with objects.json, e.g. tests/data/objects) meshed by
+    /// softgrasp beside Gmsh's meshes of them (gmsh_volume_reference.json in the same
+    /// directory): vertices, tetrahedra, time, volume and dihedral angles.
+    Mesh {
+        /// The corpus directory.
+        #[arg(long, default_value = "tests/data/objects")]
+        corpus: std::path::PathBuf,
+        /// graded or uniform.
+        #[arg(long, default_value = "graded")]
+        mesher: softgrasp::mesh::SurfaceMesher,
+        /// Only these objects (by name).
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
+        /// Repetitions (best time kept).
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Mutation fuzzing of every loader and parser (issue 17): cases, panics, hangs, clean
     /// errors and accepted inputs per format.
     Fuzz {
@@ -225,6 +245,13 @@ struct Exponents {
 
 pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     match &a.which {
+        BenchKind::Mesh {
+            corpus,
+            mesher,
+            only,
+            reps,
+            json,
+        } => super::bench_mesh::mesh_bench(corpus, *mesher, only, *reps, *json),
         BenchKind::Fuzz {
             cases,
             formats,
@@ -1111,7 +1138,7 @@ fn corpus_cases(dir: &std::path::Path) -> anyhow::Result<Vec<CorpusCase>> {
             unit: text_of("unit")?.parse()?,
             up: text_of("up")?.parse()?,
             size: e.get("size_m").and_then(serde_json::Value::as_f64),
-            rest: true,
+            ..SolidOptions::default()
         };
         let solid = softgrasp::io::load_solid(&dir.join(text_of("file")?), &options, None)
             .with_context(|| format!("cannot load the corpus object {name}"))?;

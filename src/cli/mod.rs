@@ -25,6 +25,7 @@ pub(crate) fn emit(text: &str) {
 mod area_cmd;
 mod bem_cmd;
 mod bench_cmd;
+mod bench_mesh;
 mod calib_cmd;
 mod grasp_cmd;
 mod info;

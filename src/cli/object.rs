@@ -8,8 +8,8 @@ use clap::Args;
 use serde::Serialize;
 
 use softgrasp::io::{PlacedSolid, SolidOptions};
-use softgrasp::mesh::TriMesh2d;
 use softgrasp::mesh::placement::{Placement, Unit, UpAxis};
+use softgrasp::mesh::{SurfaceMesher, TriMesh2d};
 
 fn parse_unit(s: &str) -> Result<Unit, String> {
     s.parse::<Unit>().map_err(|e| e.to_string())
@@ -30,6 +30,14 @@ pub struct PlaceArgs {
     /// The file's axis that points up: z, -z, y, -y, x or -x (turned to +z).
     #[arg(long, default_value = "z", value_parser = parse_up, allow_hyphen_values = true)]
     pub up: UpAxis,
+    /// Smallest element size for meshing a surface, in the file's unit (default: what its
+    /// thinnest wall needs; graded mesher only).
+    #[arg(long)]
+    pub min_size: Option<f64>,
+    /// How a surface is meshed: graded (fine at thin walls, up to --size inside) or uniform
+    /// (one lattice at --size).
+    #[arg(long, default_value = "uniform")]
+    pub mesher: SurfaceMesher,
 }
 
 impl Default for PlaceArgs {
@@ -38,6 +46,8 @@ impl Default for PlaceArgs {
         Self {
             unit: Unit::M,
             up: UpAxis::Z,
+            min_size: None,
+            mesher: SurfaceMesher::Uniform,
         }
     }
 }
@@ -59,6 +69,8 @@ impl PlaceArgs {
             unit: self.unit,
             up: self.up,
             size: size.map(|s| s * self.unit.metres()),
+            min_size: self.min_size.map(|s| s * self.unit.metres()),
+            mesher: self.mesher,
             rest,
         }
     }

@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Similarity3};
 
 use super::{AnyMeshSource, IoError, SolidSource, read_any};
 use crate::mesh::placement::{Placement, RestingFacet, Unit, UpAxis, resting_facet};
-use crate::mesh::{ClosedSurface, TetMesh3d};
+use crate::mesh::{ClosedSurface, SurfaceMesher, TetMesh3d};
 use crate::task::Progress;
 
 /// How to read a solid.
@@ -21,6 +21,11 @@ pub struct SolidOptions {
     /// Element size for meshing a surface, in metres (default:
     /// [`ClosedSurface::default_size`] of the surface in metres).
     pub size: Option<f64>,
+    /// The smallest element size (m) for graded meshing of a surface (default: what its
+    /// thinnest wall needs, [`ClosedSurface::default_min_size`]).
+    pub min_size: Option<f64>,
+    /// How a surface is meshed.
+    pub mesher: SurfaceMesher,
     /// Set the object down on its resting facet (the default). `false` keeps the file's own
     /// frame after the unit and the up axis: what explicit supports (`--fix-below`,
     /// `--fix-lowest`, `--fix-facet`) refer to.
@@ -33,6 +38,8 @@ impl Default for SolidOptions {
             unit: Unit::M,
             up: UpAxis::Z,
             size: None,
+            min_size: None,
+            mesher: SurfaceMesher::default(),
             rest: true,
         }
     }
@@ -153,7 +160,7 @@ pub fn place_solid(
             let size = options.size.unwrap_or_else(|| s.default_size());
             step(progress, "meshing the surface");
             check_cancel(progress)?;
-            (s.mesh(size)?, Some(size))
+            (s.mesh_with(options.mesher, size, options.min_size)?, Some(size))
         }
     };
     step(progress, "setting the mesh down");

@@ -5,6 +5,7 @@
 mod error;
 mod generate;
 pub mod geometry;
+pub mod graded;
 mod info;
 mod picker;
 pub mod placement;
@@ -20,12 +21,13 @@ mod tri_mesh;
 
 pub use error::MeshError;
 pub use generate::{MeshOptions, Outline, Shape, mesh_outline, sample_closed_curve, sample_closed_curve_n};
+pub use graded::{GRADED_DIHEDRAL_BOUNDS_DEG, GradedReport, Grading};
 pub use info::{LoopInfo, MeshInfo, SolidInfo};
 pub use picker::BoundaryPicker;
 pub use quality::{MeshQuality, TriangleQuality, triangle_quality};
 pub use solid::{Implicit, MAX_TETS, MIN_RADIUS_OVER_SIZE, SECTION_MIN_ANGLE_DEG, SolidShape};
 pub use stuffing::{ALPHA_LONG, ALPHA_SHORT, STUFFING_DIHEDRAL_BOUNDS_DEG};
-pub use surface::{ClosedSurface, mesh_closed_surface};
+pub use surface::{ClosedSurface, SurfaceMesher, Thickness, mesh_closed_surface};
 pub use tet_error::TetMeshError;
 pub use tet_mesh::{NO_NEIGHBOUR, TET_FACES, TetMesh3d, bounding_box as bounding_box_3d, orient3d};
 pub use tet_quality::{TetElementQuality, TetQuality, dihedral_angles_deg, tet_quality};

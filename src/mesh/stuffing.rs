@@ -52,7 +52,7 @@ const MAX_LATTICE: u64 = 16_000_000;
 
 /// The sign class of a lattice vertex.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Sign {
+pub(super) enum Sign {
     Neg,
     Zero,
     Pos,
@@ -153,7 +153,7 @@ fn is_black(a: [i64; 3], b: [i64; 3]) -> bool {
 /// every three steps). Stops when the bracket is narrower than 1e-13 or |g| falls below
 /// 1e-14 of its values at the ends (for a distance-like g: the point is within 1e-14 h of
 /// the surface).
-fn find_root(g: impl Fn(f64) -> f64, g0: f64, g1: f64) -> f64 {
+pub(super) fn find_root(g: impl Fn(f64) -> f64, g0: f64, g1: f64) -> f64 {
     let (mut lo, mut hi, mut glo, mut ghi) = (0.0, 1.0, g0, g1);
     let small = 1e-14 * g0.abs().max(g1.abs());
     let mut side = 0i32;
@@ -191,6 +191,24 @@ fn find_root(g: impl Fn(f64) -> f64, g0: f64, g1: f64) -> f64 {
     }
     // The bracket end with the smaller |g|.
     if glo.abs() < ghi.abs() { lo } else { hi }
+}
+
+/// What [`stencil`] needs of a background mesh whose vertices have been classified, cut and
+/// warped: the uniform BCC lattice here, the graded one in [`super::graded`].
+pub(super) trait Stencils {
+    /// The sign class of vertex `v` after warping.
+    fn sign(&self, v: usize) -> Sign;
+    /// Output id of the cut point on the edge between an inside and an outside vertex.
+    fn cut(&self, a: usize, b: usize) -> usize;
+    /// Emits an output tetrahedron (any vertex order: it is oriented by the stencil's
+    /// unwarped geometry).
+    fn emit(&mut self, t: [usize; 4]);
+    /// The face rule of [`Stuffer::diagonal_from_n1`]: depends only on the face.
+    fn diagonal_from_n1(&self, n1: usize, n2: usize, p: usize) -> bool;
+    /// Warped position of output vertex `v`.
+    fn position(&self, v: usize) -> Point3<f64>;
+    /// A prism between triangles `a` and `b` whose side diagonals `diag` turn cyclically.
+    fn unsplittable(&mut self, a: [usize; 3], b: [usize; 3], diag: [bool; 3]);
 }
 
 /// Output vertex ids of the stencils: lattice vertices keep their index, cut points come
@@ -266,6 +284,28 @@ impl Stuffer<'_> {
     }
 }
 
+impl Stencils for Stuffer<'_> {
+    fn sign(&self, v: usize) -> Sign {
+        self.sign[v]
+    }
+    fn cut(&self, a: usize, b: usize) -> usize {
+        Stuffer::cut(self, a, b)
+    }
+    fn emit(&mut self, t: [usize; 4]) {
+        Stuffer::emit(self, t)
+    }
+    fn diagonal_from_n1(&self, n1: usize, n2: usize, p: usize) -> bool {
+        Stuffer::diagonal_from_n1(self, n1, n2, p)
+    }
+    fn position(&self, v: usize) -> Point3<f64> {
+        self.positions[v]
+    }
+    fn unsplittable(&mut self, _a: [usize; 3], _b: [usize; 3], _diag: [bool; 3]) {
+        // The lattice's face rules never turn cyclically; counted as a fold if they did.
+        self.folded += 1;
+    }
+}
+
 /// In a face whose inside edge is red, the diagonal ends at the cut point on the face's black
 /// edge (true) or on its red edge (false).
 const QUAD_TO_BLACK_CUT: bool = true;
@@ -274,7 +314,7 @@ const QUAD_TO_BLACK_CUT: bool = true;
 /// `diag[i]` names the diagonal of the side quadrilateral `a[i] a[i+1] b[i+1] b[i]`: true
 /// for `a[i]`–`b[i+1]`, false for `a[i+1]`–`b[i]`. None if the diagonals turn cyclically
 /// (such a prism cannot be split without a new vertex).
-fn split_prism(a: [usize; 3], b: [usize; 3], diag: [bool; 3]) -> Option<[[usize; 4]; 3]> {
+pub(super) fn split_prism(a: [usize; 3], b: [usize; 3], diag: [bool; 3]) -> Option<[[usize; 4]; 3]> {
     let quad_tets = |apex: usize, q: usize| -> [[usize; 4]; 2] {
         let (i, j) = (q, (q + 1) % 3);
         if diag[q] {
@@ -491,12 +531,12 @@ pub(crate) fn stuff(
 }
 
 /// Fills one lattice tetrahedron `t` with the stencil of its vertex signs.
-fn stencil(st: &mut Stuffer<'_>, t: [usize; 4]) {
+pub(super) fn stencil(st: &mut impl Stencils, t: [usize; 4]) {
     let mut neg = Vec::with_capacity(4);
     let mut zero = Vec::with_capacity(4);
     let mut pos = Vec::with_capacity(4);
     for &v in &t {
-        match st.sign[v] {
+        match st.sign(v) {
             Sign::Neg => neg.push(v),
             Sign::Zero => zero.push(v),
             Sign::Pos => pos.push(v),
@@ -542,7 +582,7 @@ fn stencil(st: &mut Stuffer<'_>, t: [usize; 4]) {
             let diag = [0, 1, 2].map(|i| st.diagonal_from_n1(a[i], a[(i + 1) % 3], p));
             match split_prism(a, b, diag) {
                 Some(ts) => ts.into_iter().for_each(|q| st.emit(q)),
-                None => st.folded += 1,
+                None => st.unsplittable(a, b, diag),
             }
         }
         (2, 0, 2) => {
@@ -561,12 +601,12 @@ fn stencil(st: &mut Stuffer<'_>, t: [usize; 4]) {
                 .collect();
             let score = |ts: &[[usize; 4]; 3]| {
                 ts.iter()
-                    .map(|q| super::tet_quality::tet_quality(&q.map(|v| st.positions[v])).min_dihedral_deg)
+                    .map(|q| super::tet_quality::tet_quality(&q.map(|v| st.position(v))).min_dihedral_deg)
                     .fold(f64::INFINITY, f64::min)
             };
             match options.iter().max_by(|x, y| score(x).total_cmp(&score(y))) {
                 Some(ts) => ts.iter().for_each(|&q| st.emit(q)),
-                None => st.folded += 1,
+                None => st.unsplittable(a, b, [d0, true, d2]),
             }
         }
         _ => {}

@@ -7,14 +7,86 @@ use std::collections::{HashMap, VecDeque};
 
 use nalgebra::Point3;
 use parry3d_f64::math::Vector as PVector;
-use parry3d_f64::query::PointQuery;
-use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+use parry3d_f64::query::{PointQuery, PointQueryWithLocation, Ray, RayCast};
+use parry3d_f64::shape::{Polyline, TriMesh, TriMeshFlags};
 
 use super::TetMesh3d;
+use super::graded::{GRADING, GradedReport, GradedSurface, Grading, THICKNESS_FACTOR, stuff_graded};
 use super::solid::positive;
 use super::stuffing::stuff;
 use super::tet_error::TetMeshError;
 use super::tet_mesh::{bounding_box, check_closed_manifold, check_finite, check_indices, count_components};
+
+/// Largest relative difference between a uniform mesh's volume and its surface's before the
+/// lattice is called too coarse (a thin wall it missed).
+const MAX_VOLUME_LOSS: f64 = 0.05;
+
+/// How a closed surface's interior is meshed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SurfaceMesher {
+    /// Graded isosurface stuffing ([`super::graded`]): fine at thin walls and small features,
+    /// up to the element size inside.
+    Graded,
+    /// Isosurface stuffing on one uniform lattice at the element size.
+    #[default]
+    Uniform,
+}
+
+impl std::str::FromStr for SurfaceMesher {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "graded" => Ok(Self::Graded),
+            "uniform" => Ok(Self::Uniform),
+            other => Err(format!("unknown mesher {other:?} (expected graded or uniform)")),
+        }
+    }
+}
+
+/// A thin place of a solid: a point on its surface and the thickness of the wall there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Thickness {
+    /// The surface point (a triangle's centroid).
+    pub point: Point3<f64>,
+    /// The distance from it through the solid to the opposite side of the surface (m).
+    pub thickness: f64,
+}
+
+/// Surface edges whose two triangles' normals differ by more than this (degrees) are sharp:
+/// the mesh is refined along them.
+pub const SHARP_EDGE_DEG: f64 = 60.0;
+/// Target element size at a sharp edge, as a fraction of the element size.
+pub const SHARP_EDGE_SIZE: f64 = 0.5;
+
+/// The signed distance of a surface through parry3d, with the nearest triangle, and the
+/// sizing of graded meshing: per-triangle targets from the thickness, finer along sharp
+/// edges.
+struct ParrySurface {
+    mesh: TriMesh,
+    target: Vec<f64>,
+    sharp: Option<Polyline>,
+    sharp_size: f64,
+}
+
+impl GradedSurface for ParrySurface {
+    fn signed_distance(&self, p: &Point3<f64>) -> (f64, usize) {
+        let q = PVector::new(p.x, p.y, p.z);
+        let (proj, (tri, _)) = self.mesh.project_local_point_and_get_location(q, false);
+        let d = (q - proj.point).length();
+        (if proj.is_inside { -d } else { d }, tri as usize)
+    }
+
+    fn target_size(&self, p: &Point3<f64>, d: f64, tri: usize) -> f64 {
+        let g = GRADING;
+        let mut t = self.target[tri] + g * d.abs();
+        if let Some(sharp) = &self.sharp {
+            let q = PVector::new(p.x, p.y, p.z);
+            let e = (q - sharp.project_local_point(q, true).point).length();
+            t = t.min(self.sharp_size + g * e);
+        }
+        t
+    }
+}
 
 /// A checked closed surface: welded, connected, consistently oriented outward.
 #[derive(Debug, Clone)]
@@ -129,6 +201,218 @@ impl ClosedSurface {
         self.volume.cbrt() / 10.0
     }
 
+    /// The surface as a parry3d triangle mesh with pseudo-normals (for inside/outside).
+    fn trimesh(&self) -> Result<TriMesh, TetMeshError> {
+        if self.vertices.len() > u32::MAX as usize {
+            return Err(TetMeshError::TooLarge {
+                what: "surface",
+                count: self.vertices.len() as u64,
+                limit: u32::MAX as u64,
+            });
+        }
+        let pv: Vec<PVector> = self
+            .vertices
+            .iter()
+            .map(|p| PVector::new(p.x, p.y, p.z))
+            .collect();
+        let pi: Vec<[u32; 3]> = self.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
+        TriMesh::with_flags(pv, pi, TriMeshFlags::ORIENTED).map_err(|_| TetMeshError::BadSurface {
+            why: "was refused by parry3d's triangle mesh builder",
+        })
+    }
+
+    /// The local thickness at every triangle: the distance from its centroid along the inward
+    /// normal to the opposite side of the surface (the bounding-box diagonal where the ray
+    /// finds nothing).
+    fn thickness_with(&self, tm: &TriMesh) -> Vec<f64> {
+        use rayon::prelude::*;
+        let (lo, hi) = self.bounding_box();
+        let diag = (hi - lo).norm();
+        self.triangles
+            .par_iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| self.vertices[v]);
+                let n = (b - a).cross(&(c - a));
+                let len = n.norm();
+                if len == 0.0 {
+                    return diag;
+                }
+                let n = n / len;
+                let g = Point3::from((a.coords + b.coords + c.coords) / 3.0);
+                let start = g - n * (1e-9 * diag);
+                let ray = Ray::new(
+                    PVector::new(start.x, start.y, start.z),
+                    PVector::new(-n.x, -n.y, -n.z),
+                );
+                tm.cast_local_ray(&ray, 2.0 * diag, false)
+                    .map_or(diag, |toi| toi + 1e-9 * diag)
+            })
+            .collect()
+    }
+
+    /// The sharp edges of the surface ([`SHARP_EDGE_DEG`]) as a polyline of segments.
+    fn sharp_edges(&self) -> Option<Polyline> {
+        let normal = |t: &[usize; 3]| {
+            let [a, b, c] = t.map(|v| self.vertices[v]);
+            (b - a).cross(&(c - a)).normalize()
+        };
+        let normals: Vec<_> = self.triangles.iter().map(normal).collect();
+        let mut first: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut segments: Vec<[u32; 2]> = Vec::new();
+        let cos = SHARP_EDGE_DEG.to_radians().cos();
+        for (t, tri) in self.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let key = (a.min(b), a.max(b));
+                match first.remove(&key) {
+                    Some(u) if normals[u].dot(&normals[t]) < cos => segments.push([a as u32, b as u32]),
+                    Some(_) => {}
+                    None => {
+                        first.insert(key, t);
+                    }
+                }
+            }
+        }
+        if segments.is_empty() {
+            return None;
+        }
+        let pv: Vec<PVector> = self
+            .vertices
+            .iter()
+            .map(|p| PVector::new(p.x, p.y, p.z))
+            .collect();
+        Some(Polyline::new(pv, Some(segments)))
+    }
+
+    /// The thinnest wall of the solid ([`Thickness`] at the triangle where the ray through the
+    /// solid is shortest).
+    pub fn thinnest_wall(&self) -> Result<Thickness, TetMeshError> {
+        let tm = self.trimesh()?;
+        Ok(self.thinnest(&self.thickness_with(&tm)))
+    }
+
+    fn thinnest(&self, thickness: &[f64]) -> Thickness {
+        let (t, &w) = thickness
+            .iter()
+            .enumerate()
+            .min_by(|x, y| x.1.total_cmp(y.1))
+            .unwrap_or((0, &f64::INFINITY));
+        let [a, b, c] = self.triangles[t].map(|v| self.vertices[v]);
+        Thickness {
+            point: Point3::from((a.coords + b.coords + c.coords) / 3.0),
+            thickness: w,
+        }
+    }
+
+    /// Meshes the enclosed solid with `mesher` at element size `size` (the largest element
+    /// for [`SurfaceMesher::Graded`], whose smallest is `min_size`, default from the
+    /// thinnest wall).
+    pub fn mesh_with(
+        &self,
+        mesher: SurfaceMesher,
+        size: f64,
+        min_size: Option<f64>,
+    ) -> Result<TetMesh3d, TetMeshError> {
+        match mesher {
+            SurfaceMesher::Uniform => self.mesh(size),
+            SurfaceMesher::Graded => self.mesh_graded(size, min_size).map(|(m, _)| m),
+        }
+    }
+
+    /// The smallest element size graded meshing uses by default: what the thinnest wall
+    /// needs ([`THICKNESS_FACTOR`] × its thickness) or the size at sharp edges
+    /// ([`SHARP_EDGE_SIZE`] × `size`), whichever is smaller, but not below `size` / 64.
+    pub fn default_min_size(&self, size: f64) -> Result<f64, TetMeshError> {
+        Ok(default_min_size(self.thinnest_wall()?.thickness, size))
+    }
+
+    /// Meshes the enclosed solid by graded isosurface stuffing ([`super::graded`]): elements
+    /// of edge at most `size` inside, down to `min_size` (default
+    /// [`Self::default_min_size`]) at thin walls. A flat base at the lowest z stays in its
+    /// plane, as with [`Self::mesh`]. A wall too thin for `min_size` that makes the mesh fall
+    /// apart is reported as [`TetMeshError::WallTooThin`].
+    pub fn mesh_graded(
+        &self,
+        size: f64,
+        min_size: Option<f64>,
+    ) -> Result<(TetMesh3d, GradedReport), TetMeshError> {
+        positive("size", size)?;
+        let (lo, hi) = self.bounding_box();
+        let smallest = (hi - lo).min();
+        if size > 2.0 * smallest {
+            return Err(TetMeshError::InvalidParameter {
+                name: "size",
+                value: size,
+                why: "the element size must be at most twice the smallest extent of the surface",
+            });
+        }
+        let tm = self.trimesh()?;
+        let thickness = self.thickness_with(&tm);
+        let thinnest = self.thinnest(&thickness);
+        let min_size = match min_size {
+            Some(m) => {
+                positive("min-size", m)?;
+                if m > size {
+                    return Err(TetMeshError::InvalidParameter {
+                        name: "min-size",
+                        value: m,
+                        why: "the smallest element size must not exceed the element size",
+                    });
+                }
+                m.max(size / 1024.0)
+            }
+            None => default_min_size(thinnest.thickness, size),
+        };
+        let target: Vec<f64> = thickness
+            .iter()
+            .map(|&w| (THICKNESS_FACTOR * w).clamp(min_size, size))
+            .collect();
+        let grading = Grading {
+            max_size: size,
+            min_size,
+        };
+        let anchor = Point3::new(0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), lo.z);
+        let surface = ParrySurface {
+            mesh: tm,
+            target,
+            sharp: self.sharp_edges(),
+            sharp_size: (SHARP_EDGE_SIZE * size).max(min_size),
+        };
+        let thin = THICKNESS_FACTOR * thinnest.thickness < min_size;
+        let (m, report) = match stuff_graded(&surface, lo, hi, anchor, &grading, self.volume) {
+            Err(
+                TetMeshError::Disconnected { components }
+                | TetMeshError::NonManifoldEdge {
+                    count: components, ..
+                }
+                | TetMeshError::NonManifoldVertex { fans: components, .. },
+            ) if thin => {
+                return Err(TetMeshError::WallTooThin {
+                    x: thinnest.point.x,
+                    y: thinnest.point.y,
+                    z: thinnest.point.z,
+                    thickness: thinnest.thickness,
+                    min_size,
+                    suggested: THICKNESS_FACTOR * thinnest.thickness,
+                    components,
+                });
+            }
+            other => other?,
+        };
+        if (m.volume() - self.volume).abs() > MAX_VOLUME_LOSS * self.volume {
+            return Err(TetMeshError::WallTooThin {
+                x: thinnest.point.x,
+                y: thinnest.point.y,
+                z: thinnest.point.z,
+                thickness: thinnest.thickness,
+                min_size,
+                suggested: THICKNESS_FACTOR * thinnest.thickness,
+                components: 1,
+            });
+        }
+        Ok((snap_base(m, lo.z, min_size)?, report))
+    }
+
     /// Meshes the enclosed solid by isosurface stuffing at lattice spacing `size`, the sign
     /// and distance from parry3d's point projection on the surface. The lattice has a plane
     /// of vertices at the lowest z of the surface, and nodes within 1e-9 `size` of that
@@ -145,23 +429,7 @@ impl ClosedSurface {
                 why: "the element size must be at most half the smallest extent of the surface",
             });
         }
-        if self.vertices.len() > u32::MAX as usize {
-            return Err(TetMeshError::TooLarge {
-                what: "surface",
-                count: self.vertices.len() as u64,
-                limit: u32::MAX as u64,
-            });
-        }
-        let pv: Vec<PVector> = self
-            .vertices
-            .iter()
-            .map(|p| PVector::new(p.x, p.y, p.z))
-            .collect();
-        let pi: Vec<[u32; 3]> = self.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
-        let tm =
-            TriMesh::with_flags(pv, pi, TriMeshFlags::ORIENTED).map_err(|_| TetMeshError::BadSurface {
-                why: "was refused by parry3d's triangle mesh builder",
-            })?;
+        let tm = self.trimesh()?;
         let f = move |p: &Point3<f64>| {
             let q = PVector::new(p.x, p.y, p.z);
             let proj = tm.project_local_point(q, false);
@@ -169,28 +437,70 @@ impl ClosedSurface {
             if proj.is_inside { -d } else { d }
         };
         let anchor = Point3::new(0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), lo.z);
-        let m = stuff(&f, lo, hi, anchor, size, self.volume)?;
-        // Nodes the root finder left a rounding error away from the lowest plane go onto it.
-        let tol = 1e-9 * size;
-        if m.vertices()
-            .iter()
-            .all(|p| p.z >= lo.z && (p.z > lo.z + tol || p.z == lo.z))
-        {
-            return Ok(m);
-        }
-        let snapped = m
-            .vertices()
-            .iter()
-            .map(|p| {
-                if p.z < lo.z + tol {
-                    Point3::new(p.x, p.y, lo.z)
+        let coarse = |components: usize| -> TetMeshError {
+            // The surface is one piece: the lattice is too coarse for a wall.
+            match self.thinnest_wall() {
+                Ok(w) => TetMeshError::SizeTooCoarse {
+                    x: w.point.x,
+                    y: w.point.y,
+                    z: w.point.z,
+                    thickness: w.thickness,
+                    size,
+                    suggested: THICKNESS_FACTOR * w.thickness,
+                    components,
+                },
+                Err(e) => e,
+            }
+        };
+        let m = match stuff(&f, lo, hi, anchor, size, self.volume) {
+            Err(TetMeshError::Disconnected { components }) => return Err(coarse(components)),
+            Err(e @ (TetMeshError::NonManifoldEdge { .. } | TetMeshError::NonManifoldVertex { .. })) => {
+                // A pinched wall: too coarse if some wall is thinner than the lattice resolves.
+                let w = self.thinnest_wall()?;
+                return Err(if THICKNESS_FACTOR * w.thickness < size {
+                    coarse(1)
                 } else {
-                    *p
-                }
-            })
-            .collect();
-        TetMesh3d::new(snapped, m.tets().to_vec())
+                    e
+                });
+            }
+            other => other?,
+        };
+        // A wall the lattice missed altogether leaves one piece without it.
+        if (m.volume() - self.volume).abs() > MAX_VOLUME_LOSS * self.volume {
+            return Err(coarse(1));
+        }
+        snap_base(m, lo.z, size)
     }
+}
+
+fn default_min_size(thinnest: f64, size: f64) -> f64 {
+    (THICKNESS_FACTOR * thinnest)
+        .min(SHARP_EDGE_SIZE * size)
+        .clamp(size / 64.0, size)
+}
+
+/// Nodes the root finder left a rounding error (1e-9 `size`) away from the lowest plane
+/// `z0` go onto it, so that a flat base stays in its plane.
+fn snap_base(m: TetMesh3d, z0: f64, size: f64) -> Result<TetMesh3d, TetMeshError> {
+    let tol = 1e-9 * size;
+    if m.vertices()
+        .iter()
+        .all(|p| p.z >= z0 && (p.z > z0 + tol || p.z == z0))
+    {
+        return Ok(m);
+    }
+    let snapped = m
+        .vertices()
+        .iter()
+        .map(|p| {
+            if p.z < z0 + tol {
+                Point3::new(p.x, p.y, z0)
+            } else {
+                *p
+            }
+        })
+        .collect();
+    TetMesh3d::new(snapped, m.tets().to_vec())
 }
 
 /// Tetrahedral mesh of the solid bounded by a closed triangle surface, at element size

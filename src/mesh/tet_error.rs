@@ -89,6 +89,37 @@ pub enum TetMeshError {
     #[error("mesh has {components} separate pieces; an object must be one connected piece")]
     Disconnected { components: usize },
 
+    /// A meshed surface fell apart because a wall is thinner than the smallest element the
+    /// mesher was allowed to use there: where, how thin, and the `--min-size` that would
+    /// resolve it.
+    #[error(
+        "the wall at ({x:.6}, {y:.6}, {z:.6}) m is {thickness:.3e} m thick, thinner than the smallest element size {min_size:.3e} m allows ({}); use --min-size {suggested:.3e} (in metres) or smaller", broken(*components)
+    )]
+    WallTooThin {
+        x: f64,
+        y: f64,
+        z: f64,
+        thickness: f64,
+        min_size: f64,
+        suggested: f64,
+        components: usize,
+    },
+
+    /// A uniform mesh fell apart because its lattice is too coarse for a thin wall of a
+    /// connected surface: where, how thin, and the size that would resolve it.
+    #[error(
+        "the element size {size:.3e} m is too coarse for the wall at ({x:.6}, {y:.6}, {z:.6}) m, {thickness:.3e} m thick ({}); use --size {suggested:.3e} (in metres) or smaller, or --mesher graded", broken(*components)
+    )]
+    SizeTooCoarse {
+        x: f64,
+        y: f64,
+        z: f64,
+        thickness: f64,
+        size: f64,
+        suggested: f64,
+        components: usize,
+    },
+
     /// A closed surface cannot be oriented consistently (a Möbius-like sheet), or encloses
     /// no volume.
     #[error("the closed surface {why}")]
@@ -113,4 +144,13 @@ pub enum TetMeshError {
         count: u64,
         limit: u64,
     },
+}
+
+/// How a stuffed mesh went wrong at a thin wall: `components` pieces, or (1) a wall lost.
+fn broken(components: usize) -> String {
+    if components > 1 {
+        format!("the mesh fell apart into {components} pieces")
+    } else {
+        "the mesh lost the wall or pinched it".to_string()
+    }
 }
