@@ -229,6 +229,10 @@ fn load(format: &FuzzFormat, data: &[u8]) -> Result<Result<(), String>, String> 
     match format.kind {
         Kind::Any(f) => {
             let source = crate::io::parse_any(f, data).map_err(|e| e.to_string())?;
+            if let AnyMeshSource::Solid(SolidSource::Soup { refused, .. }) = &source {
+                // Not a closed surface: the error every use but graded meshing gives.
+                return Err(refused.to_string());
+            }
             Ok(validate_source(source))
         }
         Kind::Tetgen => {
@@ -263,6 +267,7 @@ fn validate_source(source: AnyMeshSource) -> Result<(), String> {
         AnyMeshSource::Planar(MeshSource::Outline(o)) => validate_outline(&o),
         AnyMeshSource::Solid(SolidSource::Tets(m)) => validate_tets(&m),
         AnyMeshSource::Solid(SolidSource::Surface(s)) => validate_surface(&s),
+        AnyMeshSource::Solid(SolidSource::Soup { refused, .. }) => Err(refused.to_string()),
     }
 }
 

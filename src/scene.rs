@@ -359,6 +359,9 @@ pub struct SolidScene {
     /// The file's axis that points up (default z).
     #[serde(default, skip_serializing_if = "is_default")]
     pub up: UpAxis,
+    /// How a surface file is meshed (default uniform).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub mesher: crate::mesh::SurfaceMesher,
     /// The sag is drawn `exaggeration` × its true size (default 1).
     #[serde(default = "one")]
     pub exaggeration: f64,
@@ -453,6 +456,7 @@ impl SolidScene {
             support: SolidSupport::BasePlane,
             unit: Default::default(),
             up: Default::default(),
+            mesher: Default::default(),
             exaggeration: 1.0,
             clip: None,
         }
@@ -476,11 +480,13 @@ impl SolidScene {
                 placement: crate::mesh::placement::Placement::default(),
                 resting: None,
                 meshed_at: None,
+                defects: None,
             }),
             ObjectSource::File(p) => {
                 let options = crate::io::SolidOptions {
                     unit: self.unit,
                     up: self.up,
+                    mesher: self.mesher,
                     ..Default::default()
                 };
                 Ok(crate::io::load_solid(p, &options, progress)?)
@@ -813,6 +819,7 @@ mod tests {
                 support: SolidSupport::LowestFacet,
                 unit: Unit::M,
                 up: UpAxis::Z,
+                mesher: Default::default(),
                 exaggeration: 100.0,
                 clip: None,
             }),

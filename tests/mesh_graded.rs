@@ -191,3 +191,139 @@ fn the_thin_walled_corpus_surfaces_mesh_graded_at_gmsh_sizes() {
         );
     }
 }
+
+/// A scan-like surface — the corpus ball with five triangles removed, ten flipped and a second,
+/// slightly shifted copy of a cap overlapping it — is refused as a closed surface, repaired as a
+/// soup that says what was wrong, and meshed (inside by the winding number) into one valid solid
+/// within 2 % of the intact ball's volume.
+#[test]
+fn a_scan_like_surface_meshes_by_its_winding_number() {
+    use softgrasp::io::{AnyMeshSource, SolidSource, read_any};
+    use softgrasp::mesh::TriangleSoup;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/objects");
+    let ball = match read_any(&dir.join("ball.ply")).unwrap() {
+        AnyMeshSource::Solid(SolidSource::Surface(s)) => s,
+        _ => panic!("ball.ply is not a surface"),
+    };
+    let mut v = ball.vertices().to_vec();
+    let mut t: Vec<[usize; 3]> = ball.triangles().to_vec();
+    let removed: Vec<usize> = (0..5).map(|k| 100 + 397 * k).collect();
+    let centroid =
+        |tri: &[usize; 3], v: &[Point3<f64>]| (v[tri[0]].coords + v[tri[1]].coords + v[tri[2]].coords) / 3.0;
+    let (lo, hi) = ball.bounding_box();
+    let mid = nalgebra::center(&lo, &hi);
+    let cap: Vec<[usize; 3]> = t
+        .iter()
+        .filter(|tri| centroid(tri, &v).x - mid.x > 0.02)
+        .copied()
+        .collect();
+    let mut kept: Vec<[usize; 3]> = t
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !removed.contains(k))
+        .map(|(_, tri)| *tri)
+        .collect();
+    for (k, tri) in kept.iter_mut().enumerate() {
+        if k % 211 == 7 {
+            tri.swap(1, 2);
+        }
+    }
+    // The overlapping copy: its own vertices, 0.2 mm along +x.
+    let base = v.len();
+    let shift = nalgebra::Vector3::new(2e-4, 0.0, 0.0);
+    let mut copy_of = std::collections::HashMap::new();
+    for tri in &cap {
+        let new = tri.map(|old| {
+            *copy_of.entry(old).or_insert_with(|| {
+                v.push(v[old] + shift);
+                v.len() - 1
+            })
+        });
+        kept.push(new);
+    }
+    assert!(v.len() > base);
+    t = kept;
+    assert!(
+        ClosedSurface::new(&v, &t).is_err(),
+        "the broken ball must not pass as closed"
+    );
+    let soup = TriangleSoup::new(&v, &t).unwrap();
+    let d = *soup.defects();
+    assert_eq!(d.holes, 5 + 1, "{d:?}"); // five removed triangles and the copy's rim
+    assert!(d.flipped >= 10 && d.pieces == 2, "{d:?}");
+    assert!(d.to_string().contains("holes"), "{d}");
+    let (m, _) = soup.mesh_graded(0.004, None).unwrap();
+    let rel = (m.volume() - ball.volume()).abs() / ball.volume();
+    assert!(
+        rel < 0.02,
+        "volume off by {rel} ({} vs {})",
+        m.volume(),
+        ball.volume()
+    );
+    let (intact, _) = ball.mesh_graded(0.004, None).unwrap();
+    eprintln!(
+        "scan-like ball: {} vertices (intact {}), volume {:+.3} % of the surface's; {d}",
+        m.num_vertices(),
+        intact.num_vertices(),
+        100.0 * (m.volume() - ball.volume()) / ball.volume()
+    );
+}
+
+/// From the command line: an STL with three triangles missing is refused as it was (the uniform
+/// mesher needs a closed surface) and meshed with `--mesher graded`, whose JSON report says what
+/// was wrong with it.
+#[test]
+fn the_mesh_command_repairs_an_open_surface_with_the_graded_mesher() {
+    use softgrasp::io::{AnyMeshSource, SolidSource, read_any};
+    use std::fmt::Write as _;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/objects");
+    let ball = match read_any(&dir.join("ball.ply")).unwrap() {
+        AnyMeshSource::Solid(SolidSource::Surface(s)) => s,
+        _ => panic!("ball.ply is not a surface"),
+    };
+    let mut stl = String::from("solid open_ball\n");
+    for (k, t) in ball.triangles().iter().enumerate() {
+        if [10, 500, 1500].contains(&k) {
+            continue;
+        }
+        let p = t.map(|v| ball.vertices()[v]);
+        let _ = writeln!(stl, "facet normal 0 0 0\nouter loop");
+        for q in p {
+            let _ = writeln!(stl, "vertex {:e} {:e} {:e}", q.x, q.y, q.z);
+        }
+        let _ = writeln!(stl, "endloop\nendfacet");
+    }
+    stl.push_str("endsolid open_ball\n");
+    let tmp = std::env::temp_dir().join(format!("softgrasp-graded-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let input = tmp.join("open_ball.stl");
+    std::fs::write(&input, stl).unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "mesh".to_string(),
+            input.display().to_string(),
+            "--size".into(),
+            "0.004".into(),
+            "-o".into(),
+            tmp.join("out.msh").display().to_string(),
+            "--json".into(),
+        ];
+        args.extend(extra.iter().map(|s| s.to_string()));
+        std::process::Command::new(env!("CARGO_BIN_EXE_softgrasp"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let refused = run(&[]);
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("not closed"), "{err}");
+    let ok = run(&["--mesher", "graded"]);
+    let err = String::from_utf8_lossy(&ok.stderr);
+    assert!(ok.status.success(), "{err}");
+    assert!(err.contains("3 holes (9 open edges)"), "{err}");
+    let json: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
+    let text = json.to_string();
+    assert!(text.contains("\"holes\":3"), "{text}");
+    let _ = std::fs::remove_dir_all(&tmp);
+}

@@ -47,6 +47,10 @@ pub struct SolidBench {
     pub resting_support: Option<usize>,
     /// The element size a surface file was meshed at (m).
     pub meshed_at: Option<f64>,
+    /// The shortest and longest tetrahedron edge of a meshed surface (m).
+    pub edge_range: Option<(f64, f64)>,
+    /// What was wrong with a surface that was not one closed manifold (repaired).
+    pub defects: Option<crate::mesh::SurfaceDefects>,
     /// Bumped when the drawn shape changes (sag, exaggeration, clipping plane, colours).
     pub shape_revision: u64,
     /// The tetrahedron across each face of each tetrahedron (for the clipping plane).
@@ -54,6 +58,21 @@ pub struct SolidBench {
     task: Option<BackgroundTask<Result<SagRun, String>>>,
     /// The material changed while a solve was running: solve again when it finishes.
     restart: Option<SolidMaterial>,
+}
+
+/// The shortest and longest edge of the tetrahedra of `mesh` (m).
+fn edge_range(mesh: &TetMesh3d) -> (f64, f64) {
+    let mut range = (f64::INFINITY, 0.0f64);
+    for t in 0..mesh.num_tets() {
+        let p = mesh.tet_points(t);
+        for i in 0..4 {
+            for j in i + 1..4 {
+                let l = (p[i] - p[j]).norm();
+                range = (range.0.min(l), range.1.max(l));
+            }
+        }
+    }
+    range
 }
 
 /// How many picked points are kept (two: a pair of contact points).
@@ -82,6 +101,10 @@ impl SolidBench {
         b.placement = placed.placement;
         b.resting_support = placed.resting.map(|f| f.support.len());
         b.meshed_at = placed.meshed_at;
+        b.defects = placed.defects;
+        if b.meshed_at.is_some() {
+            b.edge_range = Some(edge_range(&b.mesh));
+        }
         Ok(b)
     }
 
@@ -102,6 +125,8 @@ impl SolidBench {
             placement: Default::default(),
             resting_support: None,
             meshed_at: None,
+            edge_range: None,
+            defects: None,
             shape_revision: 0,
             task: None,
             restart: None,

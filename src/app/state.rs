@@ -89,6 +89,9 @@ pub struct Workbench {
     /// A solid file being read (and a surface meshed) in the background, with the scene it
     /// goes into and the path it came from.
     opening: Option<Opening>,
+    /// A surface that the uniform lattice could not mesh (or that needs repair): the scene and
+    /// path to open it with the graded mesher, offered by the error banner.
+    pub retry_graded: Option<(Scene, PathBuf)>,
     squeeze_dirty: bool,
     map_dirty: bool,
     area_dirty: bool,
@@ -168,6 +171,7 @@ impl Workbench {
             area: None,
             area_task: None,
             opening: None,
+            retry_graded: None,
             squeeze_dirty: true,
             map_dirty: true,
             area_dirty: true,
@@ -471,7 +475,10 @@ impl Workbench {
                 .and_then(|e| e.to_str())
                 .is_some_and(|e| ["obj", "stl", "ply"].iter().any(|x| e.eq_ignore_ascii_case(x)));
             let label = if surface {
-                format!("opening the surface {name} (meshed by isosurface stuffing)")
+                format!(
+                    "opening the surface {name} ({} isosurface stuffing)",
+                    settings.mesher
+                )
             } else {
                 format!("opening {name}")
             };
@@ -496,12 +503,29 @@ impl Workbench {
         let Some((_, scene, path)) = self.opening.take() else {
             return;
         };
+        // Kept to offer the graded mesher if the uniform lattice could not mesh the surface.
+        let tried = scene.clone();
         match result.and_then(|placed| self.set_solid(scene, placed, path.display().to_string())) {
             Ok(()) => {
                 self.remember(&path);
                 self.error = None;
+                self.retry_graded = None;
             }
-            Err(e) => self.error = Some(format!("cannot open {}: {e}", path.display())),
+            Err(e) => {
+                let scene = tried;
+                let uniform = scene
+                    .solid
+                    .as_ref()
+                    .is_some_and(|s| s.mesher == crate::mesh::SurfaceMesher::Uniform);
+                self.retry_graded = (uniform && e.contains("--mesher graded")).then(|| {
+                    let mut scene = scene.clone();
+                    if let Some(s) = scene.solid.as_mut() {
+                        s.mesher = crate::mesh::SurfaceMesher::Graded;
+                    }
+                    (scene, path.clone())
+                });
+                self.error = Some(format!("cannot open {}: {e}", path.display()));
+            }
         }
     }
 
@@ -788,7 +812,18 @@ impl Workbench {
                 self.map_dirty = false;
                 self.scene.view.show_map = false;
             }
-            WorkbenchCommand::DismissError => self.error = None,
+            WorkbenchCommand::DismissError => {
+                self.error = None;
+                self.retry_graded = None;
+            }
+            WorkbenchCommand::OpenGraded => {
+                if let Some((scene, path)) = self.retry_graded.take() {
+                    self.error = None;
+                    if let Err(e) = self.open_solid(&path, Some(scene)) {
+                        self.error = Some(format!("cannot open {}: {e}", path.display()));
+                    }
+                }
+            }
             WorkbenchCommand::SetSolidMaterial(m) => {
                 use crate::fem::ElasticMaterial;
                 match (m.validate(), self.scene.solid.as_mut(), self.solid.as_mut()) {
@@ -800,7 +835,7 @@ impl Workbench {
                     _ => {}
                 }
             }
-            WorkbenchCommand::SetSolidPlacement { unit, up } => {
+            WorkbenchCommand::SetSolidPlacement { unit, up, mesher } => {
                 // A file read in another unit or with another up axis: opened anew (in the
                 // background; the solid on the bench stays until it is ready).
                 let reopen = match self.scene.solid.as_ref().map(|s| &s.object) {
@@ -810,6 +845,7 @@ impl Workbench {
                         if let Some(s) = scene.solid.as_mut() {
                             s.unit = *unit;
                             s.up = *up;
+                            s.mesher = *mesher;
                         }
                         Some((path, scene))
                     }
@@ -1146,12 +1182,16 @@ pub enum WorkbenchCommand {
     /// Stop the map computation (and planning) and hide the map.
     CancelTasks,
     DismissError,
+    /// Open the surface that failed again, with the graded mesher (the banner's button).
+    OpenGraded,
     /// E, ν and density of the solid (re-solves its sag in the background).
     SetSolidMaterial(SolidMaterial),
-    /// Read the solid's file in this unit and with this up axis (opened anew).
+    /// Read the solid's file in this unit and with this up axis, a surface meshed by this
+    /// mesher (opened anew).
     SetSolidPlacement {
         unit: crate::mesh::placement::Unit,
         up: crate::mesh::placement::UpAxis,
+        mesher: crate::mesh::SurfaceMesher,
     },
     /// Drawn sag of the solid = this × its true size.
     SetExaggeration(f64),

@@ -29,6 +29,8 @@ pub struct UiLayout {
     pub standard_views: Vec<Rect>,
     /// The error banner's Dismiss button.
     pub dismiss_error: Option<Rect>,
+    /// The banner's "Mesh it graded" button.
+    pub open_graded: Option<Rect>,
     /// A solid file's rows of unit and up-axis buttons, and the button that takes the
     /// suggested unit.
     pub solid_unit: Option<Rect>,
@@ -543,7 +545,8 @@ fn panels(
             left.response.rect.right(),
             ctx.viewport_rect().right() - right_width,
         );
-        error_banner(&ctx, e, x0, x1, &mut layout, to_logical, &mut out);
+        let graded = bench.retry_graded.is_some();
+        error_banner(&ctx, e, graded, x0, x1, &mut layout, to_logical, &mut out);
     }
 
     // The 3D view fills the window between the panels (egui points → physical pixels).
@@ -573,10 +576,13 @@ fn panels(
 }
 
 /// The error banner across the top of the 3D view (between x0 and x1, egui points), with its
-/// Dismiss button.
+/// Dismiss button (and, for a surface the uniform lattice cannot mesh, a button that opens it
+/// with the graded mesher).
+#[allow(clippy::too_many_arguments)]
 fn error_banner(
     ctx: &egui::Context,
     message: &str,
+    offer_graded: bool,
     x0: f32,
     x1: f32,
     layout: &mut UiLayout,
@@ -599,11 +605,20 @@ fn error_banner(
                         ui.label(egui::RichText::new("⚠").color(egui::Color32::WHITE).strong());
                         ui.label(egui::RichText::new(message).color(egui::Color32::WHITE));
                     });
-                    let dismiss = ui.button("Dismiss");
-                    layout.dismiss_error = Some(logical(dismiss.rect, to_logical));
-                    if dismiss.clicked() {
-                        out.write(WorkbenchCommand::DismissError);
-                    }
+                    ui.horizontal(|ui| {
+                        let dismiss = ui.button("Dismiss");
+                        layout.dismiss_error = Some(logical(dismiss.rect, to_logical));
+                        if dismiss.clicked() {
+                            out.write(WorkbenchCommand::DismissError);
+                        }
+                        if offer_graded {
+                            let b = ui.button("Mesh it graded");
+                            layout.open_graded = Some(logical(b.rect, to_logical));
+                            if b.clicked() {
+                                out.write(WorkbenchCommand::OpenGraded);
+                            }
+                        }
+                    });
                 });
         });
 }
@@ -680,7 +695,7 @@ fn placement_controls(
 ) {
     use crate::mesh::placement::{Unit, UpAxis};
     // One click each (no pop-up menus): the file's unit, then its up axis.
-    let (mut unit, mut up) = (settings.unit, settings.up);
+    let (mut unit, mut up, mut mesher) = (settings.unit, settings.up, settings.mesher);
     let row = ui.horizontal(|ui| {
         ui.label("file in");
         for x in Unit::ALL {
@@ -695,6 +710,16 @@ fn placement_controls(
         }
     });
     layout.solid_up = Some(logical(row.response.rect, to_logical));
+    if solid.meshed_at.is_some() {
+        ui.horizontal(|ui| {
+            ui.label("mesher").on_hover_text(
+                "graded: fine at thin walls and sharp edges, up to the size inside; uniform: one lattice",
+            );
+            for x in crate::mesh::SurfaceMesher::ALL {
+                ui.selectable_value(&mut mesher, x, x.name());
+            }
+        });
+    }
     let (lo, hi) = solid.mesh.bounding_box();
     let extent = (hi - lo).norm();
     if let Some(better) = settings.unit.suggestion(extent) {
@@ -712,8 +737,8 @@ fn placement_controls(
             unit = better;
         }
     }
-    if (unit, up) != (settings.unit, settings.up) {
-        out.write(WorkbenchCommand::SetSolidPlacement { unit, up });
+    if (unit, up, mesher) != (settings.unit, settings.up, settings.mesher) {
+        out.write(WorkbenchCommand::SetSolidPlacement { unit, up, mesher });
     }
     let support = solid
         .resting_support
@@ -734,7 +759,21 @@ fn placement_controls(
         ui.small(format!("on the table as in the file{support}"));
     }
     if let Some(h) = solid.meshed_at {
-        ui.small(format!("surface meshed at {h:.4} m"));
+        let edges = solid
+            .edge_range
+            .map(|(a, b)| format!(", edges {a:.2e}–{b:.2e} m"))
+            .unwrap_or_default();
+        ui.small(format!(
+            "surface meshed at {h:.4} m ({}): {} vertices{edges}",
+            settings.mesher,
+            solid.mesh.num_vertices()
+        ));
+    }
+    if let Some(d) = &solid.defects {
+        ui.colored_label(
+            egui::Color32::from_rgb(240, 190, 80),
+            format!("not one closed surface ({d}): repaired and meshed by its winding number"),
+        );
     }
 }
 

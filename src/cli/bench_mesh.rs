@@ -69,16 +69,23 @@ pub fn mesh_bench(
             mesher,
             ..SolidOptions::default()
         };
-        let source = match read_any(&dir.join(text("file")))? {
-            AnyMeshSource::Solid(SolidSource::Surface(s)) => s,
-            _ => anyhow::bail!("{name}: not a closed surface"),
+        let (source, volume) = match read_any(&dir.join(text("file")))? {
+            AnyMeshSource::Solid(SolidSource::Surface(s)) => {
+                let v = s.volume();
+                (SolidSource::Surface(s), v)
+            }
+            AnyMeshSource::Solid(SolidSource::Soup { soup, refused }) => {
+                let v = soup.volume();
+                (SolidSource::Soup { soup, refused }, v)
+            }
+            _ => anyhow::bail!("{name}: not a surface"),
         };
-        let surface_volume = source.volume() * options.unit.metres().powi(3);
+        let surface_volume = volume * options.unit.metres().powi(3);
         let mut best: Option<(f64, softgrasp::mesh::TetMesh3d)> = None;
         let mut error = None;
         for _ in 0..reps.max(1) {
             let t = Instant::now();
-            match place_solid(SolidSource::Surface(source.clone()), &options, None) {
+            match place_solid(source.clone(), &options, None) {
                 Ok(p) => {
                     let s = t.elapsed().as_secs_f64();
                     if best.as_ref().is_none_or(|(b, _)| s < *b) {

@@ -235,6 +235,7 @@ pub fn run(a: &MeshArgs) -> anyhow::Result<()> {
                 placement: Placement::default(),
                 resting: None,
                 meshed_at: None,
+                defects: None,
             }))
         } else {
             let shape = a.shape(kind).context("not a 2D shape")?;
@@ -255,6 +256,9 @@ pub fn run(a: &MeshArgs) -> anyhow::Result<()> {
                 let solid = softgrasp::io::place_solid(src, &a.place.options(a.size, true), None)
                     .with_context(|| format!("cannot mesh or place the solid of {}", input.display()))?;
                 if let Some(note) = super::object::unit_note(&solid) {
+                    eprintln!("note: {note}");
+                }
+                if let Some(note) = super::object::defects_note(&solid) {
                     eprintln!("note: {note}");
                 }
                 Meshed::Solid(Box::new(solid))

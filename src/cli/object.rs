@@ -111,7 +111,19 @@ pub fn load_solid(
     if let Some(note) = unit_note(&solid) {
         eprintln!("note: {note}");
     }
+    if let Some(note) = defects_note(&solid) {
+        eprintln!("note: {note}");
+    }
     Ok(solid)
+}
+
+/// A note when the surface was not one closed manifold and was repaired.
+pub fn defects_note(solid: &PlacedSolid) -> Option<String> {
+    solid.defects.map(|d| {
+        format!(
+            "the surface is not one closed manifold ({d}); it was repaired and meshed by its winding number"
+        )
+    })
 }
 
 /// The object's extent (bounding-box diagonal, m).
@@ -165,6 +177,10 @@ pub struct PlacementOut {
     /// The unit that would make the object hand-sized, when it is not in the unit given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unit_suggestion: Option<&'static str>,
+    /// What was wrong with a surface that was not one closed manifold (repaired and meshed by
+    /// its winding number with `--mesher graded`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface_defects: Option<softgrasp::mesh::SurfaceDefects>,
 }
 
 impl PlacementOut {
@@ -194,6 +210,7 @@ impl PlacementOut {
             translation: placement.translation(),
             resting_facet,
             unit_suggestion: placement.unit.suggestion(extent(solid)).map(|u| u.name()),
+            surface_defects: solid.defects,
         }
     }
 

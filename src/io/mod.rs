@@ -43,7 +43,8 @@ pub use vtk::{VtkField, write_vtk};
 pub use vtu::{VtuField, write_vtu};
 
 use crate::mesh::{
-    ClosedSurface, MeshError, MeshOptions, Outline, TetMesh3d, TetMeshError, TriMesh2d, mesh_outline,
+    ClosedSurface, MeshError, MeshOptions, Outline, TetMesh3d, TetMeshError, TriMesh2d, TriangleSoup,
+    mesh_outline,
 };
 
 /// Errors of reading or writing files.
@@ -90,6 +91,15 @@ pub enum IoError {
     /// The data parsed but do not make a valid tetrahedral mesh or closed surface.
     #[error(transparent)]
     TetMesh(#[from] TetMeshError),
+    /// A surface that is not one closed manifold, asked to be meshed by a mesher that needs
+    /// one; the graded mesher takes its repaired triangles.
+    #[error(
+        "{refused}; repaired ({defects}) it meshes with the graded mesher (--mesher graded; in the workbench: Mesh it graded)"
+    )]
+    NeedsRepair {
+        refused: TetMeshError,
+        defects: crate::mesh::SurfaceDefects,
+    },
     /// The solid cannot be put on the table.
     #[error(transparent)]
     Placement(#[from] crate::mesh::placement::PlacementError),
@@ -209,6 +219,35 @@ pub enum SolidSource {
     Tets(TetMesh3d),
     /// A closed triangle surface to be meshed.
     Surface(ClosedSurface),
+    /// A triangle surface that is not one closed manifold (holes, flipped or duplicated
+    /// triangles, overlapping shells), repaired as far as it goes: graded meshing takes it
+    /// (inside by the winding number); `refused` is why it is not a closed surface, the
+    /// error every other use of it gives.
+    Soup {
+        soup: TriangleSoup,
+        refused: TetMeshError,
+    },
+}
+
+impl SolidSource {
+    /// A closed surface from a file's triangles, or the repaired soup of a broken one.
+    fn from_triangles(v: &[nalgebra::Point3<f64>], t: &[[usize; 3]]) -> Result<Self, IoError> {
+        match ClosedSurface::new(v, t) {
+            Ok(s) => Ok(Self::Surface(s)),
+            Err(
+                refused @ (TetMeshError::SurfaceNotClosed { .. }
+                | TetMeshError::NonManifoldEdge { .. }
+                | TetMeshError::NonManifoldVertex { .. }
+                | TetMeshError::Disconnected { .. }
+                | TetMeshError::ZeroAreaTriangle { .. }
+                | TetMeshError::BadSurface { .. }),
+            ) => match TriangleSoup::new(v, t) {
+                Ok(soup) => Ok(Self::Soup { soup, refused }),
+                Err(_) => Err(refused.into()),
+            },
+            Err(e) => Err(e.into()),
+        }
+    }
 }
 
 /// The TetGen file pair of `path` (`x.node` or `x.ele`): (node text, ele text).
@@ -242,9 +281,7 @@ pub fn parse_any_msh(data: &[u8]) -> Result<AnyMeshSource, IoError> {
         return Ok(AnyMeshSource::Planar(MeshSource::Mesh(raw.into_planar()?)));
     }
     let (v, t) = raw.into_surface()?;
-    Ok(AnyMeshSource::Solid(SolidSource::Surface(ClosedSurface::new(
-        &v, &t,
-    )?)))
+    Ok(AnyMeshSource::Solid(SolidSource::from_triangles(&v, &t)?))
 }
 
 /// What any readable file holds: a 2D mesh or outline, or a solid's tetrahedra or surface.
@@ -277,9 +314,7 @@ pub fn read_any(path: &Path) -> Result<AnyMeshSource, IoError> {
 /// files, is read by [`parse_tetgen`]; VTK and VTU are written, not read).
 pub fn parse_any(format: Format, data: &[u8]) -> Result<AnyMeshSource, IoError> {
     let surface = |(v, t): Surface| -> Result<AnyMeshSource, IoError> {
-        Ok(AnyMeshSource::Solid(SolidSource::Surface(ClosedSurface::new(
-            &v, &t,
-        )?)))
+        Ok(AnyMeshSource::Solid(SolidSource::from_triangles(&v, &t)?))
     };
     let text = |format: &'static str| {
         std::str::from_utf8(data).map_err(|e| IoError::Parse {
@@ -331,6 +366,12 @@ pub fn load_any(path: &Path, size: Option<f64>) -> Result<AnyMesh, IoError> {
         AnyMeshSource::Solid(SolidSource::Tets(m)) => AnyMesh::Solid(m),
         AnyMeshSource::Solid(SolidSource::Surface(s)) => {
             AnyMesh::Solid(s.mesh(size.unwrap_or_else(|| s.default_size()))?)
+        }
+        AnyMeshSource::Solid(SolidSource::Soup { refused, soup }) => {
+            return Err(IoError::NeedsRepair {
+                refused,
+                defects: *soup.defects(),
+            });
         }
     })
 }

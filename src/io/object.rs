@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Similarity3};
 
 use super::{AnyMeshSource, IoError, SolidSource, read_any};
 use crate::mesh::placement::{Placement, RestingFacet, Unit, UpAxis, resting_facet};
-use crate::mesh::{ClosedSurface, SurfaceMesher, TetMesh3d};
+use crate::mesh::{ClosedSurface, SurfaceDefects, SurfaceMesher, TetMesh3d, TriangleSoup};
 use crate::task::Progress;
 
 /// How to read a solid.
@@ -56,6 +56,9 @@ pub struct PlacedSolid {
     pub resting: Option<RestingFacet>,
     /// The element size a surface was meshed at (m); `None` for a tetrahedral mesh.
     pub meshed_at: Option<f64>,
+    /// What was wrong with a surface that was not one closed manifold (and was repaired and
+    /// meshed by its winding number); `None` for a clean surface or a tetrahedral mesh.
+    pub defects: Option<SurfaceDefects>,
 }
 
 impl PlacedSolid {
@@ -133,6 +136,21 @@ fn rest_surface(s: ClosedSurface) -> Result<(ClosedSurface, Isometry3<f64>, bool
     Ok((s, iso, moved))
 }
 
+/// [`rest_surface`] for a repaired soup.
+fn rest_soup(s: TriangleSoup) -> Result<(TriangleSoup, Isometry3<f64>, bool), IoError> {
+    let com = s.centroid();
+    let (vertices, _) = s.faces();
+    let all: Vec<usize> = (0..vertices.len()).collect();
+    let facet = resting_facet(vertices, &all, &com)?;
+    let (iso, moved) = facet.rest_motion(&com);
+    let s = if moved {
+        s.similar(&Similarity3::from_isometry(iso, 1.0))
+    } else {
+        s
+    };
+    Ok((s, iso, moved))
+}
+
 /// [`load_solid`] on what a file held.
 pub fn place_solid(
     source: SolidSource,
@@ -144,10 +162,30 @@ pub fn place_solid(
     let mut placement = Placement::upright(options.unit, options.up);
     let upright = placement.upright_similarity();
     let turn = placement.changes_coordinates();
+    let mut defects = None;
     let (mesh, meshed_at) = match source {
         SolidSource::Tets(m) => {
             step(progress, "setting it down");
             (if turn { m.similar(&upright) } else { m }, None)
+        }
+        SolidSource::Soup { refused, soup } if options.mesher != SurfaceMesher::Graded => {
+            return Err(IoError::NeedsRepair {
+                refused,
+                defects: *soup.defects(),
+            });
+        }
+        SolidSource::Soup { soup, .. } => {
+            let mut s = if turn { soup.similar(&upright) } else { soup };
+            if options.rest {
+                let (rested, iso, moved) = rest_soup(s)?;
+                s = rested;
+                placement = placement.then(&iso, moved);
+            }
+            let size = options.size.unwrap_or_else(|| s.default_size());
+            step(progress, "meshing the repaired surface");
+            check_cancel(progress)?;
+            defects = Some(*s.defects());
+            (s.mesh_graded(size, options.min_size)?.0, Some(size))
         }
         SolidSource::Surface(s) => {
             let mut s = if turn { s.similar(&upright) } else { s };
@@ -171,6 +209,7 @@ pub fn place_solid(
             placement,
             resting: None,
             meshed_at,
+            defects,
         });
     }
     // The mesh's own hull (a meshed ball's lowest facets are the mesh's, not the file's).
@@ -183,6 +222,7 @@ pub fn place_solid(
         placement: placement.then(&iso, moved),
         resting: Some(facet),
         meshed_at,
+        defects,
     })
 }
 

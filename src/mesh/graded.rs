@@ -16,25 +16,29 @@
 //!    features, growing inside up to H.
 //! 3. Stuffing: f at the background vertices, cut points on crossing edges, warping with the
 //!    threshold [`GRADED_ALPHA`] of the edge length, and the stencils of
-//!    [`super::stuffing::stencil`]. A quadrilateral a cut leaves on a face is split along its
+//!    the uniform mesher's stencils. A quadrilateral a cut leaves on a face is split along its
 //!    shorter diagonal (a rule that looks only at the face, so both tetrahedra sharing it
 //!    agree); a prism whose three side diagonals turn cyclically gets a vertex at its centroid
 //!    and eight tetrahedra.
+//! 4. Repair: where the result folds, pinches (two sheets touching), falls into pieces or has a
+//!    dihedral angle below [`GRADED_DIHEDRAL_BOUNDS_DEG`], the background is bisected around the
+//!    trouble and stuffed again, a few rounds at most.
 //!
 //! Labelle and Shewchuk's dihedral bounds are proven for their uniform lattice and their
 //! graded octree, not for this background, so the bounds here are measured: see
 //! [`GRADED_DIHEDRAL_BOUNDS_DEG`] and the tests.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use nalgebra::Point3;
 use rayon::prelude::*;
 
 use super::TetMesh3d;
 use super::solid::check_count;
-use super::stuffing::{Sign, Stencils, find_root, stencil};
+use super::stuffing::{Sign, Stencils, stencil};
 use super::tet_error::TetMeshError;
 use super::tet_mesh::orient3d;
+use super::tet_quality::tet_quality;
 
 /// Target element size as a fraction of the local wall thickness (two or more elements
 /// through every wall).
@@ -47,10 +51,10 @@ pub const REFINE_SLACK: f64 = 1.25;
 pub const GRADING: f64 = 0.5;
 /// Warping threshold of the graded background, as a fraction of the edge's length.
 pub const GRADED_ALPHA: f64 = 0.3;
-/// The dihedral-angle range (degrees) the tests check graded stuffing against on their
-/// solids. It is measured, not proven: on the corpus (`softgrasp bench mesh`) the smallest
-/// angle is lower on a few surfaces (see the README), and a mesh outside the range is still
-/// returned with its quality reported.
+/// The dihedral-angle range (degrees) graded stuffing aims for: a stuffing with a smaller angle
+/// is refined around it and stuffed again (see the module's step 4). It is measured, not proven:
+/// when the repair rounds run out the last valid mesh is returned with its quality reported
+/// (on the corpus, `softgrasp bench mesh`, one surface keeps a 9.7° angle).
 pub const GRADED_DIHEDRAL_BOUNDS_DEG: (f64, f64) = (10.0, 165.0);
 
 /// Integer steps per half lattice spacing: midpoints stay exact for 60 bisections.
@@ -84,6 +88,9 @@ pub(crate) trait GradedSurface: Sync {
     /// The element size wanted at `p`, whose signed distance is `d` and nearest triangle
     /// `tri`.
     fn target_size(&self, p: &Point3<f64>, d: f64, tri: usize) -> f64;
+    /// Where f changes sign on the segment `a`–`b` (f(a) = `fa`, f(b) = `fb` of opposite
+    /// signs), as the fraction of the way from `a`.
+    fn cut(&self, a: &Point3<f64>, b: &Point3<f64>, fa: f64, fb: f64) -> f64;
 }
 
 type Key = (i64, [i64; 3], [i64; 3]);
@@ -246,10 +253,10 @@ pub(crate) fn stuff_graded(
         origin: anchor,
         unit: 0.5 * h / SCALE as f64,
         coords: Vec::new(),
-        at: HashMap::new(),
+        at: HashMap::default(),
         tets: Vec::new(),
         alive: Vec::new(),
-        edges: HashMap::new(),
+        edges: HashMap::default(),
     };
     let ring: [[i64; 2]; 4] = [[-1, -1], [1, -1], [1, 1], [-1, 1]];
     for i in imin[0]..=imax[0] {
@@ -300,33 +307,58 @@ pub(crate) fn stuff_graded(
     bg.refine(all, |bg, t| needs(bg, t))?;
 
     // Stuffing; where the result is not a valid solid (folded tetrahedra, two sheets touching,
-    // pieces split off), the background is refined around the trouble and stuffed again.
-    let mut last = None;
-    for _ in 0..=REPAIR_ROUNDS {
-        match stuff_background(&bg, surface) {
-            Ok(done) => return Ok(done),
-            Err(Trouble { points, error }) => {
-                let floor = 0.5 * grading.min_size;
-                let near = |bg: &Background, t: u32| {
-                    let len = bg.longest_edge(t);
-                    let c = bg.centroid(t);
-                    len > floor && points.iter().any(|p| (p - c).norm() < 2.0 * len)
-                };
-                let candidates: Vec<u32> = (0..bg.tets.len() as u32)
-                    .filter(|&t| bg.alive[t as usize] && near(&bg, t))
-                    .collect();
-                last = Some(error);
-                if candidates.is_empty() {
-                    break;
-                }
-                bg.refine(candidates, near)?;
+    // pieces split off) or has tetrahedra below the dihedral bound, the background is refined
+    // around the trouble and stuffed again.
+    let mut cache = StuffCache::default();
+    // The last valid stuffing that still had slivers.
+    let mut valid: Option<(TetMesh3d, GradedReport)> = None;
+    for _ in 0..REPAIR_ROUNDS {
+        let points = match stuff_background(&bg, surface, &mut cache) {
+            Ok((mesh, report, slivers)) if slivers.is_empty() => return Ok((mesh, report)),
+            Ok((mesh, report, slivers)) => {
+                valid = Some((mesh, report));
+                slivers
             }
+            Err(Trouble { points, .. }) => points,
+        };
+        let floor = 0.5 * grading.min_size;
+        // The trouble spots by grid cell of twice the size (a tetrahedron looks at most two of
+        // its edges, so at most one cell, away).
+        let cell = |p: &Point3<f64>| [0, 1, 2].map(|k| (p[k] / (2.0 * h)).floor() as i64);
+        let mut grid: HashMap<[i64; 3], Vec<Point3<f64>>> = HashMap::default();
+        for p in &points {
+            grid.entry(cell(p)).or_default().push(*p);
         }
+        let near = |bg: &Background, t: u32| {
+            let len = bg.longest_edge(t);
+            if len <= floor {
+                return false;
+            }
+            let c = bg.centroid(t);
+            let k = cell(&c);
+            (-1..=1).any(|i| {
+                (-1..=1).any(|j| {
+                    (-1..=1).any(|l| {
+                        grid.get(&[k[0] + i, k[1] + j, k[2] + l])
+                            .is_some_and(|ps| ps.iter().any(|p| (p - c).norm() < 2.0 * len))
+                    })
+                })
+            })
+        };
+        let candidates: Vec<u32> = (0..bg.tets.len() as u32)
+            .filter(|&t| bg.alive[t as usize] && near(&bg, t))
+            .collect();
+        if candidates.is_empty() {
+            break;
+        }
+        bg.refine(candidates, near)?;
     }
-    Err(last.unwrap_or(TetMeshError::Empty {
-        vertices: 0,
-        elements: 0,
-    }))
+    // Nothing left to refine (or out of rounds): the last stuffing if it is valid, else the
+    // last valid one with its slivers, else why not.
+    match stuff_background(&bg, surface, &mut cache) {
+        Ok((mesh, report, _)) => Ok((mesh, report)),
+        Err(t) => valid.map(Ok).unwrap_or(Err(t.error)),
+    }
 }
 
 /// Rounds of refinement around an invalid stuffing before giving up.
@@ -368,17 +400,32 @@ impl Background {
 }
 
 /// Isosurface stuffing of the region f ≤ 0 on the background `bg`.
+/// f at the background vertices and the cut points of edges, kept between the rounds of
+/// repair (refinement only adds vertices and edges).
+#[derive(Default)]
+struct StuffCache {
+    value: Vec<f64>,
+    cut: HashMap<(u32, u32), f64>,
+}
+
+/// A valid stuffing, with the centroids of its tetrahedra below the dihedral bound.
+type Stuffed = (TetMesh3d, GradedReport, Vec<Point3<f64>>);
+
 fn stuff_background(
     bg: &Background,
     surface: &dyn GradedSurface,
-) -> Result<(TetMesh3d, GradedReport), Trouble> {
+    cache: &mut StuffCache,
+) -> Result<Stuffed, Trouble> {
     // Stuffing on the background.
     let n = bg.coords.len();
     let reference: Vec<Point3<f64>> = (0..n as u32).map(|v| bg.position(v)).collect();
-    let value: Vec<f64> = reference
+    let known = cache.value.len();
+    let fresh: Vec<f64> = reference[known..]
         .par_iter()
         .map(|p| surface.signed_distance(p).0)
         .collect();
+    cache.value.extend(fresh);
+    let value = &cache.value;
     if let Some(v) = value.iter().position(|x| x.is_nan()) {
         let p = reference[v];
         return Err(Trouble {
@@ -413,15 +460,21 @@ fn stuff_background(
         })
         .collect();
     crossing.sort_unstable();
-    let f = |p: &Point3<f64>| surface.signed_distance(p).0;
     let cuts: Vec<(f64, Point3<f64>)> = crossing
         .par_iter()
         .map(|&(a, b)| {
             let (pa, pb) = (reference[a as usize], reference[b as usize]);
-            let t = find_root(|t| f(&(pa + (pb - pa) * t)), value[a as usize], value[b as usize]);
+            let t = cache
+                .cut
+                .get(&(a, b))
+                .copied()
+                .unwrap_or_else(|| surface.cut(&pa, &pb, value[a as usize], value[b as usize]));
             (t, pa + (pb - pa) * t)
         })
         .collect();
+    for (&e, c) in crossing.iter().zip(&cuts) {
+        cache.cut.insert(e, c.0);
+    }
     let mut alive = vec![true; cuts.len()];
     let mut incident: Vec<Vec<usize>> = vec![Vec::new(); n];
     for (ci, &(a, b)) in crossing.iter().enumerate() {
@@ -454,7 +507,7 @@ fn stuff_background(
         }
     }
     let mut reference = reference;
-    let mut cut_of = HashMap::new();
+    let mut cut_of = HashMap::default();
     for (ci, &(a, b)) in crossing.iter().enumerate() {
         if alive[ci] {
             cut_of.insert((a as usize, b as usize), positions.len());
@@ -506,6 +559,15 @@ fn stuff_background(
         steiner_points: st.steiner,
     };
     check_solid(&st.positions, &st.tets)?;
+    let slivers: Vec<Point3<f64>> = st
+        .tets
+        .par_iter()
+        .filter_map(|t| {
+            let p = t.map(|v| st.positions[v]);
+            (tet_quality(&p).min_dihedral_deg < GRADED_DIHEDRAL_BOUNDS_DEG.0)
+                .then(|| Point3::from((p[0].coords + p[1].coords + p[2].coords + p[3].coords) / 4.0))
+        })
+        .collect();
     let mesh = TetMesh3d::from_raw(st.positions.clone(), st.tets.clone()).map_err(|error| {
         let used = used_vertices(st.positions.len(), &st.tets);
         let at = |k: usize| used.get(k).map(|&v| st.positions[v]);
@@ -516,7 +578,7 @@ fn stuff_background(
         };
         Trouble { points, error }
     })?;
-    Ok((mesh, report))
+    Ok((mesh, report, slivers))
 }
 
 /// The vertices the tetrahedra use, in index order (how [`TetMesh3d::from_raw`] renumbers).
@@ -549,7 +611,7 @@ fn check_solid(positions: &[Point3<f64>], tets: &[[usize; 4]]) -> Result<(), Tro
         }
     }
     let used = used_vertices(positions.len(), tets);
-    let mut count: HashMap<usize, usize> = HashMap::new();
+    let mut count: HashMap<usize, usize> = HashMap::default();
     for &v in &used {
         *count.entry(find(&mut parent, v)).or_default() += 1;
     }

@@ -18,6 +18,7 @@ mod tet_error;
 mod tet_mesh;
 mod tet_quality;
 mod tri_mesh;
+pub mod winding;
 
 pub use error::MeshError;
 pub use generate::{MeshOptions, Outline, Shape, mesh_outline, sample_closed_curve, sample_closed_curve_n};
@@ -27,7 +28,9 @@ pub use picker::BoundaryPicker;
 pub use quality::{MeshQuality, TriangleQuality, triangle_quality};
 pub use solid::{Implicit, MAX_TETS, MIN_RADIUS_OVER_SIZE, SECTION_MIN_ANGLE_DEG, SolidShape};
 pub use stuffing::{ALPHA_LONG, ALPHA_SHORT, STUFFING_DIHEDRAL_BOUNDS_DEG};
-pub use surface::{ClosedSurface, SurfaceMesher, Thickness, mesh_closed_surface};
+pub use surface::{
+    ClosedSurface, SurfaceDefects, SurfaceMesher, Thickness, TriangleSoup, mesh_closed_surface,
+};
 pub use tet_error::TetMeshError;
 pub use tet_mesh::{NO_NEIGHBOUR, TET_FACES, TetMesh3d, bounding_box as bounding_box_3d, orient3d};
 pub use tet_quality::{TetElementQuality, TetQuality, dihedral_angles_deg, tet_quality};

@@ -13,16 +13,19 @@ use parry3d_f64::shape::{Polyline, TriMesh, TriMeshFlags};
 use super::TetMesh3d;
 use super::graded::{GRADING, GradedReport, GradedSurface, Grading, THICKNESS_FACTOR, stuff_graded};
 use super::solid::positive;
+use super::stuffing::find_root;
 use super::stuffing::stuff;
 use super::tet_error::TetMeshError;
 use super::tet_mesh::{bounding_box, check_closed_manifold, check_finite, check_indices, count_components};
+use super::winding::WindingTree;
 
 /// Largest relative difference between a uniform mesh's volume and its surface's before the
 /// lattice is called too coarse (a thin wall it missed).
 const MAX_VOLUME_LOSS: f64 = 0.05;
 
 /// How a closed surface's interior is meshed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum SurfaceMesher {
     /// Graded isosurface stuffing ([`super::graded`]): fine at thin walls and small features,
     /// up to the element size inside.
@@ -30,6 +33,25 @@ pub enum SurfaceMesher {
     /// Isosurface stuffing on one uniform lattice at the element size.
     #[default]
     Uniform,
+}
+
+impl SurfaceMesher {
+    /// Both, in the order the workbench offers them.
+    pub const ALL: [Self; 2] = [Self::Uniform, Self::Graded];
+
+    /// The name on the command line and in scenes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Graded => "graded",
+            Self::Uniform => "uniform",
+        }
+    }
+}
+
+impl std::fmt::Display for SurfaceMesher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl std::str::FromStr for SurfaceMesher {
@@ -66,6 +88,8 @@ struct ParrySurface {
     target: Vec<f64>,
     sharp: Option<Polyline>,
     sharp_size: f64,
+    /// Inside by the winding number (a repaired soup) instead of the pseudo-normals.
+    winding: Option<WindingTree>,
 }
 
 impl GradedSurface for ParrySurface {
@@ -73,7 +97,35 @@ impl GradedSurface for ParrySurface {
         let q = PVector::new(p.x, p.y, p.z);
         let (proj, (tri, _)) = self.mesh.project_local_point_and_get_location(q, false);
         let d = (q - proj.point).length();
-        (if proj.is_inside { -d } else { d }, tri as usize)
+        let inside = match &self.winding {
+            Some(w) => w.contains(p),
+            None => proj.is_inside,
+        };
+        (if inside { -d } else { d }, tri as usize)
+    }
+
+    fn cut(&self, a: &Point3<f64>, b: &Point3<f64>, fa: f64, fb: f64) -> f64 {
+        let Some(w) = &self.winding else {
+            return find_root(|t| self.signed_distance(&(a + (b - a) * t)).0, fa, fb);
+        };
+        // Through the surface where the segment meets it; else (a hole) where the winding
+        // number crosses one half, by bisection.
+        let dir = b - a;
+        let ray = Ray::new(PVector::new(a.x, a.y, a.z), PVector::new(dir.x, dir.y, dir.z));
+        if let Some(t) = self.mesh.cast_local_ray(&ray, 1.0, false) {
+            return t.clamp(0.0, 1.0);
+        }
+        let inside_a = fa < 0.0;
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..48 {
+            let m = 0.5 * (lo + hi);
+            if w.contains(&(a + dir * m)) == inside_a {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        0.5 * (lo + hi)
     }
 
     fn target_size(&self, p: &Point3<f64>, d: f64, tri: usize) -> f64 {
@@ -201,8 +253,9 @@ impl ClosedSurface {
         self.volume.cbrt() / 10.0
     }
 
-    /// The surface as a parry3d triangle mesh with pseudo-normals (for inside/outside).
-    fn trimesh(&self) -> Result<TriMesh, TetMeshError> {
+    /// The surface as a parry3d triangle mesh, with pseudo-normals (for inside/outside) when
+    /// `oriented`.
+    fn trimesh(&self, oriented: bool) -> Result<TriMesh, TetMeshError> {
         if self.vertices.len() > u32::MAX as usize {
             return Err(TetMeshError::TooLarge {
                 what: "surface",
@@ -216,7 +269,12 @@ impl ClosedSurface {
             .map(|p| PVector::new(p.x, p.y, p.z))
             .collect();
         let pi: Vec<[u32; 3]> = self.triangles.iter().map(|t| t.map(|v| v as u32)).collect();
-        TriMesh::with_flags(pv, pi, TriMeshFlags::ORIENTED).map_err(|_| TetMeshError::BadSurface {
+        let flags = if oriented {
+            TriMeshFlags::ORIENTED
+        } else {
+            TriMeshFlags::empty()
+        };
+        TriMesh::with_flags(pv, pi, flags).map_err(|_| TetMeshError::BadSurface {
             why: "was refused by parry3d's triangle mesh builder",
         })
     }
@@ -224,7 +282,7 @@ impl ClosedSurface {
     /// The local thickness at every triangle: the distance from its centroid along the inward
     /// normal to the opposite side of the surface (the bounding-box diagonal where the ray
     /// finds nothing).
-    fn thickness_with(&self, tm: &TriMesh) -> Vec<f64> {
+    fn thickness_with(&self, tm: &TriMesh, winding: Option<&WindingTree>) -> Vec<f64> {
         use rayon::prelude::*;
         let (lo, hi) = self.bounding_box();
         let diag = (hi - lo).norm();
@@ -239,18 +297,35 @@ impl ClosedSurface {
                 }
                 let n = n / len;
                 let g = Point3::from((a.coords + b.coords + c.coords) / 3.0);
-                let start = g - n * (1e-9 * diag);
-                let ray = Ray::new(
-                    PVector::new(start.x, start.y, start.z),
-                    PVector::new(-n.x, -n.y, -n.z),
-                );
-                tm.cast_local_ray(&ray, 2.0 * diag, false)
-                    .map_or(diag, |toi| toi + 1e-9 * diag)
+                let eps = 1e-9 * diag;
+                let mut start = g - n * eps;
+                let mut travelled = eps;
+                // Through the solid: with the winding number, past inner sheets (overlapping
+                // shells) to where the ray leaves the solid.
+                for _ in 0..8 {
+                    let ray = Ray::new(
+                        PVector::new(start.x, start.y, start.z),
+                        PVector::new(-n.x, -n.y, -n.z),
+                    );
+                    let Some(toi) = tm.cast_local_ray(&ray, 2.0 * diag, false) else {
+                        return diag;
+                    };
+                    travelled += toi;
+                    let beyond = start - n * (toi + 1e-6 * diag);
+                    match winding {
+                        Some(w) if w.contains(&beyond) => {
+                            start = beyond;
+                            travelled += 1e-6 * diag;
+                        }
+                        _ => return travelled,
+                    }
+                }
+                travelled
             })
             .collect()
     }
 
-    /// The sharp edges of the surface ([`SHARP_EDGE_DEG`]) as a polyline of segments.
+    /// The sharp edges of the surface (`SHARP_EDGE_DEG`) as a polyline of segments.
     fn sharp_edges(&self) -> Option<Polyline> {
         let normal = |t: &[usize; 3]| {
             let [a, b, c] = t.map(|v| self.vertices[v]);
@@ -287,8 +362,8 @@ impl ClosedSurface {
     /// The thinnest wall of the solid ([`Thickness`] at the triangle where the ray through the
     /// solid is shortest).
     pub fn thinnest_wall(&self) -> Result<Thickness, TetMeshError> {
-        let tm = self.trimesh()?;
-        Ok(self.thinnest(&self.thickness_with(&tm)))
+        let tm = self.trimesh(true)?;
+        Ok(self.thinnest(&self.thickness_with(&tm, None)))
     }
 
     fn thinnest(&self, thickness: &[f64]) -> Thickness {
@@ -321,7 +396,7 @@ impl ClosedSurface {
 
     /// The smallest element size graded meshing uses by default: what the thinnest wall
     /// needs ([`THICKNESS_FACTOR`] × its thickness) or the size at sharp edges
-    /// ([`SHARP_EDGE_SIZE`] × `size`), whichever is smaller, but not below `size` / 64.
+    /// (`SHARP_EDGE_SIZE` × `size`), whichever is smaller, but not below `size` / 64.
     pub fn default_min_size(&self, size: f64) -> Result<f64, TetMeshError> {
         Ok(default_min_size(self.thinnest_wall()?.thickness, size))
     }
@@ -336,6 +411,17 @@ impl ClosedSurface {
         size: f64,
         min_size: Option<f64>,
     ) -> Result<(TetMesh3d, GradedReport), TetMeshError> {
+        self.graded(size, min_size, false)
+    }
+
+    /// [`Self::mesh_graded`], inside by the pseudo-normals of the oriented surface or
+    /// (`winding`) by the generalized winding number of the triangles.
+    fn graded(
+        &self,
+        size: f64,
+        min_size: Option<f64>,
+        winding: bool,
+    ) -> Result<(TetMesh3d, GradedReport), TetMeshError> {
         positive("size", size)?;
         let (lo, hi) = self.bounding_box();
         let smallest = (hi - lo).min();
@@ -346,8 +432,9 @@ impl ClosedSurface {
                 why: "the element size must be at most twice the smallest extent of the surface",
             });
         }
-        let tm = self.trimesh()?;
-        let thickness = self.thickness_with(&tm);
+        let tm = self.trimesh(!winding)?;
+        let tree = winding.then(|| WindingTree::new(&self.vertices, &self.triangles));
+        let thickness = self.thickness_with(&tm, tree.as_ref());
         let thinnest = self.thinnest(&thickness);
         let min_size = match min_size {
             Some(m) => {
@@ -377,6 +464,7 @@ impl ClosedSurface {
             target,
             sharp: self.sharp_edges(),
             sharp_size: (SHARP_EDGE_SIZE * size).max(min_size),
+            winding: tree,
         };
         let thin = THICKNESS_FACTOR * thinnest.thickness < min_size;
         let (m, report) = match stuff_graded(&surface, lo, hi, anchor, &grading, self.volume) {
@@ -399,7 +487,7 @@ impl ClosedSurface {
             }
             other => other?,
         };
-        if (m.volume() - self.volume).abs() > MAX_VOLUME_LOSS * self.volume {
+        if !winding && (m.volume() - self.volume).abs() > MAX_VOLUME_LOSS * self.volume {
             return Err(TetMeshError::WallTooThin {
                 x: thinnest.point.x,
                 y: thinnest.point.y,
@@ -429,7 +517,7 @@ impl ClosedSurface {
                 why: "the element size must be at most half the smallest extent of the surface",
             });
         }
-        let tm = self.trimesh()?;
+        let tm = self.trimesh(true)?;
         let f = move |p: &Point3<f64>| {
             let q = PVector::new(p.x, p.y, p.z);
             let proj = tm.project_local_point(q, false);
@@ -501,6 +589,263 @@ fn snap_base(m: TetMesh3d, z0: f64, size: f64) -> Result<TetMesh3d, TetMeshError
         })
         .collect();
     TetMesh3d::new(snapped, m.tets().to_vec())
+}
+
+/// What was wrong with a triangle surface that is not one closed, oriented manifold, as
+/// [`TriangleSoup::new`] found and repaired it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SurfaceDefects {
+    /// Zero-area triangles, dropped.
+    pub degenerate: usize,
+    /// Triangles on the same three vertices as an earlier one, dropped.
+    pub duplicated: usize,
+    /// Triangles turned to agree with their neighbours and face outward.
+    pub flipped: usize,
+    /// Edges with only one triangle.
+    pub open_edges: usize,
+    /// Loops of open edges.
+    pub holes: usize,
+    /// Edges with more than two triangles.
+    pub nonmanifold_edges: usize,
+    /// Edge-connected pieces of the surface.
+    pub pieces: usize,
+}
+
+impl SurfaceDefects {
+    /// Whether nothing was wrong.
+    pub fn is_clean(&self) -> bool {
+        self.degenerate == 0
+            && self.duplicated == 0
+            && self.flipped == 0
+            && self.open_edges == 0
+            && self.nonmanifold_edges == 0
+            && self.pieces <= 1
+    }
+}
+
+impl std::fmt::Display for SurfaceDefects {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut parts = Vec::new();
+        if self.holes > 0 || self.open_edges > 0 {
+            parts.push(format!("{} holes ({} open edges)", self.holes, self.open_edges));
+        }
+        for (n, what) in [
+            (self.flipped, "flipped triangles"),
+            (self.duplicated, "duplicated triangles"),
+            (self.degenerate, "zero-area triangles"),
+            (self.nonmanifold_edges, "edges with more than two triangles"),
+        ] {
+            if n > 0 {
+                parts.push(format!("{n} {what}"));
+            }
+        }
+        if self.pieces > 1 {
+            parts.push(format!("{} separate pieces", self.pieces));
+        }
+        if parts.is_empty() {
+            write!(f, "a closed manifold surface")
+        } else {
+            write!(f, "{}", parts.join(", "))
+        }
+    }
+}
+
+/// A triangle surface as scans and exports come — with small holes, flipped or duplicated
+/// triangles, overlapping shells — repaired as far as it can be without guessing (welded,
+/// zero-area and duplicated triangles dropped, orientations made to agree and face outward)
+/// and meshed with inside decided by the generalized winding number
+/// ([`super::winding`]).
+#[derive(Debug, Clone)]
+pub struct TriangleSoup {
+    faces: ClosedSurface,
+    defects: SurfaceDefects,
+}
+
+impl TriangleSoup {
+    /// Repairs a triangle surface (see the type). Errors only where there is nothing to mesh:
+    /// no triangles, non-finite coordinates, indices out of range, no enclosed volume.
+    pub fn new(vertices: &[Point3<f64>], triangles: &[[usize; 3]]) -> Result<Self, TetMeshError> {
+        if vertices.is_empty() || triangles.is_empty() {
+            return Err(TetMeshError::Empty {
+                vertices: vertices.len(),
+                elements: triangles.len(),
+            });
+        }
+        check_finite(vertices)?;
+        check_indices(vertices.len(), triangles.iter().map(|t| t.as_slice()))?;
+        let (verts, welded) = weld(vertices, triangles);
+        let mut defects = SurfaceDefects::default();
+        let mut seen = std::collections::HashSet::new();
+        let mut tris: Vec<[usize; 3]> = Vec::with_capacity(welded.len());
+        for tri in welded {
+            let [a, b, c] = tri.map(|v| verts[v]);
+            let twice = (b - a).cross(&(c - a)).norm();
+            let longest = (b - a)
+                .norm_squared()
+                .max((c - b).norm_squared())
+                .max((a - c).norm_squared());
+            if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] || twice <= 1e-10 * longest {
+                defects.degenerate += 1;
+                continue;
+            }
+            let mut key = tri;
+            key.sort_unstable();
+            if !seen.insert(key) {
+                defects.duplicated += 1;
+                continue;
+            }
+            tris.push(tri);
+        }
+        if tris.is_empty() {
+            return Err(TetMeshError::BadSurface {
+                why: "has no triangle of non-zero area",
+            });
+        }
+        let mut by_edge: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+        for (t, tri) in tris.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                by_edge.entry((a.min(b), a.max(b))).or_default().push(t);
+            }
+        }
+        // Orientation: a walk across edges with exactly two triangles; each piece then faces
+        // outward by its signed volume.
+        let input = tris.clone();
+        let has_directed =
+            |tri: &[usize; 3], a: usize, b: usize| (0..3).any(|k| tri[k] == a && tri[(k + 1) % 3] == b);
+        let mut piece = vec![usize::MAX; tris.len()];
+        let mut pieces = 0;
+        for seed in 0..tris.len() {
+            if piece[seed] != usize::MAX {
+                continue;
+            }
+            piece[seed] = pieces;
+            let mut members = vec![seed];
+            let mut queue = VecDeque::from([seed]);
+            while let Some(t) = queue.pop_front() {
+                let tri = tris[t];
+                for k in 0..3 {
+                    let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                    let around = &by_edge[&(a.min(b), a.max(b))];
+                    for &u in around {
+                        if u == t || piece[u] != usize::MAX {
+                            continue;
+                        }
+                        if around.len() == 2 && has_directed(&tris[u], a, b) {
+                            tris[u].swap(1, 2);
+                        }
+                        piece[u] = pieces;
+                        members.push(u);
+                        queue.push_back(u);
+                    }
+                }
+            }
+            let signed: f64 = members
+                .iter()
+                .map(|&t| {
+                    let [a, b, c] = tris[t].map(|v| verts[v].coords);
+                    a.dot(&b.cross(&c))
+                })
+                .sum();
+            if signed < 0.0 {
+                for &t in &members {
+                    tris[t].swap(1, 2);
+                }
+            }
+            pieces += 1;
+        }
+        defects.pieces = pieces;
+        defects.flipped = tris.iter().zip(&input).filter(|(a, b)| a != b).count();
+        // Open edges and the loops they form.
+        let open: Vec<(usize, usize)> = by_edge
+            .iter()
+            .filter(|(_, ts)| ts.len() == 1)
+            .map(|(e, _)| *e)
+            .collect();
+        defects.open_edges = open.len();
+        defects.nonmanifold_edges = by_edge.values().filter(|ts| ts.len() > 2).count();
+        let mut boundary_vertices: Vec<usize> = open.iter().flat_map(|e| [e.0, e.1]).collect();
+        boundary_vertices.sort_unstable();
+        boundary_vertices.dedup();
+        let slot: HashMap<usize, usize> = boundary_vertices
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| (v, i))
+            .collect();
+        let boundary_tris: Vec<[usize; 2]> = open.iter().map(|e| [slot[&e.0], slot[&e.1]]).collect();
+        defects.holes = count_components(boundary_vertices.len(), &boundary_tris);
+        let volume: f64 = tris
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| verts[v].coords);
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum();
+        let (lo, hi) = bounding_box(&verts);
+        if volume.abs() <= 1e-12 * (hi - lo).norm().powi(3) {
+            return Err(TetMeshError::BadSurface {
+                why: "encloses no volume",
+            });
+        }
+        Ok(Self {
+            faces: ClosedSurface {
+                vertices: verts,
+                triangles: tris,
+                volume: volume.abs(),
+            },
+            defects,
+        })
+    }
+
+    /// What was wrong with the surface.
+    pub fn defects(&self) -> &SurfaceDefects {
+        &self.defects
+    }
+
+    /// The repaired triangles: welded vertices, triangles facing outward where they could
+    /// be made to agree (not a closed surface).
+    pub fn faces(&self) -> (&[Point3<f64>], &[[usize; 3]]) {
+        (&self.faces.vertices, &self.faces.triangles)
+    }
+
+    /// The volume the repaired triangles enclose by the divergence theorem (approximate
+    /// where there are holes or overlaps).
+    pub fn volume(&self) -> f64 {
+        self.faces.volume
+    }
+
+    /// The bounding box of the vertices.
+    pub fn bounding_box(&self) -> (Point3<f64>, Point3<f64>) {
+        self.faces.bounding_box()
+    }
+
+    /// The centre of mass by the divergence theorem (approximate, as [`Self::volume`]).
+    pub fn centroid(&self) -> Point3<f64> {
+        self.faces.centroid()
+    }
+
+    /// The same soup under the similarity `sim`.
+    pub fn similar(&self, sim: &nalgebra::Similarity3<f64>) -> Self {
+        Self {
+            faces: self.faces.similar(sim),
+            defects: self.defects,
+        }
+    }
+
+    /// The default element size ([`ClosedSurface::default_size`] of the enclosed volume).
+    pub fn default_size(&self) -> f64 {
+        self.faces.default_size()
+    }
+
+    /// Graded isosurface stuffing ([`ClosedSurface::mesh_graded`]) with inside decided by the
+    /// winding number of the triangles.
+    pub fn mesh_graded(
+        &self,
+        size: f64,
+        min_size: Option<f64>,
+    ) -> Result<(TetMesh3d, GradedReport), TetMeshError> {
+        self.faces.graded(size, min_size, true)
+    }
 }
 
 /// Tetrahedral mesh of the solid bounded by a closed triangle surface, at element size
