@@ -122,29 +122,44 @@ pub fn load_solid(
 /// The steps [`load_solid`] counts.
 const STEPS: usize = 4;
 
-/// The surface set down on its resting facet: the motion and whether it moves it.
-fn rest_surface(s: ClosedSurface) -> Result<(ClosedSurface, Isometry3<f64>, bool), IoError> {
-    let com = s.centroid();
-    let all: Vec<usize> = (0..s.vertices().len()).collect();
-    let facet = resting_facet(s.vertices(), &all, &com)?;
-    let (iso, moved) = facet.rest_motion(&com);
-    let s = if moved {
-        s.similar(&Similarity3::from_isometry(iso, 1.0))
-    } else {
-        s
-    };
-    Ok((s, iso, moved))
+/// A surface that can be set down on its resting facet before it is meshed.
+trait Rests: Sized {
+    fn points(&self) -> &[nalgebra::Point3<f64>];
+    fn centre_of_mass(&self) -> nalgebra::Point3<f64>;
+    fn moved(&self, sim: &Similarity3<f64>) -> Self;
 }
 
-/// [`rest_surface`] for a repaired soup.
-fn rest_soup(s: TriangleSoup) -> Result<(TriangleSoup, Isometry3<f64>, bool), IoError> {
-    let com = s.centroid();
-    let (vertices, _) = s.faces();
-    let all: Vec<usize> = (0..vertices.len()).collect();
-    let facet = resting_facet(vertices, &all, &com)?;
-    let (iso, moved) = facet.rest_motion(&com);
+impl Rests for ClosedSurface {
+    fn points(&self) -> &[nalgebra::Point3<f64>] {
+        self.vertices()
+    }
+    fn centre_of_mass(&self) -> nalgebra::Point3<f64> {
+        self.centroid()
+    }
+    fn moved(&self, sim: &Similarity3<f64>) -> Self {
+        self.similar(sim)
+    }
+}
+
+impl Rests for TriangleSoup {
+    fn points(&self) -> &[nalgebra::Point3<f64>] {
+        self.faces().0
+    }
+    fn centre_of_mass(&self) -> nalgebra::Point3<f64> {
+        self.centroid()
+    }
+    fn moved(&self, sim: &Similarity3<f64>) -> Self {
+        self.similar(sim)
+    }
+}
+
+/// The surface set down on its resting facet: the motion and whether it moves it.
+fn rest_surface<S: Rests>(s: S) -> Result<(S, Isometry3<f64>, bool), IoError> {
+    let com = s.centre_of_mass();
+    let all: Vec<usize> = (0..s.points().len()).collect();
+    let (iso, moved) = resting_facet(s.points(), &all, &com)?.rest_motion(&com);
     let s = if moved {
-        s.similar(&Similarity3::from_isometry(iso, 1.0))
+        s.moved(&Similarity3::from_isometry(iso, 1.0))
     } else {
         s
     };
@@ -177,7 +192,7 @@ pub fn place_solid(
         SolidSource::Soup { soup, .. } => {
             let mut s = if turn { soup.similar(&upright) } else { soup };
             if options.rest {
-                let (rested, iso, moved) = rest_soup(s)?;
+                let (rested, iso, moved) = rest_surface(s)?;
                 s = rested;
                 placement = placement.then(&iso, moved);
             }

@@ -35,7 +35,7 @@ use rayon::prelude::*;
 
 use super::TetMesh3d;
 use super::solid::check_count;
-use super::stuffing::{Sign, Stencils, stencil};
+use super::stuffing::{Sign, Stencils, check_lattice, stencil, tets_around_black_edge};
 use super::tet_error::TetMeshError;
 use super::tet_mesh::orient3d;
 use super::tet_quality::tet_quality;
@@ -233,19 +233,14 @@ pub(crate) fn stuff_graded(
 ) -> Result<(TetMesh3d, GradedReport), TetMeshError> {
     let h = grading.max_size;
     check_count("graded isosurface stuffing", 12.0 * volume_estimate / h.powi(3))?;
-    let ext: [f64; 3] = [0, 1, 2].map(|k| (hi[k] - lo[k]) / h + 4.0);
-    let lattice_estimate = 12.0 * ext[0] * ext[1] * ext[2];
-    if lattice_estimate.is_nan() || lattice_estimate > MAX_BACKGROUND as f64 {
-        return Err(TetMeshError::TooLarge {
-            what: "graded stuffing background",
-            count: if lattice_estimate.is_finite() {
-                lattice_estimate as u64
-            } else {
-                u64::MAX
-            },
-            limit: MAX_BACKGROUND as u64,
-        });
-    }
+    check_lattice(
+        "graded stuffing background",
+        lo,
+        hi,
+        h,
+        12.0,
+        MAX_BACKGROUND as u64,
+    )?;
     // The BCC lattice in doubled coordinates × SCALE: corners even, centres odd.
     let imin: [i64; 3] = [0, 1, 2].map(|k| ((lo[k] - anchor[k]) / h).floor() as i64 - 1);
     let imax: [i64; 3] = [0, 1, 2].map(|k| ((hi[k] - anchor[k]) / h).ceil() as i64 + 1);
@@ -258,31 +253,17 @@ pub(crate) fn stuff_graded(
         alive: Vec::new(),
         edges: HashMap::default(),
     };
-    let ring: [[i64; 2]; 4] = [[-1, -1], [1, -1], [1, 1], [-1, 1]];
     for i in imin[0]..=imax[0] {
         for j in imin[1]..=imax[1] {
             for k in imin[2]..=imax[2] {
                 let d = [2 * i, 2 * j, 2 * k];
                 for axis in 0..3 {
-                    let mut e = d;
-                    e[axis] += 2;
-                    if e[axis] > 2 * imax[axis] {
+                    if d[axis] + 2 > 2 * imax[axis] {
                         continue;
                     }
-                    let (u1, u2) = ((axis + 1) % 3, (axis + 2) % 3);
-                    let va = bg.vertex(d.map(|x| x * SCALE));
-                    let vb = bg.vertex(e.map(|x| x * SCALE));
-                    for m in 0..4 {
-                        let corner = |r: [i64; 2]| {
-                            let mut c = d;
-                            c[axis] += 1;
-                            c[u1] += r[0];
-                            c[u2] += r[1];
-                            c.map(|x| x * SCALE)
-                        };
-                        let b1 = bg.vertex(corner(ring[m]));
-                        let b2 = bg.vertex(corner(ring[(m + 1) % 4]));
-                        bg.add([va, vb, b1, b2]);
+                    for t in tets_around_black_edge(d, axis) {
+                        let v = t.map(|c| bg.vertex(c.map(|x| x * SCALE)));
+                        bg.add(v);
                     }
                 }
             }
@@ -438,18 +419,7 @@ fn stuff_background(
             },
         });
     }
-    let mut sign: Vec<Sign> = value
-        .iter()
-        .map(|&x| {
-            if x < 0.0 {
-                Sign::Neg
-            } else if x > 0.0 {
-                Sign::Pos
-            } else {
-                Sign::Zero
-            }
-        })
-        .collect();
+    let mut sign: Vec<Sign> = value.iter().map(|&x| Sign::of(x)).collect();
     let mut crossing: Vec<(u32, u32)> = bg
         .edges
         .keys()

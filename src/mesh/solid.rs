@@ -72,7 +72,12 @@ pub(crate) fn positive(name: &'static str, v: f64) -> Result<(), TetMeshError> {
 
 /// Refuses an estimated element count above [`MAX_TETS`].
 pub(crate) fn check_count(what: &'static str, estimate: f64) -> Result<(), TetMeshError> {
-    if estimate.is_nan() || estimate > MAX_TETS as f64 {
+    check_estimate(what, estimate, MAX_TETS)
+}
+
+/// Refuses an estimated count of `what` above `limit` (a NaN estimate included).
+pub(crate) fn check_estimate(what: &'static str, estimate: f64, limit: u64) -> Result<(), TetMeshError> {
+    if estimate.is_nan() || estimate > limit as f64 {
         return Err(TetMeshError::TooLarge {
             what,
             count: if estimate.is_finite() {
@@ -80,7 +85,7 @@ pub(crate) fn check_count(what: &'static str, estimate: f64) -> Result<(), TetMe
             } else {
                 u64::MAX
             },
-            limit: MAX_TETS,
+            limit,
         });
     }
     Ok(())

@@ -35,7 +35,7 @@ use nalgebra::Point3;
 use rayon::prelude::*;
 
 use super::TetMesh3d;
-use super::solid::check_count;
+use super::solid::{check_count, check_estimate};
 use super::tet_error::TetMeshError;
 use super::tet_mesh::orient3d;
 
@@ -56,6 +56,19 @@ pub(super) enum Sign {
     Neg,
     Zero,
     Pos,
+}
+
+impl Sign {
+    /// The sign class of a value of f.
+    pub(super) fn of(x: f64) -> Self {
+        if x < 0.0 {
+            Sign::Neg
+        } else if x > 0.0 {
+            Sign::Pos
+        } else {
+            Sign::Zero
+        }
+    }
 }
 
 /// The BCC lattice over a box, indexed in doubled integer coordinates: corners ("A" points)
@@ -338,6 +351,37 @@ pub(super) fn split_prism(a: [usize; 3], b: [usize; 3], diag: [bool; 3]) -> Opti
     None
 }
 
+/// The four BCC tetrahedra around the black edge from the corner `d` (doubled coordinates)
+/// one step along `axis`: its two ends and two consecutive cube centres around it.
+pub(super) fn tets_around_black_edge(d: [i64; 3], axis: usize) -> [[[i64; 3]; 4]; 4] {
+    const RING: [[i64; 2]; 4] = [[-1, -1], [1, -1], [1, 1], [-1, 1]];
+    let (u1, u2) = ((axis + 1) % 3, (axis + 2) % 3);
+    let mut e = d;
+    e[axis] += 2;
+    let corner = |r: [i64; 2]| {
+        let mut c = d;
+        c[axis] += 1;
+        c[u1] += r[0];
+        c[u2] += r[1];
+        c
+    };
+    [0, 1, 2, 3].map(|m| [d, e, corner(RING[m]), corner(RING[(m + 1) % 4])])
+}
+
+/// Refuses a BCC lattice over the box `lo`–`hi` at spacing `h` (two cells of margin per side)
+/// with more than `limit` items, `per_cell` items per cubic cell, before allocating it.
+pub(super) fn check_lattice(
+    what: &'static str,
+    lo: Point3<f64>,
+    hi: Point3<f64>,
+    h: f64,
+    per_cell: f64,
+    limit: u64,
+) -> Result<(), TetMeshError> {
+    let ext: [f64; 3] = [0, 1, 2].map(|k| (hi[k] - lo[k]) / h + 4.0);
+    check_estimate(what, per_cell * ext[0] * ext[1] * ext[2], limit)
+}
+
 /// Meshes the region f ≤ 0 inside the box `lo`–`hi` by isosurface stuffing on a BCC lattice
 /// of spacing `h`. The lattice has a corner at `anchor` (put a vertex exactly where the
 /// solid touches the table). `volume_estimate` bounds the output size for the
@@ -351,19 +395,7 @@ pub(crate) fn stuff(
     volume_estimate: f64,
 ) -> Result<TetMesh3d, TetMeshError> {
     check_count("isosurface stuffing", 12.0 * volume_estimate / h.powi(3))?;
-    let ext: [f64; 3] = [0, 1, 2].map(|k| (hi[k] - lo[k]) / h + 4.0);
-    let lattice_estimate = 2.0 * ext[0] * ext[1] * ext[2];
-    if lattice_estimate.is_nan() || lattice_estimate > MAX_LATTICE as f64 {
-        return Err(TetMeshError::TooLarge {
-            what: "isosurface stuffing lattice",
-            count: if lattice_estimate.is_finite() {
-                lattice_estimate as u64
-            } else {
-                u64::MAX
-            },
-            limit: MAX_LATTICE,
-        });
-    }
+    check_lattice("isosurface stuffing lattice", lo, hi, h, 2.0, MAX_LATTICE)?;
     // Corners from at least one cell below `lo` to one above `hi`.
     let imin: [i64; 3] = [0, 1, 2].map(|k| ((lo[k] - anchor[k]) / h).floor() as i64 - 1);
     let imax: [i64; 3] = [0, 1, 2].map(|k| ((hi[k] - anchor[k]) / h).ceil() as i64 + 1);
@@ -385,16 +417,7 @@ pub(crate) fn stuff(
             z: p.z,
         });
     }
-    let sign_of = |x: f64| {
-        if x < 0.0 {
-            Sign::Neg
-        } else if x > 0.0 {
-            Sign::Pos
-        } else {
-            Sign::Zero
-        }
-    };
-    let mut sign: Vec<Sign> = value.iter().map(|&x| sign_of(x)).collect();
+    let mut sign: Vec<Sign> = value.iter().map(|&x| Sign::of(x)).collect();
 
     // Lattice edges with ends of opposite strict sign.
     const RED: [[i64; 3]; 8] = [
@@ -495,7 +518,6 @@ pub(crate) fn stuff(
 
     // The lattice tetrahedra: around every black edge between corners (A points), the four
     // cube centres (B points) in cyclic order give four tetrahedra.
-    let ring: [[i64; 2]; 4] = [[-1, -1], [1, -1], [1, 1], [-1, 1]];
     for v in 0..lattice.count_a() {
         let d = lattice.coords(v);
         for axis in 0..3 {
@@ -504,19 +526,8 @@ pub(crate) fn stuff(
             if !lattice.contains(e) {
                 continue;
             }
-            let w = lattice.index(e);
-            let (u1, u2) = ((axis + 1) % 3, (axis + 2) % 3);
-            for m in 0..4 {
-                let corner = |r: [i64; 2]| {
-                    let mut c = d;
-                    c[axis] += 1;
-                    c[u1] += r[0];
-                    c[u2] += r[1];
-                    lattice.index(c)
-                };
-                let b1 = corner(ring[m]);
-                let b2 = corner(ring[(m + 1) % 4]);
-                stencil(&mut st, [v, w, b1, b2]);
+            for t in tets_around_black_edge(d, axis) {
+                stencil(&mut st, t.map(|c| lattice.index(c)));
             }
         }
     }

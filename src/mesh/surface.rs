@@ -156,27 +156,13 @@ impl ClosedSurface {
     /// connected piece, a consistent orientation (flipped if it pointed inward), a
     /// non-zero enclosed volume. Self-intersections are not detected.
     pub fn new(vertices: &[Point3<f64>], triangles: &[[usize; 3]]) -> Result<Self, TetMeshError> {
-        if vertices.is_empty() || triangles.is_empty() {
-            return Err(TetMeshError::Empty {
-                vertices: vertices.len(),
-                elements: triangles.len(),
-            });
-        }
-        check_finite(vertices)?;
-        check_indices(vertices.len(), triangles.iter().map(|t| t.as_slice()))?;
-        let (verts, tris) = weld(vertices, triangles);
+        let (verts, tris) = checked_and_welded(vertices, triangles)?;
         for (t, tri) in tris.iter().enumerate() {
-            let [a, b, c] = tri.map(|v| verts[v]);
-            let twice = (b - a).cross(&(c - a)).norm();
-            let longest = (b - a)
-                .norm_squared()
-                .max((c - b).norm_squared())
-                .max((a - c).norm_squared());
-            if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] || twice <= 1e-10 * longest {
+            if let Some(area) = degenerate(&verts, tri) {
                 return Err(TetMeshError::ZeroAreaTriangle {
                     triangle: t,
                     vertices: triangles[t],
-                    area: 0.5 * twice,
+                    area,
                 });
             }
         }
@@ -186,19 +172,7 @@ impl ClosedSurface {
         if components > 1 {
             return Err(TetMeshError::Disconnected { components });
         }
-        let mut volume: f64 = tris
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|v| verts[v].coords);
-                a.dot(&b.cross(&c)) / 6.0
-            })
-            .sum();
-        let (lo, hi) = bounding_box(&verts);
-        if volume.abs() <= 1e-12 * (hi - lo).norm().powi(3) {
-            return Err(TetMeshError::BadSurface {
-                why: "encloses no volume",
-            });
-        }
+        let mut volume = enclosed_volume(&verts, &tris)?;
         if volume < 0.0 {
             for t in &mut tris {
                 t.swap(1, 2);
@@ -325,6 +299,26 @@ impl ClosedSurface {
             .collect()
     }
 
+    /// Checks an element size (positive, at most `factor` × the smallest extent) and returns
+    /// the bounding box.
+    fn sized(
+        &self,
+        size: f64,
+        factor: f64,
+        why: &'static str,
+    ) -> Result<(Point3<f64>, Point3<f64>), TetMeshError> {
+        positive("size", size)?;
+        let (lo, hi) = self.bounding_box();
+        if size > factor * (hi - lo).min() {
+            return Err(TetMeshError::InvalidParameter {
+                name: "size",
+                value: size,
+                why,
+            });
+        }
+        Ok((lo, hi))
+    }
+
     /// The sharp edges of the surface (`SHARP_EDGE_DEG`) as a polyline of segments.
     fn sharp_edges(&self) -> Option<Polyline> {
         let normal = |t: &[usize; 3]| {
@@ -422,16 +416,11 @@ impl ClosedSurface {
         min_size: Option<f64>,
         winding: bool,
     ) -> Result<(TetMesh3d, GradedReport), TetMeshError> {
-        positive("size", size)?;
-        let (lo, hi) = self.bounding_box();
-        let smallest = (hi - lo).min();
-        if size > 2.0 * smallest {
-            return Err(TetMeshError::InvalidParameter {
-                name: "size",
-                value: size,
-                why: "the element size must be at most twice the smallest extent of the surface",
-            });
-        }
+        let (lo, hi) = self.sized(
+            size,
+            2.0,
+            "the element size must be at most twice the smallest extent of the surface",
+        )?;
         let tm = self.trimesh(!winding)?;
         let tree = winding.then(|| WindingTree::new(&self.vertices, &self.triangles));
         let thickness = self.thickness_with(&tm, tree.as_ref());
@@ -467,6 +456,15 @@ impl ClosedSurface {
             winding: tree,
         };
         let thin = THICKNESS_FACTOR * thinnest.thickness < min_size;
+        let too_thin = |components: usize| TetMeshError::WallTooThin {
+            x: thinnest.point.x,
+            y: thinnest.point.y,
+            z: thinnest.point.z,
+            thickness: thinnest.thickness,
+            min_size,
+            suggested: THICKNESS_FACTOR * thinnest.thickness,
+            components,
+        };
         let (m, report) = match stuff_graded(&surface, lo, hi, anchor, &grading, self.volume) {
             Err(
                 TetMeshError::Disconnected { components }
@@ -474,29 +472,11 @@ impl ClosedSurface {
                     count: components, ..
                 }
                 | TetMeshError::NonManifoldVertex { fans: components, .. },
-            ) if thin => {
-                return Err(TetMeshError::WallTooThin {
-                    x: thinnest.point.x,
-                    y: thinnest.point.y,
-                    z: thinnest.point.z,
-                    thickness: thinnest.thickness,
-                    min_size,
-                    suggested: THICKNESS_FACTOR * thinnest.thickness,
-                    components,
-                });
-            }
+            ) if thin => return Err(too_thin(components)),
             other => other?,
         };
         if !winding && (m.volume() - self.volume).abs() > MAX_VOLUME_LOSS * self.volume {
-            return Err(TetMeshError::WallTooThin {
-                x: thinnest.point.x,
-                y: thinnest.point.y,
-                z: thinnest.point.z,
-                thickness: thinnest.thickness,
-                min_size,
-                suggested: THICKNESS_FACTOR * thinnest.thickness,
-                components: 1,
-            });
+            return Err(too_thin(1));
         }
         Ok((snap_base(m, lo.z, min_size)?, report))
     }
@@ -507,16 +487,11 @@ impl ClosedSurface {
     /// plane are put exactly on it, so a flat base stays in its plane; sharp edges and
     /// corners are rounded off at the scale of `size`.
     pub fn mesh(&self, size: f64) -> Result<TetMesh3d, TetMeshError> {
-        positive("size", size)?;
-        let (lo, hi) = self.bounding_box();
-        let smallest = (hi - lo).min();
-        if size > 0.5 * smallest {
-            return Err(TetMeshError::InvalidParameter {
-                name: "size",
-                value: size,
-                why: "the element size must be at most half the smallest extent of the surface",
-            });
-        }
+        let (lo, hi) = self.sized(
+            size,
+            0.5,
+            "the element size must be at most half the smallest extent of the surface",
+        )?;
         let tm = self.trimesh(true)?;
         let f = move |p: &Point3<f64>| {
             let q = PVector::new(p.x, p.y, p.z);
@@ -665,26 +640,12 @@ impl TriangleSoup {
     /// Repairs a triangle surface (see the type). Errors only where there is nothing to mesh:
     /// no triangles, non-finite coordinates, indices out of range, no enclosed volume.
     pub fn new(vertices: &[Point3<f64>], triangles: &[[usize; 3]]) -> Result<Self, TetMeshError> {
-        if vertices.is_empty() || triangles.is_empty() {
-            return Err(TetMeshError::Empty {
-                vertices: vertices.len(),
-                elements: triangles.len(),
-            });
-        }
-        check_finite(vertices)?;
-        check_indices(vertices.len(), triangles.iter().map(|t| t.as_slice()))?;
-        let (verts, welded) = weld(vertices, triangles);
+        let (verts, welded) = checked_and_welded(vertices, triangles)?;
         let mut defects = SurfaceDefects::default();
         let mut seen = std::collections::HashSet::new();
         let mut tris: Vec<[usize; 3]> = Vec::with_capacity(welded.len());
         for tri in welded {
-            let [a, b, c] = tri.map(|v| verts[v]);
-            let twice = (b - a).cross(&(c - a)).norm();
-            let longest = (b - a)
-                .norm_squared()
-                .max((c - b).norm_squared())
-                .max((a - c).norm_squared());
-            if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] || twice <= 1e-10 * longest {
+            if degenerate(&verts, &tri).is_some() {
                 defects.degenerate += 1;
                 continue;
             }
@@ -774,19 +735,7 @@ impl TriangleSoup {
             .collect();
         let boundary_tris: Vec<[usize; 2]> = open.iter().map(|e| [slot[&e.0], slot[&e.1]]).collect();
         defects.holes = count_components(boundary_vertices.len(), &boundary_tris);
-        let volume: f64 = tris
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|v| verts[v].coords);
-                a.dot(&b.cross(&c)) / 6.0
-            })
-            .sum();
-        let (lo, hi) = bounding_box(&verts);
-        if volume.abs() <= 1e-12 * (hi - lo).norm().powi(3) {
-            return Err(TetMeshError::BadSurface {
-                why: "encloses no volume",
-            });
-        }
+        let volume = enclosed_volume(&verts, &tris)?;
         Ok(Self {
             faces: ClosedSurface {
                 vertices: verts,
@@ -859,8 +808,57 @@ pub fn mesh_closed_surface(
     ClosedSurface::new(vertices, triangles)?.mesh(size)
 }
 
+/// Welded vertices and the triangles on them.
+type Welded = (Vec<Point3<f64>>, Vec<[usize; 3]>);
+
+/// The checks every triangle surface gets (something there, finite, indices in range), then
+/// [`weld`].
+fn checked_and_welded(vertices: &[Point3<f64>], triangles: &[[usize; 3]]) -> Result<Welded, TetMeshError> {
+    if vertices.is_empty() || triangles.is_empty() {
+        return Err(TetMeshError::Empty {
+            vertices: vertices.len(),
+            elements: triangles.len(),
+        });
+    }
+    check_finite(vertices)?;
+    check_indices(vertices.len(), triangles.iter().map(|t| t.as_slice()))?;
+    Ok(weld(vertices, triangles))
+}
+
+/// The area of a triangle with a repeated vertex or an area below 1e-10 of its longest edge
+/// squared; `None` for a proper triangle.
+fn degenerate(verts: &[Point3<f64>], tri: &[usize; 3]) -> Option<f64> {
+    let [a, b, c] = tri.map(|v| verts[v]);
+    let twice = (b - a).cross(&(c - a)).norm();
+    let longest = (b - a)
+        .norm_squared()
+        .max((c - b).norm_squared())
+        .max((a - c).norm_squared());
+    (tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] || twice <= 1e-10 * longest)
+        .then_some(0.5 * twice)
+}
+
+/// The signed volume the triangles enclose (divergence theorem); an error if it is zero on
+/// the scale of the bounding box.
+fn enclosed_volume(verts: &[Point3<f64>], tris: &[[usize; 3]]) -> Result<f64, TetMeshError> {
+    let volume: f64 = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|v| verts[v].coords);
+            a.dot(&b.cross(&c)) / 6.0
+        })
+        .sum();
+    let (lo, hi) = bounding_box(verts);
+    if volume.abs() <= 1e-12 * (hi - lo).norm().powi(3) {
+        return Err(TetMeshError::BadSurface {
+            why: "encloses no volume",
+        });
+    }
+    Ok(volume)
+}
+
 /// Drops unused vertices and merges coincident ones (within 1e-10 of the diagonal).
-fn weld(vertices: &[Point3<f64>], triangles: &[[usize; 3]]) -> (Vec<Point3<f64>>, Vec<[usize; 3]>) {
+fn weld(vertices: &[Point3<f64>], triangles: &[[usize; 3]]) -> Welded {
     let mut used = vec![false; vertices.len()];
     for t in triangles {
         for &v in t {

@@ -308,24 +308,19 @@ def surf_mesh(size, curvature=0):
 occ = None  # set in main()
 
 
-def geo_cup():
-    """Mug: outer R 40, height 95, wall 8 mm, bottom 8 mm, torus handle."""
+def geo_cup(wall=8, bottom=8):
+    """Mug: outer R 40, height 95, walls `wall` and `bottom` mm thick, torus handle."""
     body = occ.addCylinder(0, 0, 0, 0, 0, 95, 40)
     handle = occ.addTorus(46, 0, 50, 24, 5.5, zAxis=[0, 1, 0])
     fused, _ = occ.fuse([(3, body)], [(3, handle)])
-    cavity = occ.addCylinder(0, 0, 8, 0, 0, 95, 32)
+    cavity = occ.addCylinder(0, 0, bottom, 0, 0, 95, 40 - wall)
     occ.cut(fused, [(3, cavity)])
     occ.synchronize()
 
 
 def geo_mug_thin():
-    """Mug with thin walls: outer R 40, height 95, wall 4 mm, bottom 4 mm, torus handle."""
-    body = occ.addCylinder(0, 0, 0, 0, 0, 95, 40)
-    handle = occ.addTorus(46, 0, 50, 24, 5.5, zAxis=[0, 1, 0])
-    fused, _ = occ.fuse([(3, body)], [(3, handle)])
-    cavity = occ.addCylinder(0, 0, 4, 0, 0, 95, 36)
-    occ.cut(fused, [(3, cavity)])
-    occ.synchronize()
+    """Mug with thin walls: wall 4 mm, bottom 4 mm."""
+    geo_cup(wall=4, bottom=4)
 
 
 def geo_bottle():
