@@ -34,7 +34,7 @@ use nalgebra::Point3;
 use rayon::prelude::*;
 
 use super::TetMesh3d;
-use super::solid::check_count;
+use super::limits::check_count;
 use super::stuffing::{Sign, Stencils, check_lattice, stencil, tets_around_black_edge};
 use super::tet_error::TetMeshError;
 use super::tet_mesh::orient3d;

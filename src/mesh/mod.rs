@@ -7,6 +7,7 @@ mod generate;
 pub mod geometry;
 pub mod graded;
 mod info;
+mod limits;
 mod picker;
 pub mod placement;
 mod quality;
@@ -24,9 +25,10 @@ pub use error::MeshError;
 pub use generate::{MeshOptions, Outline, Shape, mesh_outline, sample_closed_curve, sample_closed_curve_n};
 pub use graded::{GRADED_DIHEDRAL_BOUNDS_DEG, GradedReport, Grading};
 pub use info::{LoopInfo, MeshInfo, SolidInfo};
+pub use limits::MAX_TETS;
 pub use picker::BoundaryPicker;
 pub use quality::{MeshQuality, TriangleQuality, triangle_quality};
-pub use solid::{Implicit, MAX_TETS, MIN_RADIUS_OVER_SIZE, SECTION_MIN_ANGLE_DEG, SolidShape};
+pub use solid::{Implicit, MIN_RADIUS_OVER_SIZE, SECTION_MIN_ANGLE_DEG, SolidShape};
 pub use stuffing::{ALPHA_LONG, ALPHA_SHORT, STUFFING_DIHEDRAL_BOUNDS_DEG};
 pub use surface::{
     ClosedSurface, SurfaceDefects, SurfaceMesher, Thickness, TriangleSoup, mesh_closed_surface,

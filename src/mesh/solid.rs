@@ -19,15 +19,12 @@ use nalgebra::{Point3, Vector3};
 
 use super::TetMesh3d;
 use super::generate::{MeshOptions, Shape};
+use super::limits::check_count;
 use super::stuffing::stuff;
 use super::tet_error::TetMeshError;
 
 /// Smallest angle (degrees) the 2D cross-section of an extruded solid is refined to.
 pub const SECTION_MIN_ANGLE_DEG: f64 = 30.0;
-
-/// Largest number of tetrahedra a built-in mesher produces; requests beyond it are refused
-/// with [`TetMeshError::TooLarge`] before anything is allocated.
-pub const MAX_TETS: u64 = 5_000_000;
 
 /// A signed implicit function of space: negative inside a solid, zero on its surface,
 /// positive outside.
@@ -68,27 +65,6 @@ pub(crate) fn positive(name: &'static str, v: f64) -> Result<(), TetMeshError> {
             why: "must be a positive length",
         })
     }
-}
-
-/// Refuses an estimated element count above [`MAX_TETS`].
-pub(crate) fn check_count(what: &'static str, estimate: f64) -> Result<(), TetMeshError> {
-    check_estimate(what, estimate, MAX_TETS)
-}
-
-/// Refuses an estimated count of `what` above `limit` (a NaN estimate included).
-pub(crate) fn check_estimate(what: &'static str, estimate: f64, limit: u64) -> Result<(), TetMeshError> {
-    if estimate.is_nan() || estimate > limit as f64 {
-        return Err(TetMeshError::TooLarge {
-            what,
-            count: if estimate.is_finite() {
-                estimate as u64
-            } else {
-                u64::MAX
-            },
-            limit,
-        });
-    }
-    Ok(())
 }
 
 /// Number of equal intervals of length at most `size` (within 1e-9) that cover `length`.

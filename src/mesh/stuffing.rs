@@ -35,7 +35,7 @@ use nalgebra::Point3;
 use rayon::prelude::*;
 
 use super::TetMesh3d;
-use super::solid::{check_count, check_estimate};
+use super::limits::{check_count, check_estimate};
 use super::tet_error::TetMeshError;
 use super::tet_mesh::orient3d;
 

@@ -25,12 +25,12 @@
 
 use std::sync::{Arc, OnceLock};
 
-use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
 use faer::sparse::SparseColMat;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use nalgebra::Point;
 
+use super::dense::trailing_inverse;
 use super::rigid::norm;
 use super::{Ordering, RigidModes, SolveError, SparsePseudoInverse, rigid_pins};
 use crate::fem::{FeMesh, MaterialOf};
@@ -869,19 +869,6 @@ impl RigidSet {
 /// kernels beside the rigid part's solves ([`ComplianceMethod::Schur`]); below, one thread
 /// inverts while the other does the solves.
 const PARALLEL_INVERSE_MIN_DOFS: usize = 1024;
-
-/// Σ⁻¹ = L₂₂⁻ᵀ L₂₂⁻¹ (lower triangle) from the trailing block L₂₂ of the factor, by faer's dense
-/// kernels.
-pub(super) fn trailing_inverse(l22: MatRef<'_, f64>, par: Par) -> Result<Mat<f64>, SolveError> {
-    let t = l22.nrows();
-    let mut sinv = Mat::<f64>::zeros(t, t);
-    let req = faer::linalg::cholesky::llt::inverse::inverse_scratch::<f64>(t, par);
-    let mut mem = MemBuffer::try_new(req).map_err(|_| SolveError::OutOfMemory {
-        bytes: req.size_bytes(),
-    })?;
-    faer::linalg::cholesky::llt::inverse::inverse(sinv.as_mut(), l22, par, MemStack::new(&mut mem));
-    Ok(sinv)
-}
 
 /// C by the Schur complement (steps 2 and 3 of the module docs).
 fn schur_compliance<const D: usize>(

@@ -5,6 +5,7 @@
 
 mod compliance;
 mod constrained;
+mod dense;
 mod ordering;
 mod pseudo_inverse;
 mod rigid;

@@ -513,7 +513,7 @@ fn part<const D: usize, M: FeMesh<D>>(
         schur[(i, i)] -= alpha;
     }
     // (A_h⁻¹)_SS = (L_SS L_SSᵀ)⁻¹ and Q_h = L_SS⁻ᵀ X_Sᵀ.
-    let inverse = super::compliance::trailing_inverse(l_ss, Par::Seq)?;
+    let inverse = super::dense::trailing_inverse(l_ss, Par::Seq)?;
     let mut q = x_s.transpose().to_owned();
     solve_upper_triangular_in_place(l_ss.transpose(), q.as_mut(), Par::Seq);
     // The forward solve of [N on the part's interior and set DOFs; 0 on Σ'].
