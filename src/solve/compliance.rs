@@ -32,7 +32,7 @@ use nalgebra::Point;
 
 use super::dense::trailing_inverse;
 use super::rigid::norm;
-use super::{Ordering, RigidModes, SolveError, SparsePseudoInverse, rigid_pins};
+use super::{FactorizationFault, Ordering, RigidModes, SolveError, SparsePseudoInverse, rigid_pins};
 use crate::fem::{FeMesh, MaterialOf};
 
 /// What the global factorization is built from after [`ComplianceMethod::Substructured`]: the
@@ -518,9 +518,7 @@ impl<const D: usize> NodeCompliance<D> {
         let Self { c, mut pinv, .. } = self;
         match pinv.take() {
             Some(p) => Ok((c, p)),
-            None => Err(SolveError::Factorization(
-                "the global factorization is missing".into(),
-            )),
+            None => Err(SolveError::Factorization(FactorizationFault::MissingGlobalFactor)),
         }
     }
 
@@ -553,9 +551,7 @@ impl<const D: usize> NodeCompliance<D> {
             return Ok(p);
         }
         let Some(deferred) = self.deferred.as_ref() else {
-            return Err(SolveError::Factorization(
-                "the global factorization is missing".into(),
-            ));
+            return Err(SolveError::Factorization(FactorizationFault::MissingGlobalFactor));
         };
         let vertices = &deferred.vertices;
         let k = super::substructure::assemble_parts(D * vertices.len(), &deferred.parts)?;
@@ -881,9 +877,7 @@ fn schur_compliance<const D: usize>(
     let t = tail.len();
     let order = solver.elimination_order();
     if tail.iter().enumerate().any(|(p, &(_, f))| order[m - t + p] != f) {
-        return Err(SolveError::Factorization(
-            "the ordering did not eliminate the node set last".into(),
-        ));
+        return Err(SolveError::Factorization(FactorizationFault::SetNotLast));
     }
     let l22 = solver.trailing_factor(t)?;
     // G_SS on the free set DOFs (the inverse of the trailing block) beside the rigid part's

@@ -11,7 +11,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Side};
 
-use super::SolveError;
+use super::{FactorizationFault, SolveError};
 
 /// The fill-reducing ordering of the free DOFs used by the sparse Cholesky factorization.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -1133,7 +1133,7 @@ fn symbolic_factor(
     ordering: &Ordering,
 ) -> Result<SymbolicCholesky<usize>, SolveError> {
     let params = CholeskySymbolicParams::default();
-    let generic = |e: faer::sparse::FaerError| SolveError::Factorization(format!("{e:?}"));
+    let generic = |e: faer::sparse::FaerError| SolveError::Factorization(FactorizationFault::Faer(e));
     match ordering {
         Ordering::Amd => {
             factorize_symbolic_cholesky(reduced.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)

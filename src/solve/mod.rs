@@ -32,6 +32,38 @@ pub use substructure::{
 };
 
 /// Errors of the solve layer.
+/// Why a factorization could not be made, for a reason other than the numbers.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FactorizationFault {
+    /// faer refused a sparse operation (index overflow, out of memory).
+    #[error("faer: {0:?}")]
+    Faer(faer::sparse::FaerError),
+    /// A matrix could not be assembled from its triplets.
+    #[error("assembling a matrix from triplets: {0:?}")]
+    Assembly(faer::sparse::CreationError),
+    /// A solve asked for the global factorization of a compliance that has none.
+    #[error("the global factorization is missing")]
+    MissingGlobalFactor,
+    /// The ordering did not eliminate the node set last (the Schur path needs it).
+    #[error("the ordering did not eliminate the node set last")]
+    SetNotLast,
+    /// The substructuring bisection found no separator.
+    #[error("the bisection has no separator")]
+    NoSeparator,
+    /// An element has nodes on both sides of the separator.
+    #[error("element {element} joins both parts of the bisection: the separator does not separate")]
+    ElementAcrossSeparator { element: usize },
+    /// A substructure does not touch the separator.
+    #[error("a part does not touch the separator")]
+    PartOffSeparator,
+    /// A substructure's set or separator DOFs are not in the global order.
+    #[error("a part's set or Σ' DOFs are not in the global order")]
+    PartOutOfOrder,
+    /// A substructure's ordering did not eliminate its set and separator DOFs last.
+    #[error("a part's ordering did not eliminate its set and Σ' DOFs last")]
+    PartSetNotLast,
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
     /// Assembling a stiffness matrix failed.
@@ -95,7 +127,7 @@ pub enum SolveError {
     OutOfMemory { bytes: usize },
     /// The sparse factorization failed for a non-numerical reason.
     #[error("factorization failed: {0}")]
-    Factorization(String),
+    Factorization(#[from] FactorizationFault),
     /// The dense eigen-decomposition failed to converge.
     #[error("eigen-decomposition failed: {0}")]
     Eigen(String),

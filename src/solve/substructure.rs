@@ -38,8 +38,8 @@ use faer::sparse::{SparseColMat, Triplet};
 use faer::{Accum, Mat, Par};
 use nalgebra::Point;
 
-use super::SolveError;
 use super::ordering::Bisection;
+use super::{FactorizationFault, SolveError};
 use crate::fem::{Element, FeMesh, MaterialOf, StiffnessAssembler};
 
 /// Interiors below this many nodes are not split: the two threads' hand-off and the parts'
@@ -186,9 +186,9 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
             let s = side[v];
             if s != 0 {
                 if owner != 0 && owner != s {
-                    return Err(SolveError::Factorization(format!(
-                        "element {e} joins both parts of the bisection: the separator does not separate"
-                    )));
+                    return Err(SolveError::Factorization(
+                        FactorizationFault::ElementAcrossSeparator { element: e },
+                    ));
                 }
                 owner = s;
             }
@@ -223,7 +223,7 @@ pub(super) fn factorize<const D: usize, M: FeMesh<D>>(
     }
     let (g, t) = (sigma.len(), tail.len());
     if g == 0 {
-        return Err(SolveError::Factorization("the bisection has no separator".into()));
+        return Err(SolveError::Factorization(FactorizationFault::NoSeparator));
     }
     let one = |h: usize| {
         part::<D, M>(
@@ -444,17 +444,13 @@ fn part<const D: usize, M: FeMesh<D>>(
         .filter(|&l| split.sigma_pos[dof_map[l]] != usize::MAX)
         .collect();
     if sigma_local.is_empty() {
-        return Err(SolveError::Factorization(
-            "a part does not touch the separator".into(),
-        ));
+        return Err(SolveError::Factorization(FactorizationFault::PartOffSeparator));
     }
     let set: Vec<usize> = set_local.iter().map(|&l| split.tail_pos[dof_map[l]]).collect();
     let sigma: Vec<usize> = sigma_local.iter().map(|&l| split.sigma_pos[dof_map[l]]).collect();
     let increasing = |p: &[usize]| p.iter().all(|&x| x != usize::MAX) && p.windows(2).all(|w| w[0] < w[1]);
     if !increasing(&set) || !increasing(&sigma) {
-        return Err(SolveError::Factorization(
-            "a part's set or Σ' DOFs are not in the global order".into(),
-        ));
+        return Err(SolveError::Factorization(FactorizationFault::PartOutOfOrder));
     }
     // α: the mean diagonal of K^h on the part's free Σ' DOFs, added there.
     let (cp, ri) = (k.symbolic().col_ptr(), k.symbolic().row_idx());
@@ -486,9 +482,7 @@ fn part<const D: usize, M: FeMesh<D>>(
             .zip(&eliminated[m - th..])
             .any(|(&l, &f)| solver.free_index(l) != Some(f))
     {
-        return Err(SolveError::Factorization(
-            "a part's ordering did not eliminate its set and Σ' DOFs last".into(),
-        ));
+        return Err(SolveError::Factorization(FactorizationFault::PartSetNotLast));
     }
     let lt = solver.trailing_factor(th)?;
     let (l_ss, x_s, l_t) = (
@@ -577,5 +571,5 @@ pub(super) fn assemble_parts(
         }
     }
     SparseColMat::try_new_from_triplets(dofs, dofs, &triplets)
-        .map_err(|e| SolveError::Factorization(format!("summing the parts' stiffness: {e:?}")))
+        .map_err(|e| SolveError::Factorization(FactorizationFault::Assembly(e)))
 }
