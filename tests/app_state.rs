@@ -538,3 +538,17 @@ fn open_offers_every_format_the_core_reads() {
         );
     }
 }
+
+#[test]
+fn a_cancelled_plan_says_so_and_leaves_planning_mode() {
+    use softgrasp::scene::PlanTarget;
+    let mut app = app();
+    app.world_mut()
+        .write_message(WorkbenchCommand::StartPlanning(PlanTarget::Ring));
+    app.world_mut().write_message(WorkbenchCommand::CancelTasks);
+    settle(&mut app);
+    let b = bench(&app);
+    // The planner's typed PlanError::Cancelled, not a failure.
+    assert_eq!(b.error.as_deref(), Some("planning cancelled"));
+    assert!(b.planning.is_none() && b.scene.planning.is_none());
+}

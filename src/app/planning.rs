@@ -10,8 +10,8 @@ use super::tasks::BackgroundTask;
 use crate::fem::Material;
 use crate::mesh::TriMesh2d;
 use crate::plan::{
-    ConeRatioDistribution, RingLift, RingLiftParams, RingPlan, RingPlanOptions, RrtParams, Sampling,
-    SolidLiftParams, SolidPlan, SolidProblem, plan_ring,
+    ConeRatioDistribution, PlanError, RingLift, RingLiftParams, RingPlan, RingPlanOptions, RrtParams,
+    Sampling, SolidLiftParams, SolidPlan, SolidProblem, plan_ring,
 };
 use crate::scene::{PlanTarget, PlanningScene};
 
@@ -44,7 +44,7 @@ pub struct Planning {
     pub playing: bool,
     /// Fraction of the final trees drawn (the growth is replayed after a fast plan).
     pub reveal: f64,
-    pub task: Option<BackgroundTask<Result<PlanOutcome, String>>>,
+    pub task: Option<BackgroundTask<Result<PlanOutcome, PlanError>>>,
     /// Rest positions of the two fingers (Ψ is measured from them).
     pub finger_rest: [Point2<f64>; 2],
     /// The finger nodes of a solid.
@@ -134,8 +134,7 @@ impl Planning {
                         if let Ok(mut g) = live2.lock() {
                             *g = (it, psi);
                         }
-                    })
-                    .map_err(|e| e.to_string())?;
+                    })?;
                     Ok(PlanOutcome::Ring {
                         lift,
                         plan: Arc::new(plan),
@@ -170,9 +169,8 @@ impl Planning {
                 };
                 let task =
                     BackgroundTask::spawn("planning the solid lift (contacts, RRT)", move |progress| {
-                        let problem =
-                            SolidProblem::new(mesh, &material, params).map_err(|e| e.to_string())?;
-                        let plan = problem.plan(&rrt, 0.5, progress).map_err(|e| e.to_string())?;
+                        let problem = SolidProblem::new(mesh, &material, params)?;
+                        let plan = problem.plan(&rrt, 0.5, progress)?;
                         Ok(PlanOutcome::Solid { plan: Arc::new(plan) })
                     });
                 (task, finger_rest)
@@ -192,7 +190,7 @@ impl Planning {
     }
 
     /// Collects the finished plan; true when it arrived this call. Errors are returned.
-    pub fn poll(&mut self) -> Result<bool, String> {
+    pub fn poll(&mut self) -> Result<bool, PlanError> {
         let Some(t) = self.task.as_mut() else {
             return Ok(false);
         };

@@ -922,10 +922,9 @@ impl Workbench {
                     }
                 }
                 Err(e) => {
-                    self.error = Some(if e.contains("cancelled") {
-                        "planning cancelled".to_string()
-                    } else {
-                        format!("planning failed: {e}")
+                    self.error = Some(match e {
+                        crate::plan::PlanError::Cancelled => "planning cancelled".to_string(),
+                        e => format!("planning failed: {e}"),
                     });
                     self.planning = None;
                     self.scene.planning = None;
