@@ -13,6 +13,7 @@ pub mod placement;
 mod quality;
 pub mod reference;
 mod solid;
+mod soup;
 pub mod stuffing;
 mod surface;
 mod tet_error;
@@ -29,10 +30,9 @@ pub use limits::MAX_TETS;
 pub use picker::BoundaryPicker;
 pub use quality::{MeshQuality, TriangleQuality, triangle_quality};
 pub use solid::{Implicit, MIN_RADIUS_OVER_SIZE, SECTION_MIN_ANGLE_DEG, SolidShape};
+pub use soup::{SurfaceDefects, TriangleSoup};
 pub use stuffing::{ALPHA_LONG, ALPHA_SHORT, STUFFING_DIHEDRAL_BOUNDS_DEG};
-pub use surface::{
-    ClosedSurface, SurfaceDefects, SurfaceMesher, Thickness, TriangleSoup, mesh_closed_surface,
-};
+pub use surface::{ClosedSurface, SurfaceMesher, Thickness, mesh_closed_surface};
 pub use tet_error::TetMeshError;
 pub use tet_mesh::{NO_NEIGHBOUR, TET_FACES, TetMesh3d, bounding_box as bounding_box_3d, orient3d};
 pub use tet_quality::{TetElementQuality, TetQuality, dihedral_angles_deg, tet_quality};
