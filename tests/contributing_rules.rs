@@ -1,18 +1,10 @@
 //! The grep-able rules of CONTRIBUTING.md, checked on the sources: no `.unwrap()` and no
 //! `.expect(` without a literal message in `src/` outside `#[cfg(test)]` modules.
 
-use std::path::{Path, PathBuf};
+mod common;
 
-fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            rust_files(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
-            out.push(path);
-        }
-    }
-}
+use common::rust_files;
+use std::path::Path;
 
 /// The non-test lines of a source file: everything before its first `#[cfg(test)]`.
 fn non_test_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {

@@ -6,19 +6,11 @@
 //! The core has no cycle. The workbench (src/app) still has one, which the plugin-per-mode
 //! restructuring of issue 30 removes; until then the test fails if it grows.
 
+mod common;
+
+use common::rust_files;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-
-fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let p = entry.unwrap().path();
-        if p.is_dir() {
-            rust_files(&p, out);
-        } else if p.extension().is_some_and(|e| e == "rs") {
-            out.push(p);
-        }
-    }
-}
 
 /// The module path of a file relative to src/ (`mesh/graded.rs` → [mesh, graded];
 /// `mesh/mod.rs` → [mesh]; `lib.rs`, `main.rs` → []).

@@ -12,7 +12,7 @@ use softgrasp::io::{AnyMeshSource, SolidOptions, SolidSource, place_solid, read_
 use softgrasp::mesh::SurfaceMesher;
 
 /// One object: ours beside Gmsh's.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Default, Serialize)]
 struct MeshRow {
     name: String,
     size_m: f64,
@@ -101,43 +101,26 @@ pub fn mesh_bench(
         let g = &gmsh[&name];
         let gv = g.get("vertices").and_then(Value::as_u64);
         let gs = g.get("seconds").and_then(Value::as_f64);
-        let row = match best {
-            Some((s, m)) => {
-                let q = m.quality();
-                MeshRow {
-                    name,
-                    size_m: size,
-                    mesher: format!("{mesher:?}").to_lowercase(),
-                    vertices: Some(m.num_vertices()),
-                    tets: Some(m.num_tets()),
-                    seconds: Some(s),
-                    volume_error: Some((m.volume() - surface_volume) / surface_volume),
-                    min_dihedral_deg: Some(q.min_dihedral_deg),
-                    max_dihedral_deg: Some(q.max_dihedral_deg),
-                    error: None,
-                    gmsh_vertices: gv,
-                    gmsh_seconds: gs,
-                    vertices_over_gmsh: gv.map(|g| m.num_vertices() as f64 / g as f64),
-                    seconds_over_gmsh: gs.map(|g| s / g),
-                }
-            }
-            None => MeshRow {
-                name,
-                size_m: size,
-                mesher: format!("{mesher:?}").to_lowercase(),
-                vertices: None,
-                tets: None,
-                seconds: None,
-                volume_error: None,
-                min_dihedral_deg: None,
-                max_dihedral_deg: None,
-                error,
-                gmsh_vertices: gv,
-                gmsh_seconds: gs,
-                vertices_over_gmsh: None,
-                seconds_over_gmsh: None,
-            },
+        let mut row = MeshRow {
+            name,
+            size_m: size,
+            mesher: mesher.name().to_string(),
+            error,
+            gmsh_vertices: gv,
+            gmsh_seconds: gs,
+            ..MeshRow::default()
         };
+        if let Some((s, m)) = best {
+            let q = m.quality();
+            row.vertices = Some(m.num_vertices());
+            row.tets = Some(m.num_tets());
+            row.seconds = Some(s);
+            row.volume_error = Some((m.volume() - surface_volume) / surface_volume);
+            row.min_dihedral_deg = Some(q.min_dihedral_deg);
+            row.max_dihedral_deg = Some(q.max_dihedral_deg);
+            row.vertices_over_gmsh = gv.map(|g| m.num_vertices() as f64 / g as f64);
+            row.seconds_over_gmsh = gs.map(|g| s / g);
+        }
         if !json {
             print_row(&row);
         }

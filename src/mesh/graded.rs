@@ -294,13 +294,13 @@ pub(crate) fn stuff_graded(
     // The last valid stuffing that still had slivers.
     let mut valid: Option<(TetMesh3d, GradedReport)> = None;
     for _ in 0..REPAIR_ROUNDS {
-        let points = match stuff_background(&bg, surface, &mut cache) {
+        let (points, error) = match stuff_background(&bg, surface, &mut cache) {
             Ok((mesh, report, slivers)) if slivers.is_empty() => return Ok((mesh, report)),
             Ok((mesh, report, slivers)) => {
                 valid = Some((mesh, report));
-                slivers
+                (slivers, None)
             }
-            Err(Trouble { points, .. }) => points,
+            Err(Trouble { points, error }) => (points, Some(error)),
         };
         let floor = 0.5 * grading.min_size;
         // The trouble spots by grid cell of twice the size (a tetrahedron looks at most two of
@@ -330,12 +330,18 @@ pub(crate) fn stuff_graded(
             .filter(|&t| bg.alive[t as usize] && near(&bg, t))
             .collect();
         if candidates.is_empty() {
-            break;
+            // Nothing left to refine: the background is the one just stuffed, so its result
+            // stands (the last valid mesh, else why not).
+            match (valid.take(), error) {
+                (Some(done), _) => return Ok(done),
+                (None, Some(e)) => return Err(e),
+                (None, None) => break,
+            }
         }
         bg.refine(candidates, near)?;
     }
-    // Nothing left to refine (or out of rounds): the last stuffing if it is valid, else the
-    // last valid one with its slivers, else why not.
+    // Out of rounds: the last stuffing if it is valid, else the last valid one with its
+    // slivers, else why not.
     match stuff_background(&bg, surface, &mut cache) {
         Ok((mesh, report, _)) => Ok((mesh, report)),
         Err(t) => valid.map(Ok).unwrap_or(Err(t.error)),
@@ -359,28 +365,25 @@ impl Background {
         mut work: Vec<u32>,
         needs: impl Fn(&Background, u32) -> bool,
     ) -> Result<(), TetMeshError> {
-        let bg = self;
         while let Some(t) = work.pop() {
-            if !bg.alive[t as usize] || !needs(bg, t) {
+            if !self.alive[t as usize] || !needs(self, t) {
                 continue;
             }
-            let before = bg.tets.len();
-            let e = bg.refinement_edge(t);
-            bg.bisect(e);
-            if bg.tets.len() > MAX_BACKGROUND {
+            let before = self.tets.len();
+            self.bisect(self.refinement_edge(t));
+            if self.tets.len() > MAX_BACKGROUND {
                 return Err(TetMeshError::TooLarge {
                     what: "graded stuffing background",
-                    count: bg.tets.len() as u64,
+                    count: self.tets.len() as u64,
                     limit: MAX_BACKGROUND as u64,
                 });
             }
-            work.extend((before as u32..bg.tets.len() as u32).filter(|&c| bg.alive[c as usize]));
+            work.extend((before as u32..self.tets.len() as u32).filter(|&c| self.alive[c as usize]));
         }
         Ok(())
     }
 }
 
-/// Isosurface stuffing of the region f ≤ 0 on the background `bg`.
 /// f at the background vertices and the cut points of edges, kept between the rounds of
 /// repair (refinement only adds vertices and edges).
 #[derive(Default)]
@@ -392,6 +395,7 @@ struct StuffCache {
 /// A valid stuffing, with the centroids of its tetrahedra below the dihedral bound.
 type Stuffed = (TetMesh3d, GradedReport, Vec<Point3<f64>>);
 
+/// Isosurface stuffing of the region f ≤ 0 on the background `bg`.
 fn stuff_background(
     bg: &Background,
     surface: &dyn GradedSurface,

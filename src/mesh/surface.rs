@@ -129,12 +129,11 @@ impl GradedSurface for ParrySurface {
     }
 
     fn target_size(&self, p: &Point3<f64>, d: f64, tri: usize) -> f64 {
-        let g = GRADING;
-        let mut t = self.target[tri] + g * d.abs();
+        let mut t = self.target[tri] + GRADING * d.abs();
         if let Some(sharp) = &self.sharp {
             let q = PVector::new(p.x, p.y, p.z);
             let e = (q - sharp.project_local_point(q, true).point).length();
-            t = t.min(self.sharp_size + g * e);
+            t = t.min(self.sharp_size + GRADING * e);
         }
         t
     }

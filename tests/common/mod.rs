@@ -75,3 +75,15 @@ pub fn pseudo_random(seed: u64, n: usize) -> Vec<f64> {
 pub fn p(x: f64, y: f64) -> Point2<f64> {
     Point2::new(x, y)
 }
+
+/// Every `.rs` file below `dir` (for the tests that read the sources).
+pub fn rust_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            rust_files(&path, out);
+        } else if path.extension().is_some_and(|e| e == "rs") {
+            out.push(path);
+        }
+    }
+}
