@@ -75,7 +75,9 @@ fn a_wall_thinner_than_the_size_meshes_as_one_graded_piece() {
             assert!(!(bottom && top), "tet {t} spans the leg: {p:?}");
         }
     }
-    // Graded: small in the leg, large deep inside the block.
+    // Graded: small in the leg, large deep inside the block. The leg's elements are flat after
+    // coarsening (about half the leg's thickness high, up to the size long), so their size is
+    // the edge of a regular tetrahedron of the same volume.
     let mut leg = Vec::new();
     let mut deep = Vec::new();
     for t in 0..m.num_tets() {
@@ -84,16 +86,22 @@ fn a_wall_thinner_than_the_size_meshes_as_one_graded_piece() {
             .iter()
             .fold(nalgebra::Vector3::zeros(), |s, q| s + q.coords)
             / 4.0;
+        let equivalent_edge = (6.0 * 2f64.sqrt() * m.tet_volume(t)).cbrt();
         if c.x > 0.05 {
-            leg.push(longest_edge(&m, t));
+            leg.push(equivalent_edge);
+            assert!(
+                longest_edge(&m, t) <= size * (1.0 + 1e-9),
+                "tet {t} longer than the size"
+            );
         } else if (c - nalgebra::Vector3::new(0.02, 0.02, 0.02)).abs().max() < 0.008 {
-            deep.push(longest_edge(&m, t));
+            deep.push(equivalent_edge);
         }
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     assert!(!leg.is_empty() && !deep.is_empty());
-    assert!(mean(&leg) < 0.3 * size, "leg {}", mean(&leg));
+    assert!(mean(&leg) < 0.4 * size, "leg {}", mean(&leg));
     assert!(mean(&deep) > 0.7 * size, "deep {}", mean(&deep));
+    assert!(report.collapsed > 0, "{report:?}");
     assert!(report.background_edges.0 < 0.3 * size && report.background_edges.1 >= 0.99 * size);
     // Flat base exactly flat; dihedral angles within the stated bounds.
     for &v in m.surface_nodes() {
@@ -170,7 +178,16 @@ fn a_thick_solid_is_meshed_at_the_size_inside_and_keeps_its_base() {
 fn the_thin_walled_corpus_surfaces_mesh_graded_at_gmsh_sizes() {
     use softgrasp::io::{AnyMeshSource, SolidSource, read_any};
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/objects");
-    for (file, scale, size) in [("mug_thin.stl", 1.0, 0.005), ("gmsh_t13_data.stl", 1e-3, 0.004)] {
+    let gmsh: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("gmsh_volume_reference.json")).unwrap())
+            .unwrap();
+    // Vertices at most this many times Gmsh's at the same size: the mug's 4 mm walls at 5 mm
+    // need about Gmsh's count per layer; t13's 0.45 mm walls at 4 mm keep two layers of
+    // elements no flatter than the dihedral bound, which Gmsh's single layer does not.
+    for (file, scale, size, ratio) in [
+        ("mug_thin.stl", 1.0, 0.005, 3.3),
+        ("gmsh_t13_data.stl", 1e-3, 0.004, 6.0),
+    ] {
         let s = match read_any(&dir.join(file)).unwrap() {
             AnyMeshSource::Solid(SolidSource::Surface(s)) => s,
             _ => panic!("{file} is not a surface"),
@@ -182,7 +199,16 @@ fn the_thin_walled_corpus_surfaces_mesh_graded_at_gmsh_sizes() {
         );
         let (m, _) = s.mesh_graded(size, None).unwrap();
         let rel = (m.volume() - s.volume()).abs() / s.volume();
-        assert!(rel < 0.02, "{file}: volume off by {rel}");
+        assert!(rel < 0.01, "{file}: volume off by {rel}");
+        let name = file.split('.').next().unwrap();
+        let theirs = gmsh[name]["vertices"].as_u64().unwrap() as f64;
+        let ours = m.num_vertices() as f64;
+        assert!(ours <= ratio * theirs, "{file}: {ours} vertices, Gmsh {theirs}");
+        let q = m.quality();
+        assert!(
+            q.min_dihedral_deg >= GRADED_DIHEDRAL_BOUNDS_DEG.0,
+            "{file}: {q:?}"
+        );
         let (lo, hi) = m.bounding_box();
         let (slo, shi) = s.bounding_box();
         assert!(
@@ -190,6 +216,29 @@ fn the_thin_walled_corpus_surfaces_mesh_graded_at_gmsh_sizes() {
             "{file}: {lo:?} {hi:?}"
         );
     }
+}
+
+/// Graded meshing of the corpus ball (a fine triangulated sphere): the volume error against
+/// the surface falls at second order in the size, coarsening included.
+#[test]
+fn the_balls_graded_volume_error_falls_at_second_order() {
+    use softgrasp::io::{AnyMeshSource, SolidSource, read_any};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/objects/ball.ply");
+    let s = match read_any(&path).unwrap() {
+        AnyMeshSource::Solid(SolidSource::Surface(s)) => s,
+        _ => panic!("ball.ply is not a surface"),
+    };
+    let (lo, hi) = s.bounding_box();
+    let d = (hi - lo).max();
+    let error = |size: f64| {
+        let (m, _) = s.mesh_graded(size, None).unwrap();
+        (m.volume() - s.volume()).abs() / s.volume()
+    };
+    let (coarse, fine) = (error(d / 6.0), error(d / 12.0));
+    assert!(
+        fine < coarse / 2.8,
+        "volume error {coarse} at size d/6, {fine} at d/12"
+    );
 }
 
 /// A scan-like surface — the corpus ball with five triangles removed, ten flipped and a second,

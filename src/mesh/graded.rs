@@ -23,6 +23,9 @@
 //! 4. Repair: where the result folds, pinches (two sheets touching), falls into pieces or has a
 //!    dihedral angle below [`GRADED_DIHEDRAL_BOUNDS_DEG`], the background is bisected around the
 //!    trouble and stuffed again, a few rounds at most.
+//! 5. Coarsening ([`super::coarsen`]): vertices removed by quality-bounded edge collapse, so
+//!    that a thin wall, resolved by small elements in step 2, keeps two elements across it but
+//!    gets flat elements up to H long along it.
 //!
 //! Labelle and Shewchuk's dihedral bounds are proven for their uniform lattice and their
 //! graded octree, not for this background, so the bounds here are measured: see
@@ -30,10 +33,11 @@
 
 use rustc_hash::FxHashMap as HashMap;
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
 use super::TetMesh3d;
+use super::coarsen::coarsen;
 use super::limits::check_count;
 use super::stuffing::{Sign, Stencils, check_lattice, stencil, tets_around_black_edge};
 use super::tet_error::TetMeshError;
@@ -54,7 +58,8 @@ pub const GRADED_ALPHA: f64 = 0.3;
 /// The dihedral-angle range (degrees) graded stuffing aims for: a stuffing with a smaller angle
 /// is refined around it and stuffed again (see the module's step 4). It is measured, not proven:
 /// when the repair rounds run out the last valid mesh is returned with its quality reported
-/// (on the corpus, `softgrasp bench mesh`, one surface keeps a 9.7° angle).
+/// (on the corpus, `softgrasp bench mesh`, the smallest angle is 10.0°). Coarsening keeps the
+/// tetrahedra it changes within [`super::COARSEN_DIHEDRAL_BOUNDS_DEG`], inside these bounds.
 pub const GRADED_DIHEDRAL_BOUNDS_DEG: (f64, f64) = (10.0, 165.0);
 
 /// Integer steps per half lattice spacing: midpoints stay exact for 60 bisections.
@@ -79,6 +84,8 @@ pub struct GradedReport {
     pub background_edges: (f64, f64),
     /// Prisms that needed a centroid vertex.
     pub steiner_points: usize,
+    /// Vertices the coarsening pass ([`super::coarsen`]) removed from the stuffing.
+    pub collapsed: usize,
 }
 
 /// A surface to be meshed: the signed function and the sizing.
@@ -88,6 +95,8 @@ pub(crate) trait GradedSurface: Sync {
     /// The element size wanted at `p`, whose signed distance is `d` and nearest triangle
     /// `tri`.
     fn target_size(&self, p: &Point3<f64>, d: f64, tri: usize) -> f64;
+    /// The outward unit normal of surface triangle `tri`.
+    fn normal(&self, tri: usize) -> Vector3<f64>;
     /// Where f changes sign on the segment `a`–`b` (f(a) = `fa`, f(b) = `fb` of opposite
     /// signs), as the fraction of the way from `a`.
     fn cut(&self, a: &Point3<f64>, b: &Point3<f64>, fa: f64, fb: f64) -> f64;
@@ -224,6 +233,40 @@ impl Background {
 /// stuffing: lattice spacing `grading.max_size` with a corner at `anchor`, refined to the
 /// surface's target sizes.
 pub(crate) fn stuff_graded(
+    surface: &dyn GradedSurface,
+    lo: Point3<f64>,
+    hi: Point3<f64>,
+    anchor: Point3<f64>,
+    grading: &Grading,
+    volume_estimate: f64,
+) -> Result<(TetMesh3d, GradedReport), TetMeshError> {
+    let (mesh, mut report) = stuff_refined(surface, lo, hi, anchor, grading, volume_estimate)?;
+    let near = |p: &Point3<f64>| {
+        let (d, tri) = surface.signed_distance(p);
+        (d, surface.normal(tri))
+    };
+    let (positions, tets, collapsed) = coarsen(
+        mesh.vertices().to_vec(),
+        mesh.tets().to_vec(),
+        &near,
+        grading.max_size,
+    );
+    // The collapses keep the mesh a valid solid by construction; should a case slip through,
+    // the stuffing stands.
+    if check_solid(&positions, &tets).is_err() {
+        return Ok((mesh, report));
+    }
+    match TetMesh3d::new(positions, tets) {
+        Ok(coarse) => {
+            report.collapsed = collapsed;
+            Ok((coarse, report))
+        }
+        Err(_) => Ok((mesh, report)),
+    }
+}
+
+/// Graded stuffing before coarsening: the refined background, stuffed and repaired.
+fn stuff_refined(
     surface: &dyn GradedSurface,
     lo: Point3<f64>,
     hi: Point3<f64>,
@@ -531,6 +574,7 @@ fn stuff_background(
     let report = GradedReport {
         background_edges: (shortest, longest),
         steiner_points: st.steiner,
+        collapsed: 0,
     };
     check_solid(&st.positions, &st.tets)?;
     let slivers: Vec<Point3<f64>> = st

@@ -2,6 +2,7 @@
 //! tetrahedral meshes ([`TetMesh3d`]) with their boundary surface; validation, element
 //! quality, and generation from outlines, procedural shapes and solids.
 
+mod coarsen;
 mod error;
 mod generate;
 pub mod geometry;
@@ -22,6 +23,7 @@ mod tet_quality;
 mod tri_mesh;
 pub mod winding;
 
+pub use coarsen::COARSEN_DIHEDRAL_BOUNDS_DEG;
 pub use error::MeshError;
 pub use generate::{MeshOptions, Outline, Shape, mesh_outline, sample_closed_curve, sample_closed_curve_n};
 pub use graded::{GRADED_DIHEDRAL_BOUNDS_DEG, GradedReport, Grading};

@@ -5,7 +5,7 @@
 
 use std::collections::{HashMap, VecDeque};
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 use parry3d_f64::math::Vector as PVector;
 use parry3d_f64::query::{PointQuery, PointQueryWithLocation, Ray, RayCast};
 use parry3d_f64::shape::{Polyline, TriMesh, TriMeshFlags};
@@ -102,6 +102,12 @@ impl GradedSurface for ParrySurface {
             None => proj.is_inside,
         };
         (if inside { -d } else { d }, tri as usize)
+    }
+
+    fn normal(&self, tri: usize) -> Vector3<f64> {
+        let t = self.mesh.triangle(tri as u32);
+        let n = (t.b - t.a).cross(t.c - t.a).normalize_or_zero();
+        Vector3::new(n.x, n.y, n.z)
     }
 
     fn cut(&self, a: &Point3<f64>, b: &Point3<f64>, fa: f64, fb: f64) -> f64 {
