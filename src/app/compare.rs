@@ -18,7 +18,7 @@ use bevy_egui::egui;
 use nalgebra::{Point2, Vector2};
 
 use super::state::{Workbench, WorkbenchCommand};
-use super::tasks::BackgroundTask;
+use super::tasks::{BackgroundTask, JobError, flatten};
 use crate::calibrate::{
     AlignOptions, BoundaryCurves, CalibrationError, Comparison, FitOptions, PoissonFit, SqueezeFit,
     compare_with_boundary,
@@ -284,16 +284,25 @@ pub fn step(bench: &mut Workbench) {
         && let Some(r) = t.poll()
     {
         bench.compare.task = None;
-        match r {
+        match flatten(r) {
             Ok(f) => bench.compare.fit = Some(f),
-            Err(CalibrationError::Cancelled) => bench.compare.note = Some("ν fit cancelled".into()),
+            Err(JobError::Failed(CalibrationError::Cancelled)) => {
+                bench.compare.note = Some("ν fit cancelled".into())
+            }
             Err(e) => bench.error = Some(format!("ν fit failed: {e}")),
         }
     }
     if let Some(t) = bench.compare.align_task.as_mut()
-        && let Some((revision, u, r)) = t.poll()
+        && let Some(done) = t.poll()
     {
         bench.compare.align_task = None;
+        let (revision, u, r) = match done {
+            Ok(d) => d,
+            Err(e) => {
+                bench.error = Some(format!("aligning the measurement failed: {e}"));
+                return;
+            }
+        };
         bench.compare.aligned_to = Some((revision, u));
         match r {
             Ok((c, anchors)) => {

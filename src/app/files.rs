@@ -223,8 +223,12 @@ impl FileDialogs {
             let purpose = *purpose;
             self.system = None;
             return match result {
-                Some(path) => Some((purpose, path)),
-                None => {
+                Ok(Some(path)) => Some((purpose, path)),
+                Err(e) => {
+                    self.note = Some(format!("the file dialog failed: {e}"));
+                    None
+                }
+                Ok(None) => {
                     self.note = Some(format!(
                         "no file chosen in the {} dialog (if none appeared, use the built-in browser)",
                         match &self.backend {

@@ -30,7 +30,7 @@ use super::solid_view::{
     PICKS, SolidEdges, SolidGhost, SolidSurface, TablePlane, size_of, surface_edge_mesh,
 };
 use super::state::{Workbench, WorkbenchCommand};
-use super::tasks::BackgroundTask;
+use super::tasks::{JobError, LatestJob, flatten};
 use super::view::{HomeView, OrbitCamera};
 use crate::fem::SolidMaterial;
 use crate::mesh::TetMesh3d;
@@ -250,9 +250,7 @@ pub struct PickupMode {
     due: bool,
     /// The scene's shown state applies to the first run only.
     keep_shown: bool,
-    requested: Option<RunInputs>,
-    pending: Option<RunInputs>,
-    task: Option<BackgroundTask<Result<PickupRun, PickupError>>>,
+    job: LatestJob<RunInputs, Result<PickupRun, PickupError>>,
 }
 
 impl std::fmt::Debug for PickupMode {
@@ -261,16 +259,8 @@ impl std::fmt::Debug for PickupMode {
             .field("nodes", &self.mesh.num_vertices())
             .field("placement", &self.placement)
             .field("states", &self.run.as_ref().map(|r| r.result.states.len()))
-            .field("running", &self.task.is_some())
+            .field("job", &self.job)
             .finish()
-    }
-}
-
-impl Drop for PickupMode {
-    fn drop(&mut self) {
-        if let Some(t) = &self.task {
-            t.cancel();
-        }
     }
 }
 
@@ -283,6 +273,7 @@ impl PickupMode {
         let iso = pose.as_ref().map_or(Isometry3::identity(), |p| *p);
         let posed: Vec<Point3<f64>> = mesh.vertices().iter().map(|p| iso * p).collect();
         let normals = crate::pickup::surface_normals(&mesh, &posed);
+        let mesh_for_job = mesh.clone();
         Self {
             points: posed.clone(),
             mesh,
@@ -297,43 +288,33 @@ impl PickupMode {
             last_error: None,
             due: false,
             keep_shown: false,
-            requested: None,
-            pending: None,
-            task: None,
+            job: LatestJob::new(
+                |inputs: &RunInputs| {
+                    let s = inputs.settings;
+                    format!(
+                        "picking up (Algorithm 2): R = {} mm, μ_F = {}, μ_P = {}",
+                        1e3 * s.radius,
+                        s.mu_finger,
+                        s.mu_table
+                    )
+                },
+                {
+                    let mesh = mesh_for_job;
+                    move |inputs, p| run_pickup(&mesh, inputs, Some(p))
+                },
+            ),
         }
     }
 
     /// Runs the pick-up for `inputs` in the background: at once, or after the running one
     /// has stopped (it is cancelled: its result would be stale).
     pub fn request(&mut self, inputs: RunInputs) {
-        if let Some(t) = &self.task {
-            t.cancel();
-            self.pending = Some(inputs);
-            return;
-        }
-        self.pending = None;
-        self.requested = Some(inputs);
-        let mesh = self.mesh.clone();
-        let s = inputs.settings;
-        let label = format!(
-            "picking up (Algorithm 2): R = {} mm, μ_F = {}, μ_P = {}",
-            1e3 * s.radius,
-            s.mu_finger,
-            s.mu_table
-        );
-        self.task = Some(BackgroundTask::spawn(label, move |p| {
-            run_pickup(&mesh, inputs, Some(p))
-        }));
+        self.job.request(inputs);
     }
 
     /// Collects a finished run (`None` while running, or when a newer request superseded it).
-    pub fn poll(&mut self) -> Option<Result<(), PickupError>> {
-        let r = self.task.as_mut().and_then(|t| t.poll())?;
-        self.task = None;
-        if let Some(next) = self.pending.take() {
-            self.request(next);
-            return None;
-        }
+    pub fn poll(&mut self) -> Option<Result<(), JobError<PickupError>>> {
+        let r = flatten(self.job.poll()?);
         Some(r.map(|run| {
             self.run = Some(run);
             self.playing = false;
@@ -343,23 +324,18 @@ impl PickupMode {
 
     /// Stops the running pick-up (and forgets a queued one).
     pub fn cancel(&mut self) {
-        if let Some(t) = &self.task {
-            t.cancel();
-        }
-        self.pending = None;
+        self.job.cancel();
         self.due = false;
     }
 
     /// True while a run is going or queued.
     pub fn is_running(&self) -> bool {
-        self.task.is_some() || self.pending.is_some()
+        self.job.is_running()
     }
 
     /// The running pick-up's label and progress.
     pub fn task(&self) -> Option<(String, f64)> {
-        self.task
-            .as_ref()
-            .map(|t| (t.label.clone(), t.progress.fraction()))
+        self.job.status()
     }
 
     /// The index of the state shown for the scene's `shown` (None before a run).
@@ -598,12 +574,13 @@ pub fn step(b: &mut Workbench) {
     }
     let finished = matches!(outcome, Some(Ok(())));
     let message = match &outcome {
-        Some(Err(PickupError::Cancelled)) => Some("pick-up cancelled".to_string()),
+        Some(Err(JobError::Failed(PickupError::Cancelled))) => Some("pick-up cancelled".to_string()),
         // The contact solves stopped (or a state failed its check): not the input's fault.
-        Some(Err(e @ (PickupError::Contact(_) | PickupError::Verification { .. }))) => {
+        Some(Err(JobError::Failed(e @ (PickupError::Contact(_) | PickupError::Verification { .. })))) => {
             Some(format!("pick-up failed: {e}"))
         }
-        Some(Err(e)) => Some(format!("pick-up refused: {e}")),
+        Some(Err(JobError::Panicked(e))) => Some(format!("pick-up failed: {e}")),
+        Some(Err(JobError::Failed(e))) => Some(format!("pick-up refused: {e}")),
         _ => None,
     };
     if outcome.is_some() {

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::{Point2, Vector2, Vector3, Vector4};
 
-use super::tasks::BackgroundTask;
+use super::tasks::{BackgroundTask, JobError, flatten};
 use crate::fem::Material;
 use crate::mesh::TriMesh2d;
 use crate::plan::{
@@ -190,15 +190,21 @@ impl Planning {
     }
 
     /// Collects the finished plan; true when it arrived this call. Errors are returned.
-    pub fn poll(&mut self) -> Result<bool, PlanError> {
+    pub fn poll(&mut self) -> Result<bool, JobError<PlanError>> {
         let Some(t) = self.task.as_mut() else {
             return Ok(false);
         };
         let Some(r) = t.poll() else {
             return Ok(false);
         };
+        // A plan cancelled after it finished (the cancel raced the last iteration) is still
+        // cancelled: what the user asked for, whatever the timing.
+        let cancelled = t.progress.is_cancelled();
         self.task = None;
-        let outcome = r?;
+        if cancelled {
+            return Err(JobError::Failed(PlanError::Cancelled));
+        }
+        let outcome = flatten(r)?;
         // A solid's fingers start where the gripped (squeezed) state puts their nodes.
         if let (PlanOutcome::Solid { plan }, Some(f), Some(mesh)) =
             (&outcome, self.solid_fingers, &self.solid_rest)

@@ -401,7 +401,7 @@ fn drive(
         rec.finishing = None;
         // A capture error (set first) wins over the writer's "cancelled".
         if rec.status.is_none() {
-            rec.status = Some(result);
+            rec.status = Some(result.map_err(|e| e.to_string()).and_then(|r| r));
         }
         if rec.exit_when_done {
             let failed = matches!(rec.status, Some(Err(_)));

@@ -25,7 +25,7 @@ use nalgebra::Point3;
 
 use super::solid_view::{FIXED, SolidEdges, SolidGhost, SolidSurface, surface_edge_mesh};
 use super::state::{Workbench, WorkbenchCommand};
-use super::tasks::BackgroundTask;
+use super::tasks::{JobError, LatestJob, flatten};
 use super::view::{OrbitCamera, ramp};
 use crate::fem::SolidMaterial;
 use crate::mesh::TetMesh3d;
@@ -140,11 +140,7 @@ pub struct RestoreMode {
     pub playing: bool,
     /// Bumped when the drawn shape changes (a new run, the morph position).
     pub revision: u64,
-    /// Inputs of the last run started (running or finished or cancelled).
-    requested: Option<RunInputs>,
-    /// Inputs to run once the running (cancelled, superseded) run has stopped.
-    pending: Option<RunInputs>,
-    task: Option<BackgroundTask<Result<RestoreRun, RestoreError>>>,
+    job: LatestJob<RunInputs, Result<RestoreRun, RestoreError>>,
 }
 
 impl std::fmt::Debug for RestoreMode {
@@ -153,75 +149,56 @@ impl std::fmt::Debug for RestoreMode {
             .field("nodes", &self.mesh.num_vertices())
             .field("fixed", &self.fixed.len())
             .field("iterations", &self.run.as_ref().map(|r| r.iterations()))
-            .field("running", &self.task.is_some())
+            .field("job", &self.job)
             .finish()
-    }
-}
-
-impl Drop for RestoreMode {
-    fn drop(&mut self) {
-        // Leaving the mode (or opening another object) stops the background run.
-        if let Some(t) = &self.task {
-            t.cancel();
-        }
     }
 }
 
 impl RestoreMode {
     /// The mode on `mesh` (the observed shape) held at `fixed`; nothing runs yet.
     pub fn new(mesh: Arc<TetMesh3d>, fixed: Vec<usize>) -> Self {
+        // Leaving the mode (or opening another object) drops the job, which stops its run.
+        let job = {
+            let (mesh, fixed) = (mesh.clone(), fixed.clone());
+            LatestJob::new(
+                |inputs: &RunInputs| match inputs.settings.anderson {
+                    0 => format!(
+                        "restoring the gravity-free shape (7.2), r = {}",
+                        inputs.settings.r
+                    ),
+                    m => format!(
+                        "restoring the gravity-free shape, r = {}, Anderson m = {m}",
+                        inputs.settings.r
+                    ),
+                },
+                move |inputs, p| run_restoration(&mesh, &fixed, inputs, Some(p)),
+            )
+        };
         Self {
             mesh,
             fixed,
             run: None,
             playing: false,
             revision: 0,
-            requested: None,
-            pending: None,
-            task: None,
+            job,
         }
     }
 
     /// Runs the restoration for `inputs` in the background: at once, or — when a run is
     /// going — after it has stopped (it is cancelled: its result would be stale).
     pub fn request(&mut self, inputs: RunInputs) {
-        if let Some(t) = &self.task {
-            t.cancel();
-            self.pending = Some(inputs);
-            return;
-        }
-        self.pending = None;
-        self.requested = Some(inputs);
-        let (mesh, fixed) = (self.mesh.clone(), self.fixed.clone());
-        let label = match inputs.settings.anderson {
-            0 => format!(
-                "restoring the gravity-free shape (7.2), r = {}",
-                inputs.settings.r
-            ),
-            m => format!(
-                "restoring the gravity-free shape, r = {}, Anderson m = {m}",
-                inputs.settings.r
-            ),
-        };
-        self.task = Some(BackgroundTask::spawn(label, move |p| {
-            run_restoration(&mesh, &fixed, inputs, Some(p))
-        }));
+        self.job.request(inputs);
     }
 
     /// The inputs the mode runs or will run next (the latest request).
     pub fn latest(&self) -> Option<RunInputs> {
-        self.pending.or(self.requested)
+        self.job.latest().copied()
     }
 
     /// Collects a finished run (`None` while running, or when the finished run was superseded
     /// by a newer request, which then starts).
-    pub fn poll(&mut self) -> Option<Result<(), RestoreError>> {
-        let r = self.task.as_mut().and_then(|t| t.poll())?;
-        self.task = None;
-        if let Some(next) = self.pending.take() {
-            self.request(next);
-            return None;
-        }
+    pub fn poll(&mut self) -> Option<Result<(), JobError<RestoreError>>> {
+        let r = flatten(self.job.poll()?);
         Some(r.map(|run| {
             self.run = Some(run);
             self.revision += 1;
@@ -230,29 +207,24 @@ impl RestoreMode {
 
     /// Stops the running restoration (and forgets a queued one).
     pub fn cancel(&mut self) {
-        if let Some(t) = &self.task {
-            t.cancel();
-        }
-        self.pending = None;
+        self.job.cancel();
     }
 
-    /// True when no run is going or queued.
+    /// True when a run is going or queued.
     pub fn is_running(&self) -> bool {
-        self.task.is_some() || self.pending.is_some()
+        self.job.is_running()
     }
 
     /// The running restoration's label and progress (iterations of the limit).
     pub fn task(&self) -> Option<(String, f64)> {
-        self.task
-            .as_ref()
-            .map(|t| (t.label.clone(), t.progress.fraction()))
+        self.job.status()
     }
 
     /// Iterations done by the running restoration.
     pub fn live_iterations(&self) -> Option<usize> {
-        self.task
-            .as_ref()
-            .map(|t| t.progress.done.load(std::sync::atomic::Ordering::Relaxed))
+        self.job
+            .progress()
+            .map(|p| p.done.load(std::sync::atomic::Ordering::Relaxed))
     }
 
     /// Vertex positions drawn at morph position `t`: P̃ − `exaggeration` · Δ(t) (the observed
@@ -425,7 +397,7 @@ pub fn step(b: &mut Workbench) {
                 None => "restoration stopped without converging".to_string(),
             })
         }),
-        Some(Err(RestoreError::Cancelled)) => Some("restoration cancelled".to_string()),
+        Some(Err(JobError::Failed(RestoreError::Cancelled))) => Some("restoration cancelled".to_string()),
         Some(Err(e)) => Some(format!("restoration failed: {e}")),
     };
     match message {
@@ -614,7 +586,7 @@ pub fn panel(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<Workb
     }
 
     let Some(run) = &mode.run else {
-        if mode.task.is_none() {
+        if !mode.is_running() {
             ui.label("no restoration yet");
         }
         update_rects(ui, |r| *r = rects);

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use nalgebra::Point3;
 
-use super::tasks::BackgroundTask;
+use super::tasks::LatestJob;
 use crate::fem::SolidMaterial;
 use crate::gravity::{GravitySolver, Sag};
 use crate::mesh::{SolidInfo, TetMesh3d};
@@ -55,9 +55,8 @@ pub struct SolidBench {
     pub shape_revision: u64,
     /// The tetrahedron across each face of each tetrahedron (for the clipping plane).
     neighbours: Arc<Vec<[usize; 4]>>,
-    task: Option<BackgroundTask<Result<SagRun, String>>>,
-    /// The material changed while a solve was running: solve again when it finishes.
-    restart: Option<SolidMaterial>,
+    /// The gravity solve (a material change while one runs queues another).
+    job: LatestJob<SagInputs, Result<SagRun, String>>,
 }
 
 /// The shortest and longest edge of the tetrahedra of `mesh` (m).
@@ -73,6 +72,32 @@ fn edge_range(mesh: &TetMesh3d) -> (f64, f64) {
         }
     }
     range
+}
+
+/// What a gravity solve needs: the mesh, its fixed nodes, the material.
+type SagInputs = (Arc<TetMesh3d>, Vec<usize>, SolidMaterial);
+
+/// The background gravity solve of the solid view.
+fn sag_job() -> LatestJob<SagInputs, Result<SagRun, String>> {
+    LatestJob::new(
+        |_: &SagInputs| "gravity: assembling, factorizing and solving K Δ = G".to_string(),
+        |(mesh, fixed, material): SagInputs, _p| {
+            let start = std::time::Instant::now();
+            let solver = GravitySolver::new(&*mesh, &material, &fixed).map_err(|e| e.to_string())?;
+            let sag = solver.solve(&*mesh, &material).map_err(|e| e.to_string())?;
+            let seconds = start.elapsed().as_secs_f64();
+            let energy = crate::fem::strain_energy_density(&*mesh, &material, &sag.displacement);
+            let (energy_colors, energy_range) = super::view::log_colors(&energy);
+            Ok(SagRun {
+                sag,
+                material,
+                seconds,
+                energy,
+                energy_colors,
+                energy_range,
+            })
+        },
+    )
 }
 
 /// How many picked points are kept (two: a pair of contact points).
@@ -128,8 +153,7 @@ impl SolidBench {
             edge_range: None,
             defects: None,
             shape_revision: 0,
-            task: None,
-            restart: None,
+            job: sag_job(),
         };
         b.solve(scene.material);
         Ok(b)
@@ -137,42 +161,16 @@ impl SolidBench {
 
     /// Solves the sag for `material` in the background (once the running solve finishes).
     pub fn solve(&mut self, material: SolidMaterial) {
-        if self.task.is_some() {
-            self.restart = Some(material);
-            return;
-        }
-        let (mesh, fixed) = (self.mesh.clone(), self.fixed.clone());
-        self.task = Some(BackgroundTask::spawn(
-            "gravity: assembling, factorizing and solving K Δ = G",
-            move |_p| {
-                let start = std::time::Instant::now();
-                let solver = GravitySolver::new(&*mesh, &material, &fixed).map_err(|e| e.to_string())?;
-                let sag = solver.solve(&*mesh, &material).map_err(|e| e.to_string())?;
-                let seconds = start.elapsed().as_secs_f64();
-                let energy = crate::fem::strain_energy_density(&*mesh, &material, &sag.displacement);
-                let (energy_colors, energy_range) = super::view::log_colors(&energy);
-                Ok(SagRun {
-                    sag,
-                    material,
-                    seconds,
-                    energy,
-                    energy_colors,
-                    energy_range,
-                })
-            },
-        ));
+        self.job
+            .request((self.mesh.clone(), self.fixed.clone(), material));
     }
 
     /// Collects a finished solve; returns an error message if it failed.
     pub fn poll(&mut self) -> Result<(), String> {
-        let Some(r) = self.task.as_mut().and_then(|t| t.poll()) else {
+        let Some(r) = self.job.poll() else {
             return Ok(());
         };
-        self.task = None;
-        if let Some(m) = self.restart.take() {
-            self.solve(m);
-        }
-        let run = r?;
+        let run = r.map_err(|e| e.to_string())??;
         self.sag = Some(run);
         self.shape_revision += 1;
         Ok(())
@@ -180,22 +178,17 @@ impl SolidBench {
 
     /// The running solve's label and progress.
     pub fn task(&self) -> Option<(String, f64)> {
-        self.task
-            .as_ref()
-            .map(|t| (t.label.clone(), t.progress.fraction()))
+        self.job.status()
     }
 
     /// True when no solve is running or pending.
     pub fn is_idle(&self) -> bool {
-        self.task.is_none() && self.restart.is_none()
+        !self.job.is_running()
     }
 
     /// Stops waiting for the running solve (its result is dropped).
     pub fn cancel(&mut self) {
-        if let Some(t) = self.task.take() {
-            t.cancel();
-        }
-        self.restart = None;
+        self.job.abandon();
     }
 
     /// The true-scale displacement of every node (3 per node), if solved.

@@ -10,7 +10,7 @@ use nalgebra::Point2;
 
 use super::planning::Planning;
 use super::solid::SolidBench;
-use super::tasks::BackgroundTask;
+use super::tasks::{BackgroundTask, JobError, LatestJob, flatten};
 use crate::contact::{AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult};
 use crate::fem::Material;
 use crate::fem::SolidMaterial;
@@ -80,10 +80,9 @@ pub struct Workbench {
     pub revision: u64,
     /// Bumped when the deformation or the verdict changes (the view updates positions).
     pub shape_revision: u64,
-    solver_task: Option<BackgroundTask<Result<SqueezeSolver, String>>>,
-    /// The inputs changed while the engine was being prepared: prepare again when it finishes
-    /// (so dragging a material value runs at most one preprocessing at a time).
-    solver_restart: bool,
+    /// The 2D engine's preprocessing; inputs that change while it runs queue one more (so
+    /// dragging a material value runs at most one preprocessing at a time).
+    solver_job: LatestJob<SolverInputs, Result<SqueezeSolver, String>>,
     map_task: Option<BackgroundTask<Result<GraspMap, crate::grasp::GraspError>>>,
     area_task: Option<BackgroundTask<Result<AreaRun, String>>>,
     /// A solid file being read (and a surface meshed) in the background, with the scene it
@@ -137,6 +136,29 @@ impl AreaRun {
     }
 }
 
+/// What the 2D engine is prepared from: the mesh, the material, the engine.
+type SolverInputs = (Arc<TriMesh2d>, crate::fem::Material, EngineKind);
+
+/// The background preprocessing of the 2D engine.
+fn solver_job() -> LatestJob<SolverInputs, Result<SqueezeSolver, String>> {
+    LatestJob::new(
+        |(_, _, kind): &SolverInputs| {
+            match kind {
+                EngineKind::Compliance => "preparing the compliance engine",
+                EngineKind::Spectral => "dense spectral decomposition (slow for large meshes)",
+                EngineKind::Bem => "assembling and factorizing the boundary-element system",
+            }
+            .to_string()
+        },
+        |(mesh, material, kind): SolverInputs, _p| {
+            let solver = SqueezeSolver::new(mesh, &material, kind).map_err(|e| e.to_string())?;
+            // The plate shows whole fields: build the interior part here, off the UI thread.
+            solver.prepare_interior();
+            Ok(solver)
+        },
+    )
+}
+
 impl Workbench {
     /// A workbench on `scene` (its mesh already resolved).
     pub fn new(scene: Scene, mesh: TriMesh2d, source: impl Into<String>) -> Self {
@@ -165,8 +187,7 @@ impl Workbench {
             recent: Vec::new(),
             revision: 0,
             shape_revision: 0,
-            solver_task: None,
-            solver_restart: false,
+            solver_job: solver_job(),
             map_task: None,
             area: None,
             area_task: None,
@@ -242,8 +263,8 @@ impl Workbench {
             };
             t.push((label, o.progress.fraction()));
         }
-        if let Some(s) = &self.solver_task {
-            t.push((s.label.clone(), s.progress.fraction()));
+        if let Some(s) = self.solver_job.status() {
+            t.push(s);
         }
         if let Some(m) = &self.map_task {
             t.push((m.label.clone(), m.progress.fraction()));
@@ -271,7 +292,7 @@ impl Workbench {
             return s.is_idle() && super::restore_mode::is_idle(self) && super::pickup_mode::is_idle(self);
         }
         super::compare::is_idle(self)
-            && self.solver_task.is_none()
+            && !self.solver_job.is_running()
             && self.map_task.is_none()
             && self.area_task.is_none()
             && !(self.scene.contact == ContactModel::Area && self.area_dirty)
@@ -293,23 +314,8 @@ impl Workbench {
         self.map_dirty = true;
         self.map = None;
         self.segments = None;
-        if self.solver_task.is_some() {
-            self.solver_restart = true;
-            return;
-        }
-        self.solver_restart = false;
-        let (mesh, material, kind) = (self.mesh.clone(), self.scene.material, self.scene.engine);
-        let label = match kind {
-            EngineKind::Compliance => "preparing the compliance engine",
-            EngineKind::Spectral => "dense spectral decomposition (slow for large meshes)",
-            EngineKind::Bem => "assembling and factorizing the boundary-element system",
-        };
-        self.solver_task = Some(BackgroundTask::spawn(label, move |_p| {
-            let solver = SqueezeSolver::new(mesh, &material, kind).map_err(|e| e.to_string())?;
-            // The plate shows whole fields: build the interior part here, off the UI thread.
-            solver.prepare_interior();
-            Ok(solver)
-        }));
+        self.solver_job
+            .request((self.mesh.clone(), self.scene.material, self.scene.engine));
     }
 
     fn invalidate_map(&mut self) {
@@ -370,9 +376,7 @@ impl Workbench {
         if let Some(mut s) = self.solid.take() {
             s.cancel();
         }
-        if let Some(t) = self.solver_task.take() {
-            t.cancel();
-        }
+        self.solver_job.abandon();
         self.invalidate_map();
         if let Some(t) = self.planning.take().and_then(|p| p.task) {
             t.cancel();
@@ -391,7 +395,6 @@ impl Workbench {
         self.area = None;
         self.displacement.clear();
         self.full_displacement.clear();
-        self.solver_restart = false;
         self.squeeze_dirty = false;
         self.area_dirty = false;
         self.playing = false;
@@ -505,6 +508,7 @@ impl Workbench {
         };
         // Kept to offer the graded mesher if the uniform lattice could not mesh the surface.
         let tried = scene.clone();
+        let result = result.map_err(|e| e.to_string()).and_then(|r| r);
         match result.and_then(|placed| self.set_solid(scene, placed, path.display().to_string())) {
             Ok(()) => {
                 self.remember(&path);
@@ -923,7 +927,9 @@ impl Workbench {
                 }
                 Err(e) => {
                     self.error = Some(match e {
-                        crate::plan::PlanError::Cancelled => "planning cancelled".to_string(),
+                        JobError::Failed(crate::plan::PlanError::Cancelled) => {
+                            "planning cancelled".to_string()
+                        }
                         e => format!("planning failed: {e}"),
                     });
                     self.planning = None;
@@ -931,33 +937,26 @@ impl Workbench {
                 }
             }
         }
-        if let Some(t) = self.solver_task.as_mut()
-            && let Some(r) = t.poll()
-        {
-            self.solver_task = None;
-            if self.solver_restart {
-                self.start_solver();
-            } else {
-                match r {
-                    Ok(s) => {
-                        self.solver = Some(Arc::new(s));
-                        self.squeeze_dirty = true;
-                    }
-                    Err(e) => self.error = Some(format!("engine preprocessing failed: {e}")),
+        if let Some(r) = self.solver_job.poll() {
+            match flatten(r) {
+                Ok(s) => {
+                    self.solver = Some(Arc::new(s));
+                    self.squeeze_dirty = true;
                 }
+                Err(e) => self.error = Some(format!("engine preprocessing failed: {e}")),
             }
         }
         if let Some(t) = self.map_task.as_mut()
             && let Some(r) = t.poll()
         {
             self.map_task = None;
-            match r {
+            match flatten(r) {
                 Ok(m) => {
                     self.segments = m.independent_segments();
                     self.map = Some(m);
                     self.map_dirty = false;
                 }
-                Err(crate::grasp::GraspError::Cancelled) => {}
+                Err(JobError::Failed(crate::grasp::GraspError::Cancelled)) => {}
                 Err(e) => self.error = Some(format!("grasp map failed: {e}")),
             }
         }
@@ -965,7 +964,7 @@ impl Workbench {
             && let Some(r) = t.poll()
         {
             self.area_task = None;
-            match r {
+            match flatten(r) {
                 Ok(run) => {
                     self.area = Some(run);
                     self.update_current();

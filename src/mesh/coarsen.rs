@@ -56,6 +56,10 @@ pub(crate) fn coarsen(
     surface: SurfaceNear,
     max_edge: f64,
 ) -> (Vec<Point3<f64>>, Vec<[usize; 4]>, usize) {
+    // Vertex numbers are u32 below OMEGA (meshes are far smaller: see `MAX_TETS`).
+    if positions.len() >= OMEGA as usize {
+        return (positions, tets, 0);
+    }
     let mut c = Collapser::new(positions, tets, surface, max_edge);
     let mut removed = 0;
     for _ in 0..PASSES {
@@ -196,11 +200,11 @@ impl<'a> Collapser<'a> {
             for f in c.faces(t) {
                 if c.is_boundary_face(t, f) {
                     let p = f.map(|v| c.pos[v as usize]);
-                    let m = (p[1] - p[0]).cross(&(p[2] - p[0]));
-                    let m = m / m.norm();
+                    let m = (p[1] - p[0]).cross(&(p[2] - p[0])).try_normalize(0.0);
                     for v in f {
                         c.boundary[v as usize] = true;
-                        c.normals[v as usize].push(m);
+                        // A degenerate face has no normal; its vertices have others.
+                        c.normals[v as usize].extend(m);
                     }
                 }
             }
@@ -281,6 +285,8 @@ impl<'a> Collapser<'a> {
         }
         let pb = self.pos[bi];
         let (lo, hi) = self.cos_bounds;
+        // The score when no tetrahedron changes (cannot happen: a has one not containing b,
+        // or the link condition fails).
         let mut worst = -1.0f64;
         for &t in &self.around[ai] {
             let v = self.tets[t as usize];
@@ -362,7 +368,8 @@ impl<'a> Collapser<'a> {
                 .max((p[0] - p[2]).norm());
             let c = Point3::from((p[0].coords + p[1].coords + p[2].coords) / 3.0);
             let (d, normal) = (self.surface)(&c);
-            if d.abs() > MAX_DEVIATION * longest || n.dot(&normal) < self.cos_normal * len {
+            // Written so that NaN fails.
+            if !(d.abs() <= MAX_DEVIATION * longest && n.dot(&normal) >= self.cos_normal * len) {
                 return None;
             }
             on_new_face.extend(g.iter().copied().filter(|&x| x != b));
@@ -393,9 +400,9 @@ impl<'a> Collapser<'a> {
             .any(|n| self.normals[w].iter().any(|m| n.dot(m) < 0.0))
     }
 
-    /// Merges `a` into `b`.
-    fn collapse(&mut self, a: u32, b: u32) {
-        for x in self.neighbours(a) {
+    /// Merges `a` into `b`; `link` is the neighbours of `a`.
+    fn collapse(&mut self, a: u32, b: u32, link: &[u32]) {
+        for &x in link {
             self.bfaces[x as usize] = None;
         }
         self.bfaces[a as usize] = None;
@@ -472,7 +479,7 @@ impl<'a> Collapser<'a> {
             };
             let Some((a, b)) = choice else { continue };
             let link = self.neighbours(a);
-            self.collapse(a, b);
+            self.collapse(a, b, &link);
             removed += 1;
             for w in link {
                 if w == b {

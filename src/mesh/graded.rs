@@ -251,8 +251,9 @@ pub(crate) fn stuff_graded(
         &near,
         grading.max_size,
     );
-    // The collapses keep the mesh a valid solid by construction; should a case slip through,
-    // the stuffing stands.
+    // The collapses keep the mesh a manifold solid with positive tetrahedra (they do not test
+    // the surface against distant parts of itself, a slot narrower than 2 % of an edge); should
+    // the result not be a valid solid, the stuffing stands (and `collapsed` says 0).
     if check_solid(&positions, &tets).is_err() {
         return Ok((mesh, report));
     }
