@@ -438,119 +438,14 @@ pub struct FingerMoveRow {
     pub solve_median_us: f64,
     pub solve_max_us: f64,
     /// The same plus the rebuilt geometry: drawn points, colours by |δ|, the plate's vertex,
-    /// normal, colour and index arrays and the edge positions (what `app::view` builds per
-    /// frame, without Bevy's mesh wrapper and the GPU upload; the edge list itself is built
-    /// once per mesh, [`mesh_edges`]).
+    /// normal, colour and index arrays and the edge lines, by the functions of
+    /// [`crate::draw`] the workbench's view calls (without Bevy's mesh wrapper and the GPU
+    /// upload).
     pub frame_mean_us: f64,
     pub frame_median_us: f64,
     pub frame_max_us: f64,
     /// The frame budget at 60 Hz.
     pub budget_us: f64,
-}
-
-/// The vertex arrays of the drawn plate (the extruded, deformed mesh): positions, normals,
-/// colours and triangle indices, as the workbench's plate mesh holds them.
-#[derive(Debug, Clone, Default)]
-pub struct PlateArrays {
-    pub positions: Vec<[f32; 3]>,
-    pub normals: Vec<[f32; 3]>,
-    pub colors: Vec<[f32; 4]>,
-    pub indices: Vec<u32>,
-}
-
-/// The plate of `mesh` drawn at the points `pts` with `colors` per vertex and half-thickness
-/// `half`: both faces and the side walls of every boundary loop.
-pub fn plate_arrays(
-    mesh: &TriMesh2d,
-    pts: &[nalgebra::Point2<f64>],
-    colors: &[[f32; 4]],
-    half: f32,
-) -> PlateArrays {
-    let n = pts.len() as u32;
-    let mut a = PlateArrays {
-        positions: Vec::with_capacity(2 * pts.len()),
-        normals: Vec::with_capacity(2 * pts.len()),
-        colors: Vec::with_capacity(2 * pts.len()),
-        indices: Vec::with_capacity(6 * mesh.num_triangles()),
-    };
-    for z in [half, -half] {
-        for (p, c) in pts.iter().zip(colors) {
-            a.positions.push([p.x as f32, p.y as f32, z]);
-            a.normals.push([0.0, 0.0, z.signum()]);
-            a.colors.push(*c);
-        }
-    }
-    for t in mesh.triangles() {
-        a.indices.extend([t[0] as u32, t[1] as u32, t[2] as u32]);
-        a.indices
-            .extend([n + t[0] as u32, n + t[2] as u32, n + t[1] as u32]);
-    }
-    for l in mesh.loops() {
-        for i in 0..l.len() {
-            let (ia, ib) = (l.nodes[i], l.nodes[(i + 1) % l.len()]);
-            let (p, q) = (pts[ia], pts[ib]);
-            let d = q - p;
-            let len = (d.norm() as f32).max(f32::MIN_POSITIVE);
-            let out = [d.y as f32 / len, -d.x as f32 / len, 0.0];
-            let base = a.positions.len() as u32;
-            for (r, z, c) in [(p, half, ia), (q, half, ib), (q, -half, ib), (p, -half, ia)] {
-                a.positions.push([r.x as f32, r.y as f32, z]);
-                a.normals.push(out);
-                a.colors.push(colors[c]);
-            }
-            a.indices
-                .extend([base, base + 3, base + 2, base, base + 2, base + 1]);
-        }
-    }
-    a
-}
-
-/// The edges of `mesh` (each once, as (low, high) vertex pairs, sorted): they do not change
-/// when the mesh deforms, so a frame needs only [`edge_arrays`].
-pub fn mesh_edges(mesh: &TriMesh2d) -> Vec<(usize, usize)> {
-    let mut edges: Vec<(usize, usize)> = mesh
-        .triangles()
-        .iter()
-        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-        .map(|(a, b)| (a.min(b), a.max(b)))
-        .collect();
-    edges.sort_unstable();
-    edges.dedup();
-    edges
-}
-
-/// The `edges` drawn at the points `pts` at height `z`: two positions per edge.
-pub fn edge_arrays(edges: &[(usize, usize)], pts: &[nalgebra::Point2<f64>], z: f32) -> Vec<[f32; 3]> {
-    edges
-        .iter()
-        .flat_map(|&(a, b)| {
-            [
-                [pts[a].x as f32, pts[a].y as f32, z],
-                [pts[b].x as f32, pts[b].y as f32, z],
-            ]
-        })
-        .collect()
-}
-
-/// A colour ramp for t in [0, 1] (dark blue to yellow), as the workbench colours |δ|.
-fn ramp(t: f64) -> [f32; 4] {
-    const STOPS: [[f32; 3]; 5] = [
-        [0.27, 0.00, 0.33],
-        [0.23, 0.32, 0.55],
-        [0.13, 0.57, 0.55],
-        [0.37, 0.79, 0.38],
-        [0.99, 0.91, 0.15],
-    ];
-    let t = t.clamp(0.0, 1.0) as f32 * 4.0;
-    let i = (t.floor() as usize).min(3);
-    let w = t - i as f32;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    [
-        a[0] + w * (b[0] - a[0]),
-        a[1] + w * (b[1] - a[1]),
-        a[2] + w * (b[2] - a[2]),
-        1.0,
-    ]
 }
 
 /// Moves the moving finger over every boundary node of loop 0 of `mesh` (the still finger on
@@ -572,16 +467,14 @@ pub fn finger_move_bench(
     let t1 = Instant::now();
     solver.prepare_interior();
     let interior_s = t1.elapsed().as_secs_f64();
-    let (lo, hi) = mesh.bounding_box();
-    let size = (hi - lo).norm() as f32;
-    let (half, z_edges) = (0.02 * size, 0.022 * size);
     let nodes = mesh
         .loops()
         .first()
         .map(|l| l.nodes.clone())
         .ok_or(crate::grasp::GraspError::NoSuchLoop { index: 0, loops: 0 })?;
     let still = nodes[0];
-    let edges = mesh_edges(&mesh);
+    // The view lists the edges once per mesh.
+    let edges = crate::draw::PlateEdges::new(&mesh);
     let (mut solve, mut frame) = (Vec::new(), Vec::new());
     let mut displacement: Vec<f64> = Vec::new();
     for &node in nodes.iter().skip(1) {
@@ -604,16 +497,17 @@ pub fn finger_move_bench(
             mesh.vertices().to_vec()
         };
         let field: Vec<f64> = displacement.chunks(2).map(|c| c[0].hypot(c[1])).collect();
+        // What the view builds: colours by |δ| (plain before a state), the plate's arrays and
+        // its edge lines.
         let colors: Vec<[f32; 4]> = if field.is_empty() {
-            vec![ramp(0.0); mesh.num_vertices()]
+            vec![crate::draw::PLAIN; mesh.num_vertices()]
         } else {
-            let lo = field.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = field.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let span = (hi - lo).max(f64::MIN_POSITIVE);
-            field.iter().map(|x| ramp((x - lo) / span)).collect()
+            crate::draw::linear_colors(&field).0
         };
-        let plate = plate_arrays(&mesh, &pts, &colors, half);
-        let lines = edge_arrays(&edges, &pts, z_edges);
+        let plate = crate::draw::plate_geometry(&mesh, &pts);
+        let plate_colors: Vec<[f32; 4]> = plate.nodes.iter().map(|&i| colors[i]).collect();
+        let lines = edges.lines(&pts);
+        let plate = (plate, plate_colors);
         std::hint::black_box((plate, lines));
         let t2 = Instant::now();
         solve.push((t1 - t0).as_secs_f64() * 1e6);

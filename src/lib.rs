@@ -38,6 +38,7 @@ pub mod bench;
 pub mod budget;
 pub mod calibrate;
 pub mod contact;
+pub mod draw;
 pub mod fem;
 pub mod fuzz;
 pub mod grasp;

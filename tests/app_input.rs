@@ -130,7 +130,7 @@ fn fingers(app: &App) -> [usize; 2] {
 fn node_on_screen(app: &mut App, k: usize) -> Vec2 {
     let b = bench(app);
     let p = view::drawn_points(b)[k];
-    let z = view::plate_half_thickness(&b.mesh);
+    let z = softgrasp::draw::plate_half_thickness(&b.mesh);
     screen_of(app, Vec3::new(p.x as f32, p.y as f32, z))
 }
 
@@ -138,7 +138,7 @@ fn node_on_screen(app: &mut App, k: usize) -> Vec2 {
 fn marker_on_screen(app: &mut App, k: usize) -> Vec2 {
     let b = bench(app);
     let p = view::drawn_points(b)[k];
-    let z = view::overlay_z(&b.mesh);
+    let z = softgrasp::draw::overlay_z(&b.mesh);
     screen_of(app, Vec3::new(p.x as f32, p.y as f32, z))
 }
 
@@ -247,8 +247,8 @@ fn inside_node_on_screen(app: &mut App, k: usize, inward: f32) -> Vec2 {
     let (prev, next) = b.mesh.loops()[pos.loop_index].neighbours(pos.position);
     let t = (pts[next] - pts[prev]).normalize();
     let n = Vec2::new(-t.y as f32, t.x as f32); // the outer loop is counter-clockwise
-    let p = Vec2::new(pts[k].x as f32, pts[k].y as f32) + n * inward * view::size_of(&b.mesh);
-    let z = view::plate_half_thickness(&b.mesh);
+    let p = Vec2::new(pts[k].x as f32, pts[k].y as f32) + n * inward * softgrasp::draw::plate_size(&b.mesh);
+    let z = softgrasp::draw::plate_half_thickness(&b.mesh);
     screen_of(app, p.extend(z))
 }
 
@@ -751,7 +751,7 @@ fn a_double_click_focuses_the_point_and_standard_views_show_the_solid_from_the_a
     let p = s.drawn_points(b.scene.solid.as_ref().unwrap().exaggeration)[k];
     let d = (o.target - Vec3::new(p.x as f32, p.y as f32, p.z as f32)).length();
     assert!(
-        d < 0.05 * softgrasp::app::solid_view::size_of(&s.mesh),
+        d < 0.05 * softgrasp::draw::solid_size(&s.mesh),
         "the view turns about the clicked point: target {:?}, node {k} at {p:?}",
         o.target
     );

@@ -489,7 +489,7 @@ fn bench_finger_move_visits_every_boundary_node() {
         row.field_path
     );
     assert!(row.solve_median_us <= row.solve_max_us && row.frame_median_us <= row.frame_max_us);
-    let edges = softgrasp::bench::mesh_edges(&mesh);
+    let edges = softgrasp::draw::mesh_edges(&mesh);
     // Euler: E = V + T − 1 for a triangulated disk (one loop).
     assert_eq!(edges.len(), mesh.num_vertices() + mesh.num_triangles() - 1);
 }

@@ -426,8 +426,8 @@ pub fn draw(bench: Res<Workbench>, mut gizmos: Gizmos) {
     let u = &bench.displacement;
     let has_u = u.len() == 2 * n;
     let s = bench.scene.view.deformation_scale;
-    let size = super::view::size_of(mesh);
-    let z = super::view::overlay_z(mesh) + 0.002 * size;
+    let size = crate::draw::plate_size(mesh);
+    let z = crate::draw::overlay_z(mesh) + 0.002 * size;
     let k = residual_magnification(cmp.max_residual, f64::from(size));
     let disp = |i: usize| {
         if has_u && i < n {
@@ -502,7 +502,7 @@ pub fn panel(
                 t.translation.x,
                 t.translation.y
             ));
-            let k = residual_magnification(cmp.max_residual, f64::from(super::view::size_of(&bench.mesh)));
+            let k = residual_magnification(cmp.max_residual, f64::from(crate::draw::plate_size(&bench.mesh)));
             ui.small(format!(
                 "magenta: measured points; white: residuals to the model, drawn ×{k}"
             ));

@@ -5,7 +5,7 @@
 //!
 //! Everything is read from the window's events (cursor moves, buttons, wheel, in their order)
 //! and mapped through the camera that draws the frame ([`PickRay::through_cursor`]); the ray is cast against the
-//! plate as drawn (deformed and exaggerated, [`super::view::plate_geometry`]). The pointer
+//! plate as drawn (deformed and exaggerated, [`crate::draw::plate_geometry`]). The pointer
 //! belongs to the 3D view only inside that camera's viewport and when no egui window or popup
 //! is under it and no egui widget holds it.
 
@@ -76,9 +76,9 @@ impl PickCache {
             return;
         }
         let pts = view::drawn_points(bench);
-        let g = view::plate_geometry(&bench.mesh, &pts);
+        let g = crate::draw::plate_geometry(&bench.mesh, &pts);
         self.surface = PickSurface::new(&g.positions, &g.indices);
-        let z = f64::from(view::plate_half_thickness(&bench.mesh));
+        let z = f64::from(crate::draw::plate_half_thickness(&bench.mesh));
         self.boundary = PickPoints::new(
             bench
                 .mesh
@@ -95,7 +95,7 @@ impl PickCache {
     pub fn boundary_node(&mut self, bench: &Workbench, ray: &PickRay) -> Option<usize> {
         self.refresh(bench);
         let tol = PickTolerance {
-            world: 0.05 * f64::from(view::size_of(&bench.mesh)),
+            world: 0.05 * f64::from(crate::draw::plate_size(&bench.mesh)),
             pixels: PICK_PIXELS,
         };
         picking::pick(self.surface.as_ref(), &self.boundary, ray, tol).map(|p| p.id)
@@ -132,7 +132,7 @@ impl SolidPickCache {
         // The pick-up mode draws the whole surface (no clipping plane).
         let clip = settings.clip.as_ref().filter(|_| bench.pickup.is_none());
         let faces = solid.drawn_faces(clip, &pts);
-        let g = super::solid_view::solid_geometry(&faces, &pts);
+        let g = crate::draw::solid_geometry(&faces, &pts);
         self.surface = PickSurface::new(&g.positions, &g.indices);
         // The surface nodes that are drawn (a clipping plane hides some; cut faces are inside).
         let mut drawn = vec![false; pts.len()];
@@ -161,7 +161,7 @@ impl SolidPickCache {
     /// surface (never one hidden behind it), or beside the surface the node nearest on screen.
     pub fn surface_node(&mut self, bench: &Workbench, ray: &PickRay) -> Option<usize> {
         self.refresh(bench);
-        let size = f64::from(super::solid_view::size_of(&bench.solid.as_ref()?.mesh));
+        let size = f64::from(crate::draw::solid_size(&bench.solid.as_ref()?.mesh));
         let tol = PickTolerance {
             world: 0.1 * size,
             pixels: PICK_PIXELS,
@@ -210,7 +210,7 @@ pub fn pick_under(bench: &Workbench, cache: &mut SolidPickCache, ray: &PickRay) 
 pub fn finger_under(bench: &Workbench, ray: &PickRay) -> Option<usize> {
     let f = bench.scene.fingers?;
     let pts = view::drawn_points(bench);
-    let z = f64::from(view::overlay_z(&bench.mesh));
+    let z = f64::from(crate::draw::overlay_z(&bench.mesh));
     let r = f64::from(view::finger_marker_radius(&bench.mesh));
     let markers = PickPoints::new(
         f.iter()

@@ -26,12 +26,11 @@ use bevy::prelude::*;
 use bevy_egui::egui;
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use super::solid_view::{
-    PICKS, SolidEdges, SolidGhost, SolidSurface, TablePlane, size_of, surface_edge_mesh,
-};
+use super::solid_view::{PICKS, SolidEdges, SolidGhost, SolidSurface, TablePlane, surface_edge_mesh};
 use super::state::{Workbench, WorkbenchCommand};
 use super::tasks::{JobError, LatestJob, flatten};
 use super::view::{HomeView, OrbitCamera};
+use crate::draw::solid_size;
 use crate::fem::SolidMaterial;
 use crate::mesh::TetMesh3d;
 use crate::pickup::{Body, EventKind, Phase, Pickup, PickupError, RecordedState, Status};
@@ -1398,7 +1397,7 @@ fn sync_view(
             home.0 = *orbit;
         }
         let pts = &mode.points;
-        let size = size_of(&mode.mesh);
+        let size = solid_size(&mode.mesh);
         for (part, h, _, _) in &parts {
             let m = match part {
                 PickupPart::Surface => {
@@ -1518,7 +1517,7 @@ fn draw_contacts(bench: Res<Workbench>, mut gizmos: Gizmos<PickupGizmos>) {
     let (Some(mode), Some(settings)) = (&bench.pickup, bench.scene.pickup) else {
         return;
     };
-    let size = size_of(&mode.mesh);
+    let size = solid_size(&mode.mesh);
     let v3 = |p: Vector3<f64>| Vec3::new(p.x as f32, p.y as f32, p.z as f32);
     let Some(run) = &mode.run else {
         if let Some(nodes) = mode.placement {

@@ -26,7 +26,8 @@ use nalgebra::Point3;
 use super::solid_view::{FIXED, SolidEdges, SolidGhost, SolidSurface, surface_edge_mesh};
 use super::state::{Workbench, WorkbenchCommand};
 use super::tasks::{JobError, LatestJob, flatten};
-use super::view::{OrbitCamera, ramp};
+use super::view::OrbitCamera;
+use crate::draw::{PLAIN, ramp};
 use crate::fem::SolidMaterial;
 use crate::mesh::TetMesh3d;
 use crate::restore::{FlipTable, FlippedShape, Restoration, RestoreError, ShapeMeasures};
@@ -961,7 +962,6 @@ pub struct GhostGizmos;
 const MAX_FRONT_MARKERS: usize = 12;
 
 /// Colour of the surface before the first run.
-const PLAIN: [f32; 4] = [0.93, 0.62, 0.28, 1.0];
 /// Colour of the observed shape's ghost outline.
 const GHOST: Color = Color::srgba(0.92, 0.96, 1.0, 0.95);
 

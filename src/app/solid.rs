@@ -87,7 +87,7 @@ fn sag_job() -> LatestJob<SagInputs, Result<SagRun, String>> {
             let sag = solver.solve(&*mesh, &material).map_err(|e| e.to_string())?;
             let seconds = start.elapsed().as_secs_f64();
             let energy = crate::fem::strain_energy_density(&*mesh, &material, &sag.displacement);
-            let (energy_colors, energy_range) = super::view::log_colors(&energy);
+            let (energy_colors, energy_range) = crate::draw::log_colors(&energy);
             Ok(SagRun {
                 sag,
                 material,

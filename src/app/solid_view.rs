@@ -11,7 +11,8 @@ use nalgebra::Point3;
 
 use super::solid::SolidBench;
 use super::state::Workbench;
-use super::view::{Legend, OrbitCamera, ramp};
+use super::view::{Legend, OrbitCamera};
+use crate::draw::{PLAIN, SolidGeometry, face_edges, line_positions, ramp, solid_geometry, solid_size};
 use crate::mesh::TetMesh3d;
 use crate::scene::{ClipPlane, ColorMode};
 
@@ -30,49 +31,6 @@ pub struct SolidGhost;
 /// Marks the table plane.
 #[derive(Component)]
 pub struct TablePlane;
-
-/// Colour of the surface without a field (before the solve).
-const PLAIN: [f32; 4] = [0.93, 0.62, 0.28, 1.0];
-
-/// The solid's surface as drawn: three vertices per drawn triangle (flat shading), the
-/// model node and the tetrahedron each vertex shows, and a triangle list. The view's mesh and
-/// the picking surface are both built from this.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SolidGeometry {
-    pub positions: Vec<[f32; 3]>,
-    pub normals: Vec<[f32; 3]>,
-    pub nodes: Vec<usize>,
-    pub tets: Vec<usize>,
-    pub indices: Vec<u32>,
-}
-
-/// The drawn triangles `faces` (outward, with their tetrahedron; see
-/// [`SolidBench::drawn_faces`]) at vertex positions `pts`.
-pub fn solid_geometry(faces: &[([usize; 3], usize)], pts: &[Point3<f64>]) -> SolidGeometry {
-    let mut g = SolidGeometry {
-        positions: Vec::with_capacity(3 * faces.len()),
-        normals: Vec::with_capacity(3 * faces.len()),
-        nodes: Vec::with_capacity(3 * faces.len()),
-        tets: Vec::with_capacity(3 * faces.len()),
-        indices: Vec::with_capacity(3 * faces.len()),
-    };
-    for (t, tet) in faces {
-        let [a, b, c] = [pts[t[0]], pts[t[1]], pts[t[2]]];
-        let n = (b - a).cross(&(c - a));
-        let n = n / n.norm().max(f64::MIN_POSITIVE);
-        let normal = [n.x as f32, n.y as f32, n.z as f32];
-        for &k in t {
-            let base = g.positions.len() as u32;
-            g.positions
-                .push([pts[k].x as f32, pts[k].y as f32, pts[k].z as f32]);
-            g.normals.push(normal);
-            g.nodes.push(k);
-            g.tets.push(*tet);
-            g.indices.push(base);
-        }
-    }
-    g
-}
 
 /// Colours of the drawn solid: one, per node (interpolated across each triangle) or per
 /// tetrahedron (each triangle in the colour of its tetrahedron).
@@ -106,20 +64,12 @@ pub fn surface_edge_mesh(mesh: &TetMesh3d, pts: &[Point3<f64>]) -> Mesh {
 /// shared by two drawn triangles is listed twice: cheaper than sorting them every frame while
 /// the clipping plane moves, and drawn the same).
 pub fn face_edge_mesh(faces: &[([usize; 3], usize)], pts: &[Point3<f64>]) -> Mesh {
-    let edges: Vec<[usize; 2]> = faces
-        .iter()
-        .flat_map(|(t, _)| (0..3).map(move |k| [t[k], t[(k + 1) % 3]]))
-        .collect();
-    line_mesh(&edges, pts)
+    line_mesh(&face_edges(faces), pts)
 }
 
 fn line_mesh(edges: &[[usize; 2]], pts: &[Point3<f64>]) -> Mesh {
-    let pos: Vec<[f32; 3]> = edges
-        .iter()
-        .flat_map(|e| e.map(|k| [pts[k].x as f32, pts[k].y as f32, pts[k].z as f32]))
-        .collect();
     Mesh::new(PrimitiveTopology::LineList, RenderAssetUsages::default())
-        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, line_positions(edges, pts))
 }
 
 /// A square of half-width `half` in the plane z = `z` around (cx, cy), facing up.
@@ -136,12 +86,6 @@ pub fn table_mesh(cx: f32, cy: f32, half: f32, z: f32) -> Mesh {
         .with_inserted_indices(Indices::U32(vec![0, 1, 2, 0, 2, 3]))
 }
 
-/// The size of a solid: the diagonal of its bounding box.
-pub fn size_of(mesh: &TetMesh3d) -> f32 {
-    let (lo, hi) = mesh.bounding_box();
-    (hi - lo).norm() as f32
-}
-
 impl OrbitCamera {
     /// The opening view of a solid: its bounding box framed from the front, above and a little
     /// to the side (z is up).
@@ -152,7 +96,7 @@ impl OrbitCamera {
             target: Vec3::new(c.x as f32, c.y as f32, c.z as f32),
             yaw: 0.5,
             pitch: 1.1,
-            distance: 2.0 * size_of(mesh),
+            distance: 2.0 * solid_size(mesh),
         }
     }
 }
@@ -353,12 +297,12 @@ pub fn sync_solid(
             let (lo, hi) = solid.mesh.bounding_box();
             let c = nalgebra::center(&lo, &hi);
             // Just below the lowest point, so the base does not flicker against the table.
-            let z = lo.z as f32 - 1e-4 * size_of(&solid.mesh);
+            let z = lo.z as f32 - 1e-4 * solid_size(&solid.mesh);
             for (h, _) in &table {
                 set_mesh(
                     &mut meshes,
                     h,
-                    table_mesh(c.x as f32, c.y as f32, 1.5 * size_of(&solid.mesh), z),
+                    table_mesh(c.x as f32, c.y as f32, 1.5 * solid_size(&solid.mesh), z),
                 );
             }
         }
@@ -392,7 +336,7 @@ pub const PICKS: [Color; 2] = [Color::srgb(0.2, 0.45, 1.0), Color::srgb(1.0, 0.5
 
 /// Radius of a picked point's marker.
 pub fn pick_marker_radius(mesh: &TetMesh3d) -> f32 {
-    0.02 * size_of(mesh)
+    0.02 * solid_size(mesh)
 }
 
 /// Fixed nodes (small red spheres) and picked points (blue, orange) on the drawn surface.
@@ -406,7 +350,7 @@ fn draw_solid_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
     }
     let pts = solid.drawn_points(settings.exaggeration);
     let at = |k: usize| Vec3::new(pts[k].x as f32, pts[k].y as f32, pts[k].z as f32);
-    let size = size_of(&solid.mesh);
+    let size = solid_size(&solid.mesh);
     for &k in &solid.fixed {
         gizmos.sphere(Isometry3d::from_translation(at(k)), 0.006 * size, FIXED);
     }

@@ -9,7 +9,8 @@ use bevy_egui::{EguiContexts, egui};
 use super::files::{DialogBackend, FileDialogs, FilePurpose};
 use super::record::{RecordOutput, RecordSettings, Recorder, Track};
 use super::state::{Workbench, WorkbenchCommand};
-use super::view::{HomeView, Legend, OrbitCamera, WorkbenchCamera, ramp};
+use super::view::{HomeView, Legend, OrbitCamera, WorkbenchCamera};
+use crate::draw::ramp;
 use crate::grasp::EngineKind;
 use crate::scene::{ClipPlane, ColorMode, ContactModel};
 

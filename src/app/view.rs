@@ -8,6 +8,7 @@ use bevy::prelude::*;
 use nalgebra::Point2;
 
 use super::state::Workbench;
+use crate::draw::{PLAIN, PlateEdges, linear_colors, log_colors, overlay_z, plate_geometry, plate_size};
 use crate::mesh::TriMesh2d;
 
 /// Marks the plate entity.
@@ -67,102 +68,9 @@ pub struct WorkbenchCamera;
 #[derive(Resource, Debug, Clone, Copy, PartialEq)]
 pub struct HomeView(pub OrbitCamera);
 
-/// Visual thickness of the plate as a fraction of the object's size.
-const PLATE_THICKNESS: f32 = 0.04;
-const PLAIN: [f32; 4] = [0.93, 0.62, 0.28, 1.0];
-
-/// The object's size: the diagonal of its bounding box. Drawn sizes are fractions of it.
-pub fn size_of(mesh: &TriMesh2d) -> f32 {
-    let (lo, hi) = mesh.bounding_box();
-    (hi - lo).norm() as f32
-}
-
-/// Height of the overlays (fingers, cones, forces) above the plane: just above the top face.
-pub fn overlay_z(mesh: &TriMesh2d) -> f32 {
-    (0.5 * PLATE_THICKNESS + 0.004) * size_of(mesh)
-}
-
 /// Radius of a finger marker (a circle around the finger's node).
 pub fn finger_marker_radius(mesh: &TriMesh2d) -> f32 {
-    0.015 * size_of(mesh)
-}
-
-/// A perceptually ordered colour ramp (dark blue → teal → yellow) for t in [0, 1].
-pub fn ramp(t: f64) -> [f32; 4] {
-    const STOPS: [[f32; 3]; 5] = [
-        [0.27, 0.00, 0.33],
-        [0.23, 0.32, 0.55],
-        [0.13, 0.57, 0.55],
-        [0.37, 0.79, 0.38],
-        [0.99, 0.91, 0.15],
-    ];
-    let t = t.clamp(0.0, 1.0) as f32 * 4.0;
-    let i = (t.floor() as usize).min(3);
-    let w = t - i as f32;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    [
-        a[0] + w * (b[0] - a[0]),
-        a[1] + w * (b[1] - a[1]),
-        a[2] + w * (b[2] - a[2]),
-        1.0,
-    ]
-}
-
-/// The plate as drawn: vertex positions, normals, the model node each vertex shows, and a
-/// triangle list. The view's mesh and the picking surface are both built from this.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct PlateGeometry {
-    pub positions: Vec<[f32; 3]>,
-    pub normals: Vec<[f32; 3]>,
-    pub nodes: Vec<usize>,
-    pub indices: Vec<u32>,
-}
-
-/// Half the drawn plate thickness for `mesh`: the top face is at z = +this.
-pub fn plate_half_thickness(mesh: &TriMesh2d) -> f32 {
-    0.5 * PLATE_THICKNESS * size_of(mesh)
-}
-
-/// The plate at vertex positions `pts`: top and bottom faces and the side walls.
-pub fn plate_geometry(mesh: &TriMesh2d, pts: &[Point2<f64>]) -> PlateGeometry {
-    let half = plate_half_thickness(mesh);
-    let n = pts.len() as u32;
-    let mut g = PlateGeometry {
-        positions: Vec::with_capacity(2 * pts.len()),
-        normals: Vec::with_capacity(2 * pts.len()),
-        nodes: Vec::with_capacity(2 * pts.len()),
-        indices: Vec::with_capacity(6 * mesh.num_triangles()),
-    };
-    for z in [half, -half] {
-        for (i, p) in pts.iter().enumerate() {
-            g.positions.push([p.x as f32, p.y as f32, z]);
-            g.normals.push([0.0, 0.0, z.signum()]);
-            g.nodes.push(i);
-        }
-    }
-    for t in mesh.triangles() {
-        g.indices.extend([t[0] as u32, t[1] as u32, t[2] as u32]);
-        g.indices
-            .extend([n + t[0] as u32, n + t[2] as u32, n + t[1] as u32]);
-    }
-    for l in mesh.loops() {
-        for i in 0..l.len() {
-            let (ia, ib) = (l.nodes[i], l.nodes[(i + 1) % l.len()]);
-            let (a, b) = (pts[ia], pts[ib]);
-            let d = b - a;
-            let len = (d.norm() as f32).max(f32::MIN_POSITIVE);
-            let out = [d.y as f32 / len, -d.x as f32 / len, 0.0];
-            let base = g.positions.len() as u32;
-            for (p, z, c) in [(a, half, ia), (b, half, ib), (b, -half, ib), (a, -half, ia)] {
-                g.positions.push([p.x as f32, p.y as f32, z]);
-                g.normals.push(out);
-                g.nodes.push(c);
-            }
-            g.indices
-                .extend([base, base + 3, base + 2, base, base + 2, base + 1]);
-        }
-    }
-    g
+    0.015 * plate_size(mesh)
 }
 
 /// Builds the plate mesh at vertex positions `pts`, coloured per node.
@@ -177,27 +85,9 @@ pub fn plate_mesh(mesh: &TriMesh2d, pts: &[Point2<f64>], colors: &[[f32; 4]]) ->
 }
 
 /// The mesh edges at positions `pts` as a line list just above the top face.
-pub fn edge_mesh(mesh: &TriMesh2d, pts: &[Point2<f64>]) -> Mesh {
-    let z = (0.5 * PLATE_THICKNESS + 0.002) * size_of(mesh);
-    let mut edges: Vec<(usize, usize)> = mesh
-        .triangles()
-        .iter()
-        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-        .map(|(a, b)| (a.min(b), a.max(b)))
-        .collect();
-    edges.sort_unstable();
-    edges.dedup();
-    let pos: Vec<[f32; 3]> = edges
-        .iter()
-        .flat_map(|&(a, b)| {
-            [
-                [pts[a].x as f32, pts[a].y as f32, z],
-                [pts[b].x as f32, pts[b].y as f32, z],
-            ]
-        })
-        .collect();
+pub fn edge_mesh(edges: &PlateEdges, pts: &[Point2<f64>]) -> Mesh {
     Mesh::new(PrimitiveTopology::LineList, RenderAssetUsages::default())
-        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, edges.lines(pts))
 }
 
 /// Vertex positions as drawn: p + scale · Δ.
@@ -218,37 +108,16 @@ pub fn vertex_colors(bench: &Workbench) -> (Vec<[f32; 4]>, Option<(f64, f64)>) {
     match bench.vertex_field() {
         None => (vec![PLAIN; n], None),
         Some(f) => {
-            let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if bench.scene.view.color == crate::scene::ColorMode::StrainEnergy {
                 // Energy density spans decades near point contacts: colour by its logarithm
                 // over six decades below the maximum.
                 let (colors, range) = log_colors(&f);
                 return (colors, Some(range));
             }
-            let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
-            let span = (hi - lo).max(f64::MIN_POSITIVE);
-            (f.iter().map(|x| ramp((x - lo) / span)).collect(), Some((lo, hi)))
+            let (colors, range) = linear_colors(&f);
+            (colors, Some(range))
         }
     }
-}
-
-/// Colours of a positive field that spans decades (strain-energy density near contacts):
-/// by its logarithm over at most six decades below the maximum. Returns the colours and the
-/// range (lo, hi) they span.
-pub fn log_colors(f: &[f64]) -> (Vec<[f32; 4]>, (f64, f64)) {
-    let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let lo = f
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min)
-        .max(hi * 1e-6)
-        .max(f64::MIN_POSITIVE);
-    let (l0, l1) = (lo.ln(), hi.max(lo * (1.0 + 1e-12)).ln());
-    let colors = f
-        .iter()
-        .map(|x| ramp((x.max(lo).ln() - l0) / (l1 - l0)))
-        .collect();
-    (colors, (lo, hi))
 }
 
 /// The colour legend's range, shared with the UI.
@@ -306,7 +175,7 @@ fn setup(
         PlateMesh,
     ));
     commands.spawn((
-        Mesh3d(meshes.add(edge_mesh(&bench.mesh, &pts))),
+        Mesh3d(meshes.add(edge_mesh(&PlateEdges::new(&bench.mesh), &pts))),
         MeshMaterial3d(materials.add(StandardMaterial {
             base_color: Color::srgba(0.1, 0.07, 0.04, 0.6),
             unlit: true,
@@ -343,6 +212,7 @@ type PlateQuery<'w, 's> =
 fn sync_geometry(
     bench: Res<Workbench>,
     mut last: Local<(u64, u64, bool)>,
+    mut mesh_edges: Local<Option<((u64, usize), PlateEdges)>>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut plate: PlateQuery,
     mut edges: Query<(&Mesh3d, &mut Visibility), With<EdgeLines>>,
@@ -370,9 +240,17 @@ fn sync_geometry(
                 *m = plate_mesh(&bench.mesh, &pts, &colors);
             }
         }
-        for (h, _) in &edges {
-            if let Some(mut m) = meshes.get_mut(&h.0) {
-                *m = edge_mesh(&bench.mesh, &pts);
+        // The edge list once per mesh (its revision and allocation), the positions every
+        // change.
+        let which = (bench.revision, std::sync::Arc::as_ptr(&bench.mesh) as usize);
+        if mesh_edges.as_ref().is_none_or(|(k, _)| *k != which) {
+            *mesh_edges = Some((which, PlateEdges::new(&bench.mesh)));
+        }
+        if let Some((_, e)) = mesh_edges.as_ref() {
+            for (h, _) in &edges {
+                if let Some(mut m) = meshes.get_mut(&h.0) {
+                    *m = edge_mesh(e, &pts);
+                }
             }
         }
     }
@@ -405,7 +283,7 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
         // The solid draws its own overlays (super::solid_view).
         return;
     }
-    let size = size_of(&bench.mesh);
+    let size = plate_size(&bench.mesh);
     let z = overlay_z(&bench.mesh);
     let pts = drawn_points(&bench);
     let at = |p: Point2<f64>| Vec3::new(p.x as f32, p.y as f32, z);
