@@ -552,3 +552,34 @@ fn a_cancelled_plan_says_so_and_leaves_planning_mode() {
     assert_eq!(b.error.as_deref(), Some("planning cancelled"));
     assert!(b.planning.is_none() && b.scene.planning.is_none());
 }
+
+/// `softgrasp gui --mesher graded mug.stl`: the launch's mesher reaches the opened surface (the
+/// thin mug, which the uniform lattice cannot mesh at the workbench's size).
+#[test]
+fn a_launch_with_the_graded_mesher_opens_a_thin_walled_surface() {
+    use softgrasp::app::Launch;
+    use softgrasp::mesh::SurfaceMesher;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/objects/mug_thin.stl");
+    let launch = Launch {
+        path: Some(path),
+        mesher: SurfaceMesher::Graded,
+        ..Launch::default()
+    };
+    let opened = softgrasp::app::workbench_for_launch(&launch).unwrap();
+    let mut app = App::new();
+    app.add_plugins(MinimalPlugins)
+        .insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+            std::time::Duration::from_millis(100),
+        ))
+        .insert_resource(opened)
+        .add_plugins(softgrasp::app::state::plugin);
+    settle(&mut app);
+    let b = bench(&app);
+    assert_eq!(b.error, None);
+    let solid = b.solid.as_ref().expect("the mug is on the bench");
+    assert_eq!(
+        b.scene.solid.as_ref().map(|s| s.mesher),
+        Some(SurfaceMesher::Graded)
+    );
+    assert!(solid.mesh.num_vertices() > 1000 && solid.sag.is_some());
+}

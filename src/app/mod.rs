@@ -62,6 +62,8 @@ pub struct Launch {
     pub path: Option<PathBuf>,
     pub unit: Unit,
     pub up: UpAxis,
+    /// How a surface file is meshed (`--mesher`).
+    pub mesher: crate::mesh::SurfaceMesher,
 }
 
 impl Launch {
@@ -83,7 +85,7 @@ pub fn workbench_for(path: Option<PathBuf>) -> anyhow::Result<Workbench> {
 pub fn workbench_for_launch(launch: &Launch) -> anyhow::Result<Workbench> {
     let mut bench = Workbench::default_scene();
     if let Some(p) = &launch.path {
-        bench.open_placed(p, launch.unit, launch.up);
+        bench.open_placed(p, launch.unit, launch.up, launch.mesher);
         if let Some(e) = bench.error.take() {
             anyhow::bail!(e);
         }

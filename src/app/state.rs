@@ -424,11 +424,12 @@ impl Workbench {
     }
 
     /// Opens a solid's mesh or surface file whose coordinates are in `unit` with `up` as its
-    /// up axis (`softgrasp gui --unit --up`). With the defaults (metres, +z) this is
+    /// up axis, meshed (a surface) by `mesher` (`softgrasp gui --unit --up --mesher`). With the
+    /// defaults (metres, +z, uniform) this is
     /// [`Self::open`]; otherwise a scene file (which stores its own) or a planar file is
     /// refused with the reason in [`Self::error`].
-    pub fn open_placed(&mut self, path: &Path, unit: Unit, up: UpAxis) {
-        if unit == Unit::default() && up == UpAxis::default() {
+    pub fn open_placed(&mut self, path: &Path, unit: Unit, up: UpAxis, mesher: crate::mesh::SurfaceMesher) {
+        if unit == Unit::default() && up == UpAxis::default() && mesher == Default::default() {
             return self.open(path);
         }
         let is_scene = path
@@ -437,7 +438,7 @@ impl Workbench {
             .is_some_and(|e| e.eq_ignore_ascii_case("json"));
         let result = if is_scene {
             Err(
-                "a scene stores its own unit and up axis (--unit and --up apply to a mesh or surface file)"
+                "a scene stores its own unit, up axis and mesher (--unit, --up and --mesher apply to a mesh or surface file)"
                     .to_string(),
             )
         } else {
@@ -447,10 +448,11 @@ impl Workbench {
                     if let Some(s) = scene.solid.as_mut() {
                         s.unit = unit;
                         s.up = up;
+                        s.mesher = mesher;
                     }
                     self.open_solid(path, Some(scene))
                 }
-                Ok(_) => Err("--unit and --up apply to a solid; this file is planar".to_string()),
+                Ok(_) => Err("--unit, --up and --mesher apply to a solid; this file is planar".to_string()),
                 Err(e) => Err(e.to_string()),
             }
         };

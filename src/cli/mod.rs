@@ -245,6 +245,10 @@ fn animate(a: AnimateArgs) -> anyhow::Result<()> {
 
 #[cfg(feature = "gui")]
 fn run_gui(mesh: Option<PathBuf>, place: &object::PlaceArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        place.min_size.is_none(),
+        "--min-size applies to the commands that mesh a surface (mesh, info, gravity, …); the workbench sizes the mesh itself"
+    );
     softgrasp::app::run(&place.launch(mesh))
 }
 

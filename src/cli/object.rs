@@ -60,6 +60,7 @@ impl PlaceArgs {
             path,
             unit: self.unit,
             up: self.up,
+            mesher: self.mesher,
         }
     }
 
