@@ -24,8 +24,7 @@ pub(crate) fn emit(text: &str) {
 
 mod area_cmd;
 mod bem_cmd;
-mod bench_cmd;
-mod bench_mesh;
+mod bench;
 mod calib_cmd;
 mod grasp_cmd;
 mod info;
@@ -85,7 +84,7 @@ pub enum Command {
     /// Fit ν (and E from a measured force) to a measured deformed outline of a squeeze.
     FitMaterial(calib_cmd::FitMaterialArgs),
     /// Run a benchmark and print measured figures.
-    Bench(bench_cmd::BenchArgs),
+    Bench(bench::BenchArgs),
     /// Render the workbench headless (e.g. under Xvfb) into a PNG; refuses blank images.
     /// With --compare, a snapshot test against a reference PNG.
     #[cfg(feature = "gui")]
@@ -165,7 +164,7 @@ where
         Some(Command::Match(a)) => calib_cmd::match_points(&a),
         Some(Command::Calibrate(a)) => calib_cmd::calibrate(&a),
         Some(Command::FitMaterial(a)) => calib_cmd::fit_material(&a),
-        Some(Command::Bench(a)) => bench_cmd::run(&a),
+        Some(Command::Bench(a)) => bench::run(&a),
         #[cfg(feature = "gui")]
         Some(Command::Screenshot(a)) => screenshot(a),
         #[cfg(feature = "gui")]

@@ -2,7 +2,7 @@
 //! tetrahedral meshes ([`TetMesh3d`]) with their boundary surface; validation, element
 //! quality, and generation from outlines, procedural shapes and solids.
 
-mod coarsen;
+pub mod coarsen;
 mod error;
 mod generate;
 pub mod geometry;
