@@ -276,9 +276,9 @@ impl<'a> Collapser<'a> {
         l
     }
 
-    /// Whether the edge a–b can be collapsed into b (`fa`, `fb` their boundary faces); if so
-    /// the largest dihedral cosine of the tetrahedra it changes (the smaller the better).
-    fn check(&self, a: u32, b: u32, fa: &[[u32; 3]], fb: &[[u32; 3]]) -> Option<f64> {
+    /// Whether merging a into b keeps the sizes and the quality: if so the largest dihedral
+    /// cosine of the tetrahedra it changes (the smaller the better).
+    fn quality(&self, a: u32, b: u32) -> Option<f64> {
         let (ai, bi) = (a as usize, b as usize);
         if self.boundary[ai] && !self.boundary[bi] {
             return None;
@@ -319,7 +319,19 @@ impl<'a> Collapser<'a> {
                 worst = worst.max(c);
             }
         }
-        // Topology: the link condition.
+        Some(worst)
+    }
+
+    /// The link condition for the edge a–b (`fa`, `fb` their boundary faces; the condition is
+    /// the same for either direction): if it holds, the vertices of the links of a and b.
+    fn link_condition(
+        &self,
+        a: u32,
+        b: u32,
+        fa: &[[u32; 3]],
+        fb: &[[u32; 3]],
+    ) -> Option<(Vec<u32>, Vec<u32>)> {
+        let ai = a as usize;
         let la = self.link(a, fa);
         let lb = self.link(b, fb);
         let mut lab = Link::default();
@@ -349,6 +361,13 @@ impl<'a> Collapser<'a> {
         {
             return None;
         }
+        Some((la.verts, lb.verts))
+    }
+
+    /// Whether merging a into b (`fa` the boundary faces of a, `b_link` the vertices of the
+    /// link of b) keeps the surface and two elements across every wall.
+    fn keeps_surface(&self, a: u32, b: u32, fa: &[[u32; 3]], b_link: &[u32]) -> bool {
+        let bi = b as usize;
         // The surface: the boundary triangles a had become b's.
         let mut on_new_face: Vec<u32> = Vec::new();
         for f in fa {
@@ -360,7 +379,7 @@ impl<'a> Collapser<'a> {
             let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
             let len = n.norm();
             if len.is_nan() || len <= 0.0 {
-                return None;
+                return false;
             }
             let longest = (p[1] - p[0])
                 .norm()
@@ -370,26 +389,26 @@ impl<'a> Collapser<'a> {
             let (d, normal) = (self.surface)(&c);
             // Written so that NaN fails.
             if !(d.abs() <= MAX_DEVIATION * longest && n.dot(&normal) >= self.cos_normal * len) {
-                return None;
+                return false;
             }
             on_new_face.extend(g.iter().copied().filter(|&x| x != b));
         }
         // Walls: no new interior edge between boundary vertices on opposite sides.
         if self.boundary[bi] {
-            for &t in &self.around[ai] {
+            for &t in &self.around[a as usize] {
                 for x in self.tets[t as usize] {
                     let xi = x as usize;
                     if x == a || x == b || !self.boundary[xi] || on_new_face.contains(&x) {
                         continue;
                     }
-                    let new_edge = lb.verts.binary_search(&x).is_err();
+                    let new_edge = b_link.binary_search(&x).is_err();
                     if new_edge && self.apart(bi, xi) {
-                        return None;
+                        return false;
                     }
                 }
             }
         }
-        Some(worst)
+        true
     }
 
     /// Whether boundary vertices `u` and `w` lie on sides of the surface that face apart (two
@@ -469,14 +488,25 @@ impl<'a> Collapser<'a> {
             {
                 continue;
             }
+            // The cheap tests for both directions first, then the link condition (the same for
+            // both), then the surface for the better direction, else the other.
+            let mut options: Vec<(f64, u32, u32)> = [(u, v), (v, u)]
+                .into_iter()
+                .filter_map(|(a, b)| self.quality(a, b).map(|q| (q, a, b)))
+                .collect();
+            if options.is_empty() {
+                continue;
+            }
+            options.sort_by(|x, y| x.0.total_cmp(&y.0));
             let fu = self.boundary_faces(u).to_vec();
             let fv = self.boundary_faces(v).to_vec();
-            let choice = match (self.check(u, v, &fu, &fv), self.check(v, u, &fv, &fu)) {
-                (Some(x), Some(y)) => Some(if x <= y { (u, v) } else { (v, u) }),
-                (Some(_), None) => Some((u, v)),
-                (None, Some(_)) => Some((v, u)),
-                (None, None) => None,
+            let Some((lu, lv)) = self.link_condition(u, v, &fu, &fv) else {
+                continue;
             };
+            let choice = options.into_iter().find_map(|(_, a, b)| {
+                let (fa, b_link) = if a == u { (&fu, &lv) } else { (&fv, &lu) };
+                self.keeps_surface(a, b, fa, b_link).then_some((a, b))
+            });
             let Some((a, b)) = choice else { continue };
             let link = self.neighbours(a);
             self.collapse(a, b, &link);
