@@ -105,13 +105,8 @@ pub fn plate_geometry(mesh: &TriMesh2d, pts: &[Point2<f64>]) -> PlateGeometry {
 /// by its logarithm over at most six decades below the maximum. Returns the colours and the
 /// range (lo, hi) they span.
 pub fn log_colors(f: &[f64]) -> (Vec<[f32; 4]>, (f64, f64)) {
-    let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let lo = f
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min)
-        .max(hi * 1e-6)
-        .max(f64::MIN_POSITIVE);
+    let (lo, hi) = value_range(f);
+    let lo = lo.max(hi * 1e-6).max(f64::MIN_POSITIVE);
     let (l0, l1) = (lo.ln(), hi.max(lo * (1.0 + 1e-12)).ln());
     let colors = f
         .iter()
@@ -172,10 +167,16 @@ impl PlateEdges {
 
 /// Colours of a field by a linear ramp over its range, and the range (for the legend).
 pub fn linear_colors(f: &[f64]) -> (Vec<[f32; 4]>, (f64, f64)) {
-    let hi = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let lo = f.iter().copied().fold(f64::INFINITY, f64::min);
+    let (lo, hi) = value_range(f);
     let span = (hi - lo).max(f64::MIN_POSITIVE);
     (f.iter().map(|x| ramp((x - lo) / span)).collect(), (lo, hi))
+}
+
+/// The smallest and largest value of `f` (±∞ when it is empty).
+fn value_range(f: &[f64]) -> (f64, f64) {
+    f.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+        (lo.min(x), hi.max(x))
+    })
 }
 
 /// The segments `edges` at positions `pts`: two positions per edge (a line list).

@@ -14,7 +14,7 @@ use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 
 use super::state::{Workbench, WorkbenchCommand};
-use super::tasks::BackgroundTask;
+use super::tasks::{BackgroundTask, flatten};
 use super::view::OrbitCamera;
 use crate::report::raster::{GifWriter, RgbImage};
 
@@ -401,7 +401,7 @@ fn drive(
         rec.finishing = None;
         // A capture error (set first) wins over the writer's "cancelled".
         if rec.status.is_none() {
-            rec.status = Some(result.map_err(|e| e.to_string()).and_then(|r| r));
+            rec.status = Some(flatten(result).map_err(|e| e.to_string()));
         }
         if rec.exit_when_done {
             let failed = matches!(rec.status, Some(Err(_)));

@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use nalgebra::Point3;
 
-use super::tasks::LatestJob;
+use super::tasks::{LatestJob, flatten};
 use crate::fem::SolidMaterial;
 use crate::gravity::{GravitySolver, Sag};
 use crate::mesh::{SolidInfo, TetMesh3d};
@@ -170,7 +170,7 @@ impl SolidBench {
         let Some(r) = self.job.poll() else {
             return Ok(());
         };
-        let run = r.map_err(|e| e.to_string())??;
+        let run = flatten(r).map_err(|e| e.to_string())?;
         self.sag = Some(run);
         self.shape_revision += 1;
         Ok(())

@@ -510,7 +510,7 @@ impl Workbench {
         };
         // Kept to offer the graded mesher if the uniform lattice could not mesh the surface.
         let tried = scene.clone();
-        let result = result.map_err(|e| e.to_string()).and_then(|r| r);
+        let result = flatten(result).map_err(|e| e.to_string());
         match result.and_then(|placed| self.set_solid(scene, placed, path.display().to_string())) {
             Ok(()) => {
                 self.remember(&path);

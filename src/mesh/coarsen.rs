@@ -111,25 +111,12 @@ fn dihedral_cosines(p: &[Point3<f64>; 4]) -> [f64; 6] {
     [(2, 3), (1, 3), (1, 2), (0, 3), (0, 2), (0, 1)].map(|(k, l)| -n[k].dot(&n[l]))
 }
 
-/// The three vertices of `t` other than `a` (a vertex of `t`).
-fn others(t: [u32; 4], a: u32) -> [u32; 3] {
-    let mut o = [0; 3];
+/// The M = N − 1 vertices of the simplex `t` other than `a` (a vertex of `t`).
+fn others<const N: usize, const M: usize>(t: [u32; N], a: u32) -> [u32; M] {
+    let mut o = [0; M];
     let mut k = 0;
     for v in t {
-        if v != a && k < 3 {
-            o[k] = v;
-            k += 1;
-        }
-    }
-    o
-}
-
-/// The two vertices of `f` other than `a` (a vertex of `f`).
-fn others2(f: [u32; 3], a: u32) -> [u32; 2] {
-    let mut o = [0; 2];
-    let mut k = 0;
-    for v in f {
-        if v != a && k < 2 {
+        if v != a && k < M {
             o[k] = v;
             k += 1;
         }
@@ -255,14 +242,14 @@ impl<'a> Collapser<'a> {
     fn link(&self, a: u32, bfaces: &[[u32; 3]]) -> Link {
         let mut l = Link::default();
         for &t in &self.around[a as usize] {
-            let o = others(self.tets[t as usize], a);
+            let o: [u32; 3] = others(self.tets[t as usize], a);
             l.verts.extend_from_slice(&o);
             l.edges
                 .extend([sorted2(o[0], o[1]), sorted2(o[0], o[2]), sorted2(o[1], o[2])]);
             l.tris.push(sorted3([o[0], o[1], o[2]]));
         }
         for f in bfaces {
-            let o = others2(*f, a);
+            let o: [u32; 2] = others(*f, a);
             l.verts.push(OMEGA);
             l.edges.extend([sorted2(o[0], OMEGA), sorted2(o[1], OMEGA)]);
             l.tris.push(sorted3([o[0], o[1], OMEGA]));
@@ -338,7 +325,7 @@ impl<'a> Collapser<'a> {
         for &t in &self.around[ai] {
             let v = self.tets[t as usize];
             if v.contains(&b) {
-                let o = others2(others(v, a), b);
+                let o: [u32; 2] = others(others::<4, 3>(v, a), b);
                 lab.verts.extend_from_slice(&o);
                 lab.edges.push(sorted2(o[0], o[1]));
             }
