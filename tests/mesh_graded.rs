@@ -130,6 +130,35 @@ fn a_uniform_lattice_too_coarse_for_a_wall_says_where_and_which_size() {
     }
 }
 
+/// An angle section of two 2 mm walls, 60 mm each way, meshed by the uniform lattice at 10 mm: no
+/// lattice cell falls inside it. That is a size too coarse for the wall (where, how thick,
+/// which size), not an empty mesh; the graded mesher meshes it.
+#[test]
+fn a_uniform_lattice_that_misses_every_wall_says_the_size_is_too_coarse() {
+    let mm = 1e-3;
+    let section = [
+        [0.0, 0.0],
+        [60.0, 0.0],
+        [60.0, 2.0],
+        [2.0, 2.0],
+        [2.0, 60.0],
+        [0.0, 60.0],
+    ]
+    .map(|p| [p[0] * mm, p[1] * mm]);
+    let s = extrusion(&section, 40.0 * mm, 3);
+    match s.mesh(0.01) {
+        Err(TetMeshError::SizeTooCoarse {
+            thickness, suggested, ..
+        }) => {
+            assert!((thickness - 0.002).abs() < 1e-6, "{thickness}");
+            assert!(suggested <= 0.001, "{suggested}");
+        }
+        other => panic!("expected SizeTooCoarse, got {other:?}"),
+    }
+    let (m, _) = s.mesh_graded(0.01, None).unwrap();
+    assert!((m.volume() - s.volume()).abs() < 0.01 * s.volume());
+}
+
 #[test]
 fn a_minimum_size_too_large_for_a_wall_names_the_wall() {
     let s = block_with_thin_leg();

@@ -532,6 +532,9 @@ impl ClosedSurface {
         };
         let m = match stuff(&f, lo, hi, anchor, size, self.volume) {
             Err(TetMeshError::Disconnected { components }) => return Err(coarse(components)),
+            // No lattice cell fell inside any wall (a thin-walled tube at a size above its
+            // wall): too coarse, not an empty file.
+            Err(TetMeshError::Empty { .. }) => return Err(coarse(0)),
             Err(e @ (TetMeshError::NonManifoldEdge { .. } | TetMeshError::NonManifoldVertex { .. })) => {
                 // A pinched wall: too coarse if some wall is thinner than the lattice resolves.
                 let w = self.thinnest_wall()?;

@@ -148,7 +148,9 @@ pub enum TetMeshError {
 
 /// How a stuffed mesh went wrong at a thin wall: `components` pieces, or (1) a wall lost.
 fn broken(components: usize) -> String {
-    if components > 1 {
+    if components == 0 {
+        "no element of the lattice fell inside the solid".to_string()
+    } else if components > 1 {
         format!("the mesh fell apart into {components} pieces")
     } else {
         "the mesh lost the wall or pinched it".to_string()
