@@ -37,7 +37,7 @@ pub mod bem;
 pub mod bench;
 pub mod budget;
 pub mod calibrate;
-pub mod contact;
+pub mod contact2d;
 pub mod draw;
 pub mod fem;
 pub mod fuzz;
@@ -51,10 +51,10 @@ pub mod pickup;
 pub mod plan;
 pub mod report;
 pub mod restore;
-pub mod ring;
 pub mod scene;
 pub mod solve;
 pub mod task;
+pub mod thin_ring;
 
 #[cfg(feature = "gui")]
 pub mod app;

@@ -45,7 +45,7 @@ pub enum ColorMode {
 /// Contact model of the squeeze.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum ContactModel {
+pub enum FingerContact {
     /// Point contacts and the ρ-squeeze test (Chapter 4).
     #[default]
     Point,
@@ -100,7 +100,7 @@ pub struct Scene {
     pub view: ViewSettings,
     /// Point or area contact (default point).
     #[serde(default)]
-    pub contact: ContactModel,
+    pub contact: FingerContact,
     /// Fingertip radius for area contact (m; default 0.02).
     #[serde(default = "default_radius")]
     pub radius: f64,
@@ -562,6 +562,14 @@ pub enum SceneError {
     Load(#[from] crate::io::IoError),
 }
 
+impl SceneError {
+    /// True when the graded mesher would open what this error refused (see
+    /// [`crate::io::IoError::graded_mesher_would_help`]).
+    pub fn graded_mesher_would_help(&self) -> bool {
+        matches!(self, SceneError::Load(e) if e.graded_mesher_would_help())
+    }
+}
+
 impl Default for Scene {
     /// The built-in default scene: the lobed solid squeezed across its width, a placement
     /// that grasps at μ = 0.5, ρ = 0.1.
@@ -576,7 +584,7 @@ impl Default for Scene {
             depth: 0.6,
             engine: EngineKind::Compliance,
             view: ViewSettings::default(),
-            contact: ContactModel::Point,
+            contact: FingerContact::Point,
             radius: default_radius(),
             planning: None,
             solid: None,

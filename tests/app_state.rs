@@ -145,7 +145,7 @@ fn area_contact_mode_runs_the_event_driven_squeeze_in_the_background() {
     let mut app = app();
     send(
         &mut app,
-        WorkbenchCommand::SetContactModel(softgrasp::scene::ContactModel::Area),
+        WorkbenchCommand::SetFingerContact(softgrasp::scene::FingerContact::Area),
     );
     let (events, target) = {
         let run = bench(&app).area.as_ref().expect("the area squeeze ran");

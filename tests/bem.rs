@@ -262,7 +262,7 @@ fn bad_input_is_refused() {
 
 #[test]
 fn area_contact_runs_on_the_bem_engine() {
-    use softgrasp::contact::{AreaSqueeze, AreaSqueezeParams};
+    use softgrasp::contact2d::{AreaSqueeze, AreaSqueezeParams};
     use softgrasp::grasp::{EngineKind, SqueezeSolver, snap_to_boundary};
     use std::sync::Arc;
     let mesh = Arc::new(foam_square(0.004));

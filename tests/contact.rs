@@ -4,7 +4,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use nalgebra::Point2;
-use softgrasp::contact::{AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult, EventKind, Mode};
+use softgrasp::contact2d::{AreaEventKind, AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult, Mode};
 use softgrasp::fem::Material;
 use softgrasp::grasp::{EngineKind, SqueezeSolver};
 use softgrasp::mesh::{MeshOptions, Outline, TriMesh2d, mesh_outline};
@@ -149,7 +149,7 @@ fn high_friction_never_slips_and_no_friction_only_slides() {
     let (mesh, _) = mirrored_square(0.05, 0.005);
     let r = run(&mesh, 50.0, 0.01, None);
     assert!(
-        r.events.iter().all(|e| e.kind == EventKind::NewContact),
+        r.events.iter().all(|e| e.kind == AreaEventKind::NewContact),
         "{:?}",
         r.events
     );
@@ -159,14 +159,14 @@ fn high_friction_never_slips_and_no_friction_only_slides() {
     let news: Vec<_> = r
         .events
         .iter()
-        .filter(|e| e.kind == EventKind::NewContact)
+        .filter(|e| e.kind == AreaEventKind::NewContact)
         .collect();
     assert!(!news.is_empty());
     for e in &news {
         assert!(
-            r.events
-                .iter()
-                .any(|s| s.node == e.node && s.kind == EventKind::StickToSlip && s.depth - e.depth < 1e-6),
+            r.events.iter().any(|s| s.node == e.node
+                && s.kind == AreaEventKind::StickToSlip
+                && s.depth - e.depth < 1e-6),
             "node {} did not slide at once with almost no friction",
             e.node
         );

@@ -10,7 +10,7 @@ use softgrasp::bem::{BemError, BemModel, BoundaryConditions};
 use softgrasp::fem::Material;
 use softgrasp::grasp::{EngineKind, EngineOptions, GraspError, SqueezeSolver};
 use softgrasp::mesh::{MeshOptions, Outline, TriMesh2d, mesh_outline};
-use softgrasp::ring::{Ring, RingError};
+use softgrasp::thin_ring::{Ring, RingError};
 
 fn square(w: f64, size: f64) -> TriMesh2d {
     let o = Outline::new(vec![vec![
@@ -320,7 +320,7 @@ fn solid_plan_says_when_the_contact_estimates_stop_at_the_round_limit() {
 
 #[test]
 fn area_contact_converges_for_stiff_materials() {
-    use softgrasp::contact::{AreaSqueeze, AreaSqueezeParams};
+    use softgrasp::contact2d::{AreaSqueeze, AreaSqueezeParams};
     // Steel-like stiffness and wide tips: contact forces far above 10³ N on several nodes,
     // where an absolute residual of 10⁻¹² N is below round-off.
     let mesh = Arc::new(square(0.05, 0.005));
@@ -351,7 +351,7 @@ fn area_contact_converges_for_stiff_materials() {
 
 #[test]
 fn a_newton_failure_halves_the_step_instead_of_aborting_the_squeeze() {
-    use softgrasp::contact::{AreaSqueeze, AreaSqueezeParams, ContactError};
+    use softgrasp::contact2d::{AreaContactError, AreaSqueeze, AreaSqueezeParams};
     let mesh = Arc::new(square(0.05, 0.005));
     let s = SqueezeSolver::new(mesh, &Material::foam(), EngineKind::Compliance).unwrap();
     let still = s.snap(Point2::new(-0.05, 0.01)).unwrap();
@@ -394,7 +394,7 @@ fn a_newton_failure_halves_the_step_instead_of_aborting_the_squeeze() {
     // Zero iterations is refused.
     assert!(matches!(
         AreaSqueeze::new(&s, params(depth, Some(0))),
-        Err(ContactError::Invalid {
+        Err(AreaContactError::Invalid {
             name: "newton_iterations",
             ..
         })

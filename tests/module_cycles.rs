@@ -201,7 +201,7 @@ const APP_CYCLE: &[&str] = &[
     "app/record.rs",
     "app/restore_mode.rs",
     "app/screenshot.rs",
-    "app/solid.rs",
+    "app/solid_bench.rs",
     "app/solid_view.rs",
     "app/state.rs",
     "app/view.rs",

@@ -5,7 +5,7 @@ use nalgebra::{Point3, Vector3};
 use softgrasp::fem::SolidMaterial;
 use softgrasp::mesh::{SolidShape, TetMesh3d};
 use softgrasp::pickup::{
-    Bodies, Body, ContactModel, EventKind, Phase, Pickup, PickupError, PickupParams, pickup,
+    Bodies, Body, ContactSolid, Phase, Pickup, PickupError, PickupEventKind, PickupParams, pickup,
 };
 
 /// The foam cube of the issue (0.05 m, E = 5×10⁴ Pa, ν = 0.3, 30 kg/m³), coarse for speed.
@@ -65,7 +65,7 @@ fn foam_cube_lifts_with_every_state_verified() {
     assert!(
         r.events
             .iter()
-            .any(|e| e.phase == Phase::Lift && e.body == Body::Table && e.kind == EventKind::Break)
+            .any(|e| e.phase == Phase::Lift && e.body == Body::Table && e.kind == PickupEventKind::Break)
     );
     // w(ρ) is non-decreasing until the lift and reaches the weight there.
     let w: Vec<f64> = r.liftable_weight.iter().map(|l| l.w).collect();
@@ -104,7 +104,7 @@ fn mirrored_object_and_placement_give_mirrored_forces_and_events() {
     assert_eq!(a.success, b.success);
     assert_eq!(a.finger_nodes, b.finger_nodes);
     let key = |r: &Pickup| {
-        let mut e: Vec<(usize, Body, EventKind, Phase, i64)> = r
+        let mut e: Vec<(usize, Body, PickupEventKind, Phase, i64)> = r
             .events
             .iter()
             .map(|e| {
@@ -143,8 +143,12 @@ fn large_friction_gives_no_finger_slip_events() {
         p.mu_table = mu;
         let r = run(&mesh, &p);
         assert!(r.success, "μ = {mu}: {}", r.reason);
-        let slip =
-            |e: &&softgrasp::pickup::Event| matches!(e.kind, EventKind::StickToSlip | EventKind::SlipToStick);
+        let slip = |e: &&softgrasp::pickup::Event| {
+            matches!(
+                e.kind,
+                PickupEventKind::StickToSlip | PickupEventKind::SlipToStick
+            )
+        };
         let fingers = r
             .events
             .iter()
@@ -247,7 +251,7 @@ fn rigid_sphere_into_an_elastic_block_follows_hertz() {
         .copied()
         .filter(|&k| vtx[k].z < 1e-12 || (vtx[k].z > h - 1e-12 && vtx[k].x.hypot(vtx[k].y) < 0.014))
         .collect();
-    let model = ContactModel::new(&mesh, &material, 0.0, 1.0, &candidates).unwrap();
+    let model = ContactSolid::new(&mesh, &material, 0.0, 1.0, &candidates).unwrap();
     let at = |d: f64| Bodies {
         table: true,
         fingers: [Some(Point3::new(0.0, 0.0, h + radius - d)), None],
@@ -409,7 +413,7 @@ fn the_default_resting_triangle_of_a_curved_mesh_is_a_hull_facet() {
 /// the candidates' compliance computed by `method`, stepped to 1.5 mm; the states on the way.
 fn pressed_cube(
     method: softgrasp::solve::ComplianceMethod,
-) -> (ContactModel, Vec<softgrasp::pickup::ContactState>) {
+) -> (ContactSolid, Vec<softgrasp::pickup::ContactSolution>) {
     let mesh = foam_cube(0.00625);
     let v = mesh.vertices();
     let candidates: Vec<usize> = mesh
@@ -425,7 +429,7 @@ fn pressed_cube(
         method,
         ..Default::default()
     };
-    let model = ContactModel::with_compliance(&mesh, &foam(), 0.8, 0.5, &candidates, &options).unwrap();
+    let model = ContactSolid::with_compliance(&mesh, &foam(), 0.8, 0.5, &candidates, &options).unwrap();
     let radius = 0.01;
     let at = |d: f64| Bodies {
         table: true,
@@ -444,8 +448,8 @@ fn pressed_cube(
 }
 
 fn assert_same_states(
-    a: &[softgrasp::pickup::ContactState],
-    b: &[softgrasp::pickup::ContactState],
+    a: &[softgrasp::pickup::ContactSolution],
+    b: &[softgrasp::pickup::ContactSolution],
     tol: f64,
     what: &str,
 ) {

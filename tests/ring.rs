@@ -3,8 +3,8 @@
 use std::f64::consts::PI;
 
 use nalgebra::Point2;
-use softgrasp::ring::Ring;
 use softgrasp::solve::{RigidModes2d, SparsePseudoInverse, SpectralDecomposition};
+use softgrasp::thin_ring::Ring;
 
 #[test]
 fn stiffness_has_rank_2n_minus_3_with_the_rigid_null_space() {

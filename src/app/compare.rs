@@ -24,7 +24,7 @@ use crate::calibrate::{
     compare_with_boundary,
 };
 use crate::io::PointSet;
-use crate::scene::{ContactModel, MeasurementScene};
+use crate::scene::{FingerContact, MeasurementScene};
 
 /// Where an aligned point's partner lies on the deformed boundary: between mesh nodes `a`
 /// and `b` at the fraction `tau` (so the view can carry it onto the exaggerated drawing).
@@ -152,7 +152,7 @@ pub fn squeeze_key(bench: &Workbench) -> Result<SqueezeKey, String> {
     if bench.planning.is_some() {
         return Err("the ν fit models the squeeze; leave the planning mode first".into());
     }
-    if bench.scene.contact != ContactModel::Point {
+    if bench.scene.contact != FingerContact::Point {
         return Err(
             "the ν fit models point contacts (the squeeze of `fit-material`); switch the contact to point"
                 .into(),

@@ -174,7 +174,7 @@ impl SolidPickCache {
 /// exaggerated sag.
 fn drawn_solid_points(
     bench: &Workbench,
-    solid: &super::solid::SolidBench,
+    solid: &super::solid_bench::SolidBench,
     settings: &crate::scene::SolidScene,
 ) -> Vec<Point3<f64>> {
     match super::pickup_mode::drawn_points(bench) {

@@ -10,7 +10,7 @@ pub mod planning;
 pub mod record;
 pub mod restore_mode;
 pub mod screenshot;
-pub mod solid;
+pub mod solid_bench;
 pub mod solid_view;
 pub mod state;
 pub mod tasks;

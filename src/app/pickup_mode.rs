@@ -33,7 +33,7 @@ use super::view::{HomeView, OrbitCamera};
 use crate::draw::solid_size;
 use crate::fem::SolidMaterial;
 use crate::mesh::TetMesh3d;
-use crate::pickup::{Body, EventKind, Phase, Pickup, PickupError, RecordedState, Status};
+use crate::pickup::{Body, Phase, Pickup, PickupError, PickupEventKind, RecordedState, Status};
 use crate::scene::PickupScene;
 
 /// Seconds to play every recorded state once.
@@ -105,12 +105,12 @@ impl TimelineRow {
     }
 }
 
-fn kind_index(k: EventKind) -> usize {
+fn kind_index(k: PickupEventKind) -> usize {
     match k {
-        EventKind::NewContact => 0,
-        EventKind::Break => 1,
-        EventKind::StickToSlip => 2,
-        EventKind::SlipToStick => 3,
+        PickupEventKind::NewContact => 0,
+        PickupEventKind::Break => 1,
+        PickupEventKind::StickToSlip => 2,
+        PickupEventKind::SlipToStick => 3,
     }
 }
 

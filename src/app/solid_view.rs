@@ -9,7 +9,7 @@ use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 use nalgebra::Point3;
 
-use super::solid::SolidBench;
+use super::solid_bench::SolidBench;
 use super::state::Workbench;
 use super::view::{Legend, OrbitCamera};
 use crate::draw::{PLAIN, SolidGeometry, face_edges, line_positions, ramp, solid_geometry, solid_size};

@@ -9,16 +9,16 @@ use bevy::prelude::*;
 use nalgebra::Point2;
 
 use super::planning::Planning;
-use super::solid::SolidBench;
+use super::solid_bench::SolidBench;
 use super::tasks::{BackgroundTask, JobError, LatestJob, flatten};
-use crate::contact::{AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult};
+use crate::contact2d::{AreaSqueeze, AreaSqueezeParams, AreaSqueezeResult};
 use crate::fem::Material;
 use crate::fem::SolidMaterial;
 use crate::grasp::{EngineKind, GraspMap, GraspTest, IndependentSegments, SqueezeSolver};
 use crate::mesh::placement::{Unit, UpAxis};
 use crate::mesh::{BoundaryPicker, MeshInfo, TriMesh2d};
 use crate::scene::{
-    ClipPlane, ColorMode, ContactModel, ObjectSource, PlanTarget, PlanningScene, Scene, SolidScene,
+    ClipPlane, ColorMode, FingerContact, ObjectSource, PlanTarget, PlanningScene, Scene, SolidScene,
 };
 
 /// Seconds for a full squeeze (depth 0 → ρ) when playing.
@@ -98,7 +98,7 @@ pub struct Workbench {
 
 /// A solid being read or meshed in the background, the scene it goes into, and its path.
 type Opening = (
-    BackgroundTask<Result<crate::io::PlacedSolid, String>>,
+    BackgroundTask<Result<crate::io::PlacedSolid, crate::scene::SceneError>>,
     Scene,
     PathBuf,
 );
@@ -295,7 +295,7 @@ impl Workbench {
             && !self.solver_job.is_running()
             && self.map_task.is_none()
             && self.area_task.is_none()
-            && !(self.scene.contact == ContactModel::Area && self.area_dirty)
+            && !(self.scene.contact == FingerContact::Area && self.area_dirty)
             && !self.squeeze_dirty
             && !(self.scene.view.show_map && self.map_dirty)
             && self
@@ -490,9 +490,7 @@ impl Workbench {
             if let Some((t, _, _)) = self.opening.take() {
                 t.cancel();
             }
-            let task = BackgroundTask::spawn(label, move |p| {
-                settings.resolve_placed(Some(p)).map_err(|e| e.to_string())
-            });
+            let task = BackgroundTask::spawn(label, move |p| settings.resolve_placed(Some(p)));
             self.opening = Some((task, scene, path.to_path_buf()));
             return Ok(());
         }
@@ -510,21 +508,27 @@ impl Workbench {
         };
         // Kept to offer the graded mesher if the uniform lattice could not mesh the surface.
         let tried = scene.clone();
-        let result = flatten(result).map_err(|e| e.to_string());
-        match result.and_then(|placed| self.set_solid(scene, placed, path.display().to_string())) {
+        let uniform = tried
+            .solid
+            .as_ref()
+            .is_some_and(|s| s.mesher == crate::mesh::SurfaceMesher::Uniform);
+        let result = flatten(result).map_err(|e| {
+            let graded_helps = matches!(&e, JobError::Failed(e) if e.graded_mesher_would_help());
+            (e.to_string(), graded_helps)
+        });
+        let result = result.and_then(|placed| {
+            self.set_solid(scene, placed, path.display().to_string())
+                .map_err(|e| (e, false))
+        });
+        match result {
             Ok(()) => {
                 self.remember(&path);
                 self.error = None;
                 self.retry_graded = None;
             }
-            Err(e) => {
-                let scene = tried;
-                let uniform = scene
-                    .solid
-                    .as_ref()
-                    .is_some_and(|s| s.mesher == crate::mesh::SurfaceMesher::Uniform);
-                self.retry_graded = (uniform && e.contains("--mesher graded")).then(|| {
-                    let mut scene = scene.clone();
+            Err((e, graded_helps)) => {
+                self.retry_graded = (uniform && graded_helps).then(|| {
+                    let mut scene = tried;
                     if let Some(s) = scene.solid.as_mut() {
                         s.mesher = crate::mesh::SurfaceMesher::Graded;
                     }
@@ -700,7 +704,7 @@ impl Workbench {
                 })
             }
             WorkbenchCommand::SetPlaying(p) => self.playing = *p,
-            WorkbenchCommand::SetContactModel(c) => {
+            WorkbenchCommand::SetFingerContact(c) => {
                 if self.scene.contact != *c {
                     self.scene.contact = *c;
                     self.area = None;
@@ -978,7 +982,7 @@ impl Workbench {
             self.recompute_squeeze();
         }
         super::compare::step(self);
-        if self.scene.contact == ContactModel::Area && self.area_dirty && self.area_task.is_none() {
+        if self.scene.contact == FingerContact::Area && self.area_dirty && self.area_task.is_none() {
             self.start_area();
         }
         if self.scene.view.show_map
@@ -1066,7 +1070,7 @@ impl Workbench {
             self.sync_planning();
             return;
         }
-        if self.scene.contact == ContactModel::Area {
+        if self.scene.contact == FingerContact::Area {
             if let Some(run) = &self.area {
                 let i = run.index_at(self.scene.depth * run.target);
                 self.displacement.clone_from(&run.fields[i]);
@@ -1160,7 +1164,7 @@ pub enum WorkbenchCommand {
     SetDepth(f64),
     SetPlaying(bool),
     /// Point contacts (Chapter 4) or round fingertips with area contact (Chapter 5).
-    SetContactModel(ContactModel),
+    SetFingerContact(FingerContact),
     /// Fingertip radius (m) for area contact.
     SetRadius(f64),
     SetColor(ColorMode),

@@ -12,7 +12,7 @@ use super::state::{Workbench, WorkbenchCommand};
 use super::view::{HomeView, Legend, OrbitCamera, WorkbenchCamera};
 use crate::draw::ramp;
 use crate::grasp::EngineKind;
-use crate::scene::{ClipPlane, ColorMode, ContactModel};
+use crate::scene::{ClipPlane, ColorMode, FingerContact};
 
 /// Where some controls were drawn last frame, in logical window pixels (for scripted input
 /// and the pointer tests), and the 3D view's rectangle.
@@ -446,13 +446,13 @@ fn panels(
             });
             ui.horizontal(|ui| {
                 ui.label("contact");
-                for (c, name) in [(ContactModel::Point, "point"), (ContactModel::Area, "round tips (area)")] {
+                for (c, name) in [(FingerContact::Point, "point"), (FingerContact::Area, "round tips (area)")] {
                     if ui.selectable_label(scene.contact == c, name).clicked() {
-                        out.write(WorkbenchCommand::SetContactModel(c));
+                        out.write(WorkbenchCommand::SetFingerContact(c));
                     }
                 }
             });
-            if scene.contact == ContactModel::Area {
+            if scene.contact == FingerContact::Area {
                 let mut r = scene.radius;
                 if ui.add(egui::Slider::new(&mut r, 0.002..=0.05).logarithmic(true).text("tip radius (m)")).changed() {
                     out.write(WorkbenchCommand::SetRadius(r));
@@ -688,7 +688,7 @@ fn color_bar(ui: &mut egui::Ui) {
 /// when its size suggests another unit, and how it was set on the table.
 fn placement_controls(
     ui: &mut egui::Ui,
-    solid: &super::solid::SolidBench,
+    solid: &super::solid_bench::SolidBench,
     settings: &crate::scene::SolidScene,
     layout: &mut UiLayout,
     to_logical: f32,

@@ -322,7 +322,7 @@ fn draw_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
             Color::srgb(0.6, 0.6, 0.6),
         );
     }
-    if bench.scene.contact == crate::scene::ContactModel::Area {
+    if bench.scene.contact == crate::scene::FingerContact::Area {
         draw_area(&bench, &mut gizmos, &at, size);
         return;
     }
@@ -506,8 +506,8 @@ fn draw_area(bench: &Workbench, gizmos: &mut Gizmos, at: &dyn Fn(Point2<f64>) ->
     let pts = drawn_points(bench);
     for (i, c) in state.contacts.iter().enumerate() {
         let color = match c.mode {
-            crate::contact::Mode::Stick { .. } => GREEN,
-            crate::contact::Mode::Slip { .. } => Color::srgb(1.0, 0.6, 0.1),
+            crate::contact2d::Mode::Stick { .. } => GREEN,
+            crate::contact2d::Mode::Slip { .. } => Color::srgb(1.0, 0.6, 0.1),
         };
         let p = at(pts[c.node]);
         gizmos.circle(Isometry3d::from_translation(p), 0.006 * size, color);

@@ -9,7 +9,7 @@ use nalgebra::Point2;
 use serde::Serialize;
 
 use super::grasp_cmd::{MaterialArgs, parse_point};
-use softgrasp::contact::{AreaSqueeze, AreaSqueezeParams, EventKind, Mode};
+use softgrasp::contact2d::{AreaEventKind, AreaSqueeze, AreaSqueezeParams, Mode};
 use softgrasp::grasp::{EngineKind, SqueezeSolver};
 use softgrasp::kinematics::BarrettHand;
 
@@ -54,7 +54,7 @@ struct EventOut {
     depth: f64,
     node: usize,
     finger: u8,
-    kind: EventKind,
+    kind: AreaEventKind,
 }
 
 #[derive(Debug, Serialize)]

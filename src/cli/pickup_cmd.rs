@@ -96,7 +96,7 @@ struct EventOut {
     lift: f64,
     node: usize,
     body: Body,
-    kind: pickup::EventKind,
+    kind: pickup::PickupEventKind,
     phase: Phase,
 }
 

@@ -13,8 +13,8 @@ use softgrasp::plan::{
     ConeRatioDistribution, RingLift, RingLiftParams, RingPlan, RingPlanOptions, RrtParams, Sampling,
     plan_ring,
 };
-use softgrasp::ring::Ring;
 use softgrasp::task::Progress;
+use softgrasp::thin_ring::Ring;
 
 /// The thesis's §8.4 goal, for comparison.
 pub const THESIS_GOAL: [f64; 4] = [1.521e-2, 1.162e-2, 1.521e-2, 1.164e-2];
@@ -391,7 +391,7 @@ fn run_solid(a: &PlanArgs, path: &std::path::Path) -> anyhow::Result<()> {
     if let Some(out) = &a.output {
         softgrasp::report::solid_plan_png(&problem, &plan, out)?;
     }
-    let samples: Vec<SampleOut> = softgrasp::plan::solid::path_samples(&plan.path, a.samples)
+    let samples: Vec<SampleOut> = softgrasp::plan::plate_lift::path_samples(&plan.path, a.samples)
         .into_iter()
         .map(|(t, phi)| SampleOut {
             t,

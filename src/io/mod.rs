@@ -108,6 +108,18 @@ pub enum IoError {
     Cancelled,
 }
 
+impl IoError {
+    /// True when the graded mesher would mesh what this error refused: a surface the uniform
+    /// lattice is too coarse for ([`TetMeshError::SizeTooCoarse`]) or one that needs repair
+    /// ([`IoError::NeedsRepair`]). The workbench offers "Mesh it graded" on these.
+    pub fn graded_mesher_would_help(&self) -> bool {
+        matches!(
+            self,
+            IoError::NeedsRepair { .. } | IoError::TetMesh(TetMeshError::SizeTooCoarse { .. })
+        )
+    }
+}
+
 /// What a file holds: a mesh, or an outline that still has to be meshed.
 #[derive(Debug, Clone)]
 pub enum MeshSource {

@@ -12,7 +12,7 @@ use parry3d_f64::shape::{Polyline, TriMesh, TriMeshFlags};
 
 use super::TetMesh3d;
 use super::graded::{GRADING, GradedReport, GradedSurface, Grading, THICKNESS_FACTOR, stuff_graded};
-use super::solid::positive;
+use super::procedural::positive;
 use super::stuffing::find_root;
 use super::stuffing::stuff;
 use super::tet_error::TetMeshError;

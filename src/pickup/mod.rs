@@ -13,11 +13,11 @@
 //!    object hangs free in the fingers, failure when all contacts of one finger slide (it
 //!    slips out) or the squeeze limit comes first.
 //!
-//! Every state is computed by [`contact::ContactModel`] from one factorization of K and the
+//! Every state is computed by [`contact3d::ContactSolid`] from one factorization of K and the
 //! compliance of the candidate contact nodes, and can be verified against its conditions.
 
 pub mod closure;
-pub mod contact;
+pub mod contact3d;
 
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
@@ -26,7 +26,9 @@ use crate::mesh::placement::{PlacementError, TableTriangle, resting_facet, table
 use crate::mesh::{TetMesh3d, TetMeshError};
 use crate::task::Progress;
 pub use closure::{ClosureError, ForceClosure, PointContact, force_closure};
-pub use contact::{Bodies, Body, ContactError, ContactModel, ContactState, Pair, Start, Status, Violation};
+pub use contact3d::{
+    Bodies, Body, Contact3dError, ContactSolid, ContactSolution, Pair, Start, Status, Violation,
+};
 
 /// Events are located within this fraction of the step (by bisection).
 pub const EVENT_TOLERANCE: f64 = 1.0;
@@ -84,7 +86,7 @@ pub enum PickupError {
     #[error(transparent)]
     Closure(#[from] ClosureError),
     #[error(transparent)]
-    Contact(#[from] ContactError),
+    Contact(#[from] Contact3dError),
     /// A state failed its own conditions (only with `verify`): a bug, reported not hidden.
     #[error("state {state} ({phase:?}) failed verification: {violation}")]
     Verification {
@@ -273,7 +275,7 @@ impl Phase {
 /// The four events of §5.2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum EventKind {
+pub enum PickupEventKind {
     NewContact,
     Break,
     StickToSlip,
@@ -289,7 +291,7 @@ pub struct Event {
     pub lift: f64,
     pub node: usize,
     pub body: Body,
-    pub kind: EventKind,
+    pub kind: PickupEventKind,
     pub phase: Phase,
 }
 
@@ -301,7 +303,7 @@ pub struct RecordedState {
     pub depth: f64,
     /// Lift height (m).
     pub lift: f64,
-    pub contacts: ContactState,
+    pub contacts: ContactSolution,
     /// Displacement of every node (3n) when recorded.
     pub displacement: Option<Vec<f64>>,
 }
@@ -472,14 +474,14 @@ fn not_held(pairs: usize, what: &str, at: f64) -> String {
 }
 
 /// Pair statuses as a map for comparing states.
-fn statuses(s: &ContactState) -> Vec<((usize, Body), Status)> {
+fn statuses(s: &ContactSolution) -> Vec<((usize, Body), Status)> {
     let mut v: Vec<((usize, Body), Status)> = s.pairs.iter().map(|p| ((p.node, p.body), p.status)).collect();
     v.sort_by_key(|a| a.0);
     v
 }
 
 /// The events between two states (by pair status).
-fn changes(before: &ContactState, after: &ContactState) -> Vec<(usize, Body, EventKind)> {
+fn changes(before: &ContactSolution, after: &ContactSolution) -> Vec<(usize, Body, PickupEventKind)> {
     let a = statuses(before);
     let b = statuses(after);
     let get = |v: &[((usize, Body), Status)], key: (usize, Body)| {
@@ -494,10 +496,10 @@ fn changes(before: &ContactState, after: &ContactState) -> Vec<(usize, Body, Eve
     for key in keys {
         let (s0, s1) = (get(&a, key), get(&b, key));
         let kind = match (s0, s1) {
-            (Status::Free, Status::Stick | Status::Slip) => Some(EventKind::NewContact),
-            (Status::Stick | Status::Slip, Status::Free) => Some(EventKind::Break),
-            (Status::Stick, Status::Slip) => Some(EventKind::StickToSlip),
-            (Status::Slip, Status::Stick) => Some(EventKind::SlipToStick),
+            (Status::Free, Status::Stick | Status::Slip) => Some(PickupEventKind::NewContact),
+            (Status::Stick | Status::Slip, Status::Free) => Some(PickupEventKind::Break),
+            (Status::Stick, Status::Slip) => Some(PickupEventKind::StickToSlip),
+            (Status::Slip, Status::Stick) => Some(PickupEventKind::SlipToStick),
             _ => None,
         };
         if let Some(k) = kind {
@@ -510,27 +512,27 @@ fn changes(before: &ContactState, after: &ContactState) -> Vec<(usize, Body, Eve
 /// One step of the march: the state it was solved from, the accepted state, its field, its
 /// parameter and the events at it.
 type Advance = (
-    ContactState,
-    ContactState,
+    ContactSolution,
+    ContactSolution,
     Vec<f64>,
     f64,
-    Vec<(usize, Body, EventKind)>,
+    Vec<(usize, Body, PickupEventKind)>,
 );
 
 /// The stepping machinery shared by the squeeze and the lift.
 struct Driver<'a> {
-    model: ContactModel,
+    model: ContactSolid,
     params: &'a PickupParams,
     band: f64,
     gap_tol: f64,
     progress: Option<&'a Progress>,
     /// The last two accepted states of the march with their parameters (for the predictor).
-    trail: Option<[(f64, ContactState); 2]>,
+    trail: Option<[(f64, ContactSolution); 2]>,
 }
 
 /// The state `a + w (b − a)`: forces matched by (node, body) (a pair missing on one side has
 /// zero force there) and rigid coefficients blended; `a`'s bodies and statuses.
-fn blend(a: &ContactState, b: &ContactState, w: f64) -> ContactState {
+fn blend(a: &ContactSolution, b: &ContactSolution, w: f64) -> ContactSolution {
     let mut out = a.clone();
     out.pairs.clear();
     let from_b: std::collections::HashMap<(usize, Body), Vector3<f64>> =
@@ -559,7 +561,7 @@ fn blend(a: &ContactState, b: &ContactState, w: f64) -> ContactState {
 impl Driver<'_> {
     /// The predicted state at `t1` from `prev` at `t0`: linear extrapolation through the state
     /// accepted before it when the march goes on from there (same weight scale), else none.
-    fn predict(&self, prev: &ContactState, t0: f64, t1: f64) -> Option<ContactState> {
+    fn predict(&self, prev: &ContactSolution, t0: f64, t1: f64) -> Option<ContactSolution> {
         let [(ta, a), (tb, b)] = self.trail.as_ref()?;
         if *tb != t0 || b != prev || a.gamma != b.gamma || tb == ta {
             return None;
@@ -568,7 +570,7 @@ impl Driver<'_> {
     }
 
     /// Records the accepted step from `from` at `t0` to `to` at `t1`.
-    fn accepted(&mut self, from: &ContactState, t0: f64, to: &ContactState, t1: f64) {
+    fn accepted(&mut self, from: &ContactSolution, t0: f64, to: &ContactSolution, t1: f64) {
         self.trail = Some([(t0, from.clone()), (t1, to.clone())]);
     }
 
@@ -576,22 +578,22 @@ impl Driver<'_> {
     /// adding candidates for untracked penetrations.
     fn solve_from(
         &mut self,
-        prev: &ContactState,
+        prev: &ContactSolution,
         bodies: Bodies,
         gamma: f64,
-        guess: Option<&ContactState>,
-    ) -> Result<(ContactState, Vec<f64>), PickupError> {
+        guess: Option<&ContactSolution>,
+    ) -> Result<(ContactSolution, Vec<f64>), PickupError> {
         self.solve_with(prev, bodies, gamma, guess.map_or(Start::Previous, Start::Guess))
     }
 
     /// [`solve_from`](Self::solve_from) with Newton started as `start` says.
     fn solve_with(
         &mut self,
-        prev: &ContactState,
+        prev: &ContactSolution,
         bodies: Bodies,
         gamma: f64,
         start: Start<'_>,
-    ) -> Result<(ContactState, Vec<f64>), PickupError> {
+    ) -> Result<(ContactSolution, Vec<f64>), PickupError> {
         let mut band = self.band;
         for _ in 0..6 {
             let s = self.model.solve_with(prev, bodies, gamma, band, start)?;
@@ -618,8 +620,8 @@ impl Driver<'_> {
 
     fn check(
         &self,
-        prev: &ContactState,
-        s: &ContactState,
+        prev: &ContactSolution,
+        s: &ContactSolution,
         u: &[f64],
         index: usize,
         phase: Phase,
@@ -642,7 +644,7 @@ impl Driver<'_> {
     /// state, its field, its parameter and the events at it.
     fn advance(
         &mut self,
-        prev: &ContactState,
+        prev: &ContactSolution,
         t0: f64,
         t1: f64,
         at: &dyn Fn(f64) -> Bodies,
@@ -655,7 +657,7 @@ impl Driver<'_> {
     /// [`advance`](Self::advance), also returning the parameter of the state it was solved from.
     fn advance_located(
         &mut self,
-        prev: &ContactState,
+        prev: &ContactSolution,
         t0: f64,
         t1: f64,
         at: &dyn Fn(f64) -> Bodies,
@@ -670,7 +672,7 @@ impl Driver<'_> {
             let guess = self.predict(prev, t0, t1);
             match self.solve_from(prev, at(t1), prev.gamma, guess.as_ref()) {
                 Ok(x) => break x,
-                Err(PickupError::Contact(ContactError::NoConvergence { .. })) if halvings < 6 => {
+                Err(PickupError::Contact(Contact3dError::NoConvergence { .. })) if halvings < 6 => {
                     halvings += 1;
                     t1 = t0 + 0.5 * (t1 - t0);
                 }
@@ -692,7 +694,7 @@ impl Driver<'_> {
             let guess = blend(&base, &hit, (mid - lo) / (hi - lo));
             let (sm, um) = match self.solve_from(&base, at(mid), prev.gamma, Some(&guess)) {
                 Ok(x) => x,
-                Err(PickupError::Contact(ContactError::NoConvergence { .. })) => break,
+                Err(PickupError::Contact(Contact3dError::NoConvergence { .. })) => break,
                 Err(e) => return Err(e),
             };
             if changes(&base, &sm).is_empty() {
@@ -701,7 +703,7 @@ impl Driver<'_> {
                 base = sm;
                 let (sh, uh) = match self.solve_from(&base, at(hi), prev.gamma, Some(&hit)) {
                     Ok(x) => x,
-                    Err(PickupError::Contact(ContactError::NoConvergence { .. })) => {
+                    Err(PickupError::Contact(Contact3dError::NoConvergence { .. })) => {
                         // Accept the event-free state at mid; the march goes on from there.
                         let u_mid = self.model.field(&base)?;
                         return Ok((lo, (base.clone(), base, u_mid, mid, Vec::new())));
@@ -727,7 +729,7 @@ impl Driver<'_> {
 
 /// The finger force and sliding counts of the liftability test at weight scale γ.
 fn lift_test(
-    model: &ContactModel,
+    model: &ContactSolid,
     finger_pairs: &[Pair],
     f0: &[Vector3<f64>],
     f1: &[Vector3<f64>],
@@ -758,8 +760,8 @@ fn lift_test(
 /// the forces are linear in the weight, f = f0 + γ f1; w is raised from `w_prev` in steps `h`
 /// until the test fails (§6.6). Returns w(ρ).
 fn liftable_weight(
-    model: &ContactModel,
-    state: &ContactState,
+    model: &ContactSolid,
+    state: &ContactSolution,
     u: &[f64],
     w_prev: f64,
     h: f64,
@@ -814,7 +816,7 @@ pub fn pickup(
     material
         .validate()
         .map_err(crate::fem::FemError::from)
-        .map_err(ContactError::from)?;
+        .map_err(Contact3dError::from)?;
     let (table, posed, pose) = posed_on(mesh, params.resting_triangle)?;
     let fingers = snap_fingers(&posed, &pose, &params.at)?;
     let finger_nodes = fingers.map(|f| f.node);
@@ -837,7 +839,7 @@ pub fn pickup(
         .copied()
         .filter(|&k| v[k].z <= 0.05 * height || finger_nodes.iter().any(|&f| (v[k] - v[f]).norm() <= reach))
         .collect();
-    let model = ContactModel::new(&posed, material, params.mu_finger, params.mu_table, &candidates)?;
+    let model = ContactSolid::new(&posed, material, params.mu_finger, params.mu_table, &candidates)?;
     let weight = model.weight();
     let mut driver = Driver {
         model,
@@ -1126,14 +1128,14 @@ fn settle(
     table: &TableTriangle,
     support: &[usize],
     rest_bodies: Bodies,
-) -> Result<(ContactState, Vec<f64>), PickupError> {
+) -> Result<(ContactSolution, Vec<f64>), PickupError> {
     let weight = driver.model.weight();
     let mut zero = driver.model.initial_state(rest_bodies);
     zero.gamma = 0.0;
     // The weight carried by the table triangle's corners (in proportion to the barycentric
     // coordinates of the centre of mass's projection), a start for Newton when from zero
     // forces every table pair is on the free branch and nothing resists the rigid motions.
-    let carried = |scale: f64| -> ContactState {
+    let carried = |scale: f64| -> ContactSolution {
         let corners = table.nodes;
         let p: Vec<Point3<f64>> = corners.iter().map(|&k| posed.vertices()[k]).collect();
         let com = posed.centroid();
@@ -1168,7 +1170,7 @@ fn settle(
     // The weight carried by every node on the resting facet, in proportion to its share of
     // the facet's area (a third of each facet triangle's), all sticking: the start for a base
     // with many contacts (a flat base, a ring, feet), close to the bonded solution.
-    let spread = |scale: f64| -> ContactState {
+    let spread = |scale: f64| -> ContactSolution {
         let v = posed.vertices();
         let on: std::collections::HashSet<usize> = support.iter().copied().collect();
         let mut share: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
@@ -1207,11 +1209,11 @@ fn settle(
     // leaves the object unheld; from the whole facet carrying it when that does not settle);
     // if Newton cannot settle the table contacts that way (nodes exactly at the kink
     // g = f_N = 0), the weight applied gradually in 4, 16, 64 steps, from the facet.
-    let unsettled = |s: &Result<(ContactState, Vec<f64>), PickupError>| {
+    let unsettled = |s: &Result<(ContactSolution, Vec<f64>), PickupError>| {
         matches!(
             s,
             Err(PickupError::Contact(
-                ContactError::NotHeld { .. } | ContactError::NoConvergence { .. }
+                Contact3dError::NotHeld { .. } | Contact3dError::NoConvergence { .. }
             ))
         )
     };
@@ -1230,7 +1232,7 @@ fn settle(
     for n in [4, 16, 64] {
         if !matches!(
             settled,
-            Err(PickupError::Contact(ContactError::NoConvergence { .. }))
+            Err(PickupError::Contact(Contact3dError::NoConvergence { .. }))
         ) {
             break;
         }
@@ -1260,14 +1262,14 @@ fn settle(
 /// The events of settling: contacts beyond the table triangle's corners, and sliding at rest
 /// (shown as a slip status).
 fn rest_events(
-    model: &ContactModel,
+    model: &ContactSolid,
     rest_bodies: Bodies,
-    rest: &ContactState,
+    rest: &ContactSolution,
     corners: &[usize; 3],
 ) -> Vec<Event> {
     let mut events: Vec<Event> = changes(&model.initial_state(rest_bodies), rest)
         .into_iter()
-        .filter(|(node, _, kind)| !(*kind == EventKind::NewContact && corners.contains(node)))
+        .filter(|(node, _, kind)| !(*kind == PickupEventKind::NewContact && corners.contains(node)))
         .map(|(node, body, kind)| Event {
             depth: 0.0,
             lift: 0.0,
@@ -1284,7 +1286,7 @@ fn rest_events(
                 lift: 0.0,
                 node: p.node,
                 body: p.body,
-                kind: EventKind::StickToSlip,
+                kind: PickupEventKind::StickToSlip,
                 phase: Phase::Rest,
             });
         }
@@ -1296,7 +1298,7 @@ fn rest_events(
 /// Why the liftable weight stayed zero when a fingertip touches the object at one or two
 /// nodes only (empty otherwise): such point-like contacts do not resist the object turning
 /// about the line through them.
-fn point_contact_note(s: &ContactState, w: f64) -> String {
+fn point_contact_note(s: &ContactSolution, w: f64) -> String {
     if w > 0.0 {
         return String::new();
     }
@@ -1310,7 +1312,7 @@ fn point_contact_note(s: &ContactState, w: f64) -> String {
     )
 }
 
-fn slipped_out(s: &ContactState) -> Option<usize> {
+fn slipped_out(s: &ContactSolution) -> Option<usize> {
     (0..2).find(|&i| {
         let body = if i == 0 { Body::Finger1 } else { Body::Finger2 };
         let mut on = s.active().filter(|p| p.body == body).peekable();
@@ -1324,7 +1326,7 @@ fn slipped_out(s: &ContactState) -> Option<usize> {
 fn march(
     driver: &mut Driver<'_>,
     report: &mut Pickup,
-    state: &ContactState,
+    state: &ContactSolution,
     (t0, target): (f64, f64),
     what: &str,
     at: &dyn Fn(f64) -> Bodies,
@@ -1339,7 +1341,7 @@ fn march(
         });
     match step {
         Ok(x) => Ok(Some(x)),
-        Err(PickupError::Contact(ContactError::NotHeld { pairs })) => {
+        Err(PickupError::Contact(Contact3dError::NotHeld { pairs })) => {
             report.reason = not_held(pairs, what, target);
             Ok(None)
         }
@@ -1360,10 +1362,10 @@ fn march(
 fn squeeze(
     driver: &mut Driver<'_>,
     report: &mut Pickup,
-    mut state: ContactState,
+    mut state: ContactSolution,
     mut u: Vec<f64>,
     squeeze_at: &dyn Fn(f64) -> Bodies,
-) -> Result<Option<(ContactState, Vec<f64>, f64)>, PickupError> {
+) -> Result<Option<(ContactSolution, Vec<f64>, f64)>, PickupError> {
     let params = driver.params;
     let weight = report.weight;
     let h_w = params.weight_step.unwrap_or(weight / 50.0);
@@ -1440,11 +1442,11 @@ fn squeeze(
 fn lift(
     driver: &mut Driver<'_>,
     report: &mut Pickup,
-    mut state: ContactState,
+    mut state: ContactSolution,
     mut u: Vec<f64>,
     rho: f64,
     lift_at: &dyn Fn(f64) -> Bodies,
-) -> Result<(ContactState, Vec<f64>), PickupError> {
+) -> Result<(ContactSolution, Vec<f64>), PickupError> {
     let params = driver.params;
     let mut l = 0.0;
     while l < params.lift - 1e-12 * params.lift.max(1e-300) {

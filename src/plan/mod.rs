@@ -10,24 +10,24 @@
 //! [`plan_ring`] puts them together: goal, raw and shortened paths, the straight path's failure
 //! point and dense samples of the shortened path.
 
+pub mod plate_lift;
 pub mod poly;
-pub mod ring;
+pub mod ring_lift;
 pub mod rrt;
 pub mod sampler;
-pub mod solid;
 
 use nalgebra::{SVector, Vector2, Vector3, Vector4};
 use rand::RngExt;
 
-pub use ring::{Goal, RingLift, RingLiftParams};
+pub use plate_lift::{SolidLift, SolidLiftParams, SolidPlan, SolidProblem};
+pub use ring_lift::{Goal, RingLift, RingLiftParams};
 pub use rrt::{ConfigurationSpace, RrtOutcome, RrtParams, Tree, rrt_connect, shortcut};
 pub use sampler::{ConeRatioDistribution, TruncatedNormal};
-pub use solid::{SolidLift, SolidLiftParams, SolidPlan, SolidProblem};
 
 use crate::lift::LiftError;
-use crate::ring::RingError;
 use crate::solve::SolveError;
 use crate::task::Progress;
+use crate::thin_ring::RingError;
 
 /// The random generator of the planners (xoshiro256++, seeded: runs are reproducible).
 pub type PlanRng = rand::rngs::Xoshiro256PlusPlus;
@@ -46,7 +46,7 @@ pub enum PlanError {
     #[error(transparent)]
     Grasp(#[from] crate::grasp::GraspError),
     #[error(transparent)]
-    Contact(#[from] crate::contact::ContactError),
+    Contact(#[from] crate::contact2d::AreaContactError),
     #[error("invalid {name} = {value}")]
     InvalidParameter { name: &'static str, value: f64 },
     /// C2 lost rank (Theorem 8 fails): the supports do not constrain the lift.

@@ -229,7 +229,7 @@ pub fn grasp_map_png(
 pub fn area_profiles_png(
     mesh: &TriMesh2d,
     radius: f64,
-    r: &crate::contact::AreaSqueezeResult,
+    r: &crate::contact2d::AreaSqueezeResult,
     path: &Path,
 ) -> Result<(), ReportError> {
     use std::collections::BTreeMap;
@@ -251,7 +251,7 @@ pub fn area_profiles_png(
     }
     // Snapshots: every tenth of the final depth (the last recorded state at or below it).
     let dmax = r.final_state.depth.max(1e-300);
-    let snaps: Vec<&crate::contact::ContactState> =
+    let snaps: Vec<&crate::contact2d::AreaState> =
         (1..=5).map(|k| r.state_at(dmax * k as f64 / 5.0)).collect();
     let colors = [
         RGBColor(200, 200, 240),
@@ -264,7 +264,7 @@ pub fn area_profiles_png(
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let cells = root.split_evenly((2, 3));
     for (col, f) in [1u8, 2].into_iter().enumerate() {
-        let profile = |s: &crate::contact::ContactState, what: usize| -> Vec<(f64, f64)> {
+        let profile = |s: &crate::contact2d::AreaState, what: usize| -> Vec<(f64, f64)> {
             let mut p: Vec<(f64, f64)> = s
                 .contacts
                 .iter()
@@ -342,7 +342,7 @@ pub fn area_profiles_png(
         for (i, c) in s.contacts.iter().enumerate() {
             let local = s.angles[i] - s.alpha[(c.finger - 1) as usize];
             let f0 = *first.entry(c.node).or_insert(local);
-            if matches!(c.mode, crate::contact::Mode::Slip { .. }) || slid.contains_key(&c.node) {
+            if matches!(c.mode, crate::contact2d::Mode::Slip { .. }) || slid.contains_key(&c.node) {
                 slid.entry(c.node)
                     .or_default()
                     .push((s.depth, radius * (local - f0).abs()));

@@ -63,7 +63,7 @@ struct ViewReport {
 /// moves: what the workbench does on the CPU in a frame where the drawn shape changes.
 #[cfg(feature = "gui")]
 pub(super) fn view_bench(cells: usize, frames: usize, json: bool) -> anyhow::Result<()> {
-    use softgrasp::app::solid::SolidBench;
+    use softgrasp::app::solid_bench::SolidBench;
     use softgrasp::app::solid_view;
     use softgrasp::mesh::SolidShape;
     use softgrasp::scene::{ColorMode, ObjectSource, SolidScene};

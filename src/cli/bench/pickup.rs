@@ -97,7 +97,7 @@ pub(super) fn pickup_bench(large: usize, corpus: Option<&std::path::Path>, json:
     use nalgebra::Point3;
     use softgrasp::fem::SolidMaterial;
     use softgrasp::mesh::{SolidShape, TetMesh3d};
-    use softgrasp::pickup::contact::{FACTORIZATIONS, ITERATIONS, KRYLOV, SOLVES};
+    use softgrasp::pickup::contact3d::{FACTORIZATIONS, ITERATIONS, KRYLOV, SOLVES};
     use softgrasp::pickup::{PickupParams, pickup};
     use std::sync::atomic::Ordering::Relaxed;
     let run = |object: &str, mesh: &TetMesh3d, material: &SolidMaterial, p: &PickupParams| {

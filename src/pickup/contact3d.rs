@@ -18,7 +18,7 @@
 //! over the step. Its solution is free (no force, gap open), sticking (no relative tangential
 //! motion: fixed in the frame of what it touches) or sliding (force on its cone edge (6.40)–
 //! (6.42), tangential part opposite to the slip — in 3D the slip direction is an unknown, not
-//! a sign). Every returned state can be checked by [`ContactModel::verify`].
+//! a sign). Every returned state can be checked by [`ContactSolid::verify`].
 
 use faer::Mat;
 use faer::linalg::solvers::Solve;
@@ -117,7 +117,7 @@ pub struct Pair {
 
 /// A solved contact configuration.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ContactState {
+pub struct ContactSolution {
     pub bodies: Bodies,
     /// Weight scale γ (1: the object's own weight).
     pub gamma: f64,
@@ -127,7 +127,7 @@ pub struct ContactState {
     pub rigid: [f64; 6],
 }
 
-impl ContactState {
+impl ContactSolution {
     /// The pairs in contact.
     pub fn active(&self) -> impl Iterator<Item = &Pair> {
         self.pairs.iter().filter(|p| p.status != Status::Free)
@@ -154,7 +154,7 @@ impl ContactState {
 
 /// Why a contact solve failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ContactError {
+pub enum Contact3dError {
     /// The contacts do not hold the object: the system is singular (it would fall or spin).
     #[error("the contacts do not hold the object in place (singular contact system with {pairs} pairs)")]
     NotHeld { pairs: usize },
@@ -172,7 +172,7 @@ pub enum ContactError {
     Fem(#[from] crate::fem::FemError),
 }
 
-/// A state that fails its own conditions (see [`ContactModel::verify`]).
+/// A state that fails its own conditions (see [`ContactSolid::verify`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Violation {
     #[error(
@@ -204,7 +204,7 @@ pub enum Violation {
 
 /// The solid, factorised once, with the compliance of its candidate contact nodes.
 #[derive(Debug, Clone)]
-pub struct ContactModel {
+pub struct ContactSolid {
     reference: Vec<Point3<f64>>,
     surface: Vec<usize>,
     pinv: SparsePseudoInverse<3>,
@@ -235,15 +235,15 @@ pub enum Start<'a> {
     Previous,
     /// From a predicted state's forces and rigid coefficients (its statuses are tried, frozen,
     /// when the natural ones leave the object unheld).
-    Guess(&'a ContactState),
+    Guess(&'a ContactSolution),
     /// From a state's forces with its statuses frozen for the first Newton steps: from a
     /// sticking guess the first step solves the bonded problem exactly, and the branches are
     /// then freed and checked — the start for settling a base with many contacts.
-    Frozen(&'a ContactState),
+    Frozen(&'a ContactSolution),
 }
 
 impl<'a> Start<'a> {
-    fn state(self) -> Option<&'a ContactState> {
+    fn state(self) -> Option<&'a ContactSolution> {
         match self {
             Start::Previous => None,
             Start::Guess(g) | Start::Frozen(g) => Some(g),
@@ -528,7 +528,7 @@ const NEWTON_TOL: f64 = 1e-10;
 /// mirrored run otherwise reported a stick → slip the original run did not).
 const STATUS_TOL: f64 = 10.0 * NEWTON_TOL;
 
-impl ContactModel {
+impl ContactSolid {
     /// Assembles and factorises K of `mesh` once, and computes the compliance of the
     /// `candidates` (surface nodes that may touch a body) from that factorization
     /// ([`NodeCompliance`] with its default options).
@@ -538,7 +538,7 @@ impl ContactModel {
         mu_finger: f64,
         mu_table: f64,
         candidates: &[usize],
-    ) -> Result<Self, ContactError> {
+    ) -> Result<Self, Contact3dError> {
         Self::with_compliance(
             mesh,
             material,
@@ -560,12 +560,12 @@ impl ContactModel {
         mu_table: f64,
         candidates: &[usize],
         options: &ComplianceOptions,
-    ) -> Result<Self, ContactError> {
+    ) -> Result<Self, Contact3dError> {
         let surface = mesh.surface_nodes();
         let mut initial: Vec<usize> = Vec::with_capacity(candidates.len());
         for &v in candidates {
             if v >= mesh.num_vertices() || surface.binary_search(&v).is_err() {
-                return Err(ContactError::NotOnSurface(v));
+                return Err(Contact3dError::NotOnSurface(v));
             }
             if !initial.contains(&v) {
                 initial.push(v);
@@ -652,11 +652,11 @@ impl ContactModel {
     }
 
     /// Adds candidate nodes (surface nodes only): one sparse solve per new DOF.
-    pub fn add_candidates(&mut self, nodes: &[usize]) -> Result<(), ContactError> {
+    pub fn add_candidates(&mut self, nodes: &[usize]) -> Result<(), Contact3dError> {
         let mut new: Vec<usize> = Vec::new();
         for &v in nodes {
             if v >= self.reference.len() || self.surface.binary_search(&v).is_err() {
-                return Err(ContactError::NotOnSurface(v));
+                return Err(Contact3dError::NotOnSurface(v));
             }
             if self.index[v] == usize::MAX && !new.contains(&v) {
                 new.push(v);
@@ -746,7 +746,7 @@ impl ContactModel {
     }
 
     /// The displacement of every node (3n) in `state`: one sparse solve.
-    pub fn field(&self, state: &ContactState) -> Result<Vec<f64>, ContactError> {
+    pub fn field(&self, state: &ContactSolution) -> Result<Vec<f64>, Contact3dError> {
         let n3 = 3 * self.reference.len();
         let mut load = vec![0.0; n3];
         for p in &state.pairs {
@@ -774,8 +774,8 @@ impl ContactModel {
     }
 
     /// The unloaded state: no contact, no weight, no motion.
-    pub fn initial_state(&self, bodies: Bodies) -> ContactState {
-        ContactState {
+    pub fn initial_state(&self, bodies: Bodies) -> ContactSolution {
+        ContactSolution {
             bodies,
             gamma: 0.0,
             pairs: Vec::new(),
@@ -790,11 +790,11 @@ impl ContactModel {
     /// contact to stick (the liftability test's clamped fingers) when set.
     pub fn solve(
         &self,
-        prev: &ContactState,
+        prev: &ContactSolution,
         bodies: Bodies,
         gamma: f64,
         band: f64,
-    ) -> Result<ContactState, ContactError> {
+    ) -> Result<ContactSolution, Contact3dError> {
         self.solve_from(prev, bodies, gamma, band, None)
     }
 
@@ -803,12 +803,12 @@ impl ContactModel {
     /// The solution is the same to the solver's tolerance; a good guess saves iterations.
     pub fn solve_from(
         &self,
-        prev: &ContactState,
+        prev: &ContactSolution,
         bodies: Bodies,
         gamma: f64,
         band: f64,
-        guess: Option<&ContactState>,
-    ) -> Result<ContactState, ContactError> {
+        guess: Option<&ContactSolution>,
+    ) -> Result<ContactSolution, Contact3dError> {
         self.solve_with(
             prev,
             bodies,
@@ -821,12 +821,12 @@ impl ContactModel {
     /// [`solve`](Self::solve) with Newton started as `start` says.
     pub fn solve_with(
         &self,
-        prev: &ContactState,
+        prev: &ContactSolution,
         bodies: Bodies,
         gamma: f64,
         band: f64,
         start: Start<'_>,
-    ) -> Result<ContactState, ContactError> {
+    ) -> Result<ContactSolution, Contact3dError> {
         let prev_u: Vec<Vector3<f64>> = {
             let nodes: Vec<usize> = prev.pairs.iter().map(|p| self.index[p.node]).collect();
             let forces: Vec<Vector3<f64>> = prev.pairs.iter().map(|p| p.force).collect();
@@ -859,7 +859,7 @@ impl ContactModel {
         // from it); where that does not converge or finds nothing holding the object, once more
         // with every pair's own.
         match self.newton(prev, bodies, gamma, pairs.clone(), start, Augmentation::Uniform) {
-            Err(ContactError::NoConvergence { .. } | ContactError::NotHeld { .. }) => {
+            Err(Contact3dError::NoConvergence { .. } | Contact3dError::NotHeld { .. }) => {
                 self.newton(prev, bodies, gamma, pairs, start, Augmentation::PerPair)
             }
             x => x,
@@ -868,13 +868,13 @@ impl ContactModel {
 
     fn newton(
         &self,
-        prev: &ContactState,
+        prev: &ContactSolution,
         bodies: Bodies,
         gamma: f64,
         pairs: Vec<(usize, Body, Vector3<f64>, Vector3<f64>)>,
         start: Start<'_>,
         augmentation: Augmentation,
-    ) -> Result<ContactState, ContactError> {
+    ) -> Result<ContactSolution, Contact3dError> {
         let guess = start.state();
         let np = pairs.len();
         let dim = 3 * np + 6;
@@ -1266,7 +1266,7 @@ impl ContactModel {
                                 forced = None;
                                 break;
                             }
-                            return Err(ContactError::NoConvergence {
+                            return Err(Contact3dError::NoConvergence {
                                 iterations,
                                 residual: norm_inf(&natural),
                             });
@@ -1290,7 +1290,7 @@ impl ContactModel {
                 let (old, recent) = history.split_at(history.len() - STALL_WINDOW);
                 let best = |h: &[f64]| h.iter().copied().fold(f64::INFINITY, f64::min);
                 if best(recent) > 0.1 * best(old) {
-                    return Err(ContactError::NoConvergence {
+                    return Err(Contact3dError::NoConvergence {
                         iterations,
                         residual: norm_inf(&res),
                     });
@@ -1302,7 +1302,7 @@ impl ContactModel {
                 if norm_inf(&res) <= 1e3 * NEWTON_TOL * scale {
                     break;
                 }
-                return Err(ContactError::NoConvergence {
+                return Err(Contact3dError::NoConvergence {
                     iterations,
                     residual: norm_inf(&res),
                 });
@@ -1354,7 +1354,7 @@ impl ContactModel {
                 reduced_step = Some(x);
             }
             let Some(xr) = reduced_step else {
-                return Err(ContactError::NotHeld { pairs: np });
+                return Err(Contact3dError::NotHeld { pairs: np });
             };
             // The whole step: −f on the free pairs, the reduced solution on the others.
             let mut step = Mat::<f64>::zeros(dim, 1);
@@ -1380,7 +1380,7 @@ impl ContactModel {
                     res = eval(&f, &wf, &b, None, forced.as_deref());
                     continue 'newton;
                 }
-                return Err(ContactError::NotHeld { pairs: np });
+                return Err(Contact3dError::NotHeld { pairs: np });
             }
             let step_f: Vec<Vector3<f64>> = (0..np)
                 .map(|p| Vector3::new(step[(3 * p, 0)], step[(3 * p + 1, 0)], step[(3 * p + 2, 0)]))
@@ -1419,7 +1419,7 @@ impl ContactModel {
                             res = eval(&f, &wf, &b, None, forced.as_deref());
                             continue 'newton;
                         }
-                        return Err(ContactError::NotHeld { pairs: np });
+                        return Err(Contact3dError::NotHeld { pairs: np });
                     }
                     f = ft;
                     wf = wft;
@@ -1441,7 +1441,7 @@ impl ContactModel {
                     switches += 1;
                     stalled = 0;
                     if switches > 8 {
-                        return Err(ContactError::NoConvergence {
+                        return Err(Contact3dError::NoConvergence {
                             iterations,
                             residual: norm_inf(&res),
                         });
@@ -1494,7 +1494,7 @@ impl ContactModel {
                 gap: g_n,
             });
         }
-        Ok(ContactState {
+        Ok(ContactSolution {
             bodies,
             gamma,
             pairs: out,
@@ -1580,7 +1580,7 @@ impl ContactModel {
 
     /// Nodes not tracked in `state` that penetrate a body (in the full field `u`), deepest
     /// first: new candidates for a re-solve.
-    pub fn untracked_penetrations(&self, state: &ContactState, u: &[f64], tol: f64) -> Vec<usize> {
+    pub fn untracked_penetrations(&self, state: &ContactSolution, u: &[f64], tol: f64) -> Vec<usize> {
         let mut hits: Vec<(f64, usize)> = Vec::new();
         for &v in &self.surface {
             let x = self.reference[v] + Vector3::new(u[3 * v], u[3 * v + 1], u[3 * v + 2]);
@@ -1607,8 +1607,8 @@ impl ContactModel {
     /// their force on the cone edge and opposite to their slip.
     pub fn verify(
         &self,
-        prev: &ContactState,
-        state: &ContactState,
+        prev: &ContactSolution,
+        state: &ContactSolution,
         u: &[f64],
         tol: f64,
         gap_tol: f64,

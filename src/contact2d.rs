@@ -21,7 +21,7 @@ use crate::grasp::{GraspError, SqueezeSolver};
 
 /// Errors of the area-contact squeeze.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ContactError {
+pub enum AreaContactError {
     #[error(transparent)]
     Grasp(#[from] GraspError),
     /// A parameter is out of range.
@@ -62,7 +62,7 @@ pub struct Contact {
 /// The four events of §5.2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum EventKind {
+pub enum AreaEventKind {
     NewContact,
     Break,
     StickToSlip,
@@ -75,7 +75,7 @@ pub struct Event {
     pub depth: f64,
     pub node: usize,
     pub finger: Finger,
-    pub kind: EventKind,
+    pub kind: AreaEventKind,
 }
 
 /// Parameters of an area-contact squeeze.
@@ -101,7 +101,7 @@ pub struct AreaSqueezeParams {
 
 /// The state at one depth.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ContactState {
+pub struct AreaState {
     pub depth: f64,
     pub contacts: Vec<Contact>,
     /// Contact forces (the fingers on the object), one per contact.
@@ -116,7 +116,7 @@ pub struct ContactState {
     rigid: [f64; 3],
 }
 
-impl ContactState {
+impl AreaState {
     /// Coefficients of the rigid motion in the engine's basis.
     pub fn rigid(&self) -> [f64; 3] {
         self.rigid
@@ -140,22 +140,22 @@ pub struct AreaSqueezeResult {
     pub reason: Option<String>,
     pub events: Vec<Event>,
     /// The state right after each event (same order as `events`).
-    pub at_events: Vec<ContactState>,
+    pub at_events: Vec<AreaState>,
     /// The state at the end (target depth, or where the squeeze failed).
-    pub final_state: ContactState,
+    pub final_state: AreaState,
     /// Work done by the moving finger ∫ F₂·dir dd (J).
     pub work: f64,
     /// Accepted depths and the moving finger's force along its motion, for force profiles.
     pub history: Vec<(f64, f64)>,
     /// The state at every accepted step and right after every event, by increasing depth.
-    pub states: Vec<ContactState>,
+    pub states: Vec<AreaState>,
     /// Steps halved because Newton's method did not converge on the full step.
     pub step_halvings: usize,
 }
 
 impl AreaSqueezeResult {
     /// The last recorded state at or before `depth` (the first state for smaller depths).
-    pub fn state_at(&self, depth: f64) -> &ContactState {
+    pub fn state_at(&self, depth: f64) -> &AreaState {
         let i = self.states.partition_point(|s| s.depth <= depth);
         &self.states[i.saturating_sub(1)]
     }
@@ -182,13 +182,13 @@ fn e(theta: f64) -> Vector2<f64> {
 
 impl<'a> AreaSqueeze<'a> {
     /// Sets up the squeeze; the fingertip centres are placed on the outward normals.
-    pub fn new(solver: &'a SqueezeSolver, p: AreaSqueezeParams) -> Result<Self, ContactError> {
+    pub fn new(solver: &'a SqueezeSolver, p: AreaSqueezeParams) -> Result<Self, AreaContactError> {
         let mesh = solver.mesh();
         let check = |name, v: f64, ok: bool, why| {
             if ok && v.is_finite() {
                 Ok(())
             } else {
-                Err(ContactError::Invalid { name, value: v, why })
+                Err(AreaContactError::Invalid { name, value: v, why })
             }
         };
         check(
@@ -239,7 +239,7 @@ impl<'a> AreaSqueeze<'a> {
             .collect();
         for &b in &boundary {
             if solver.compliance(b, 0, b, 0).is_none() {
-                return Err(ContactError::NoCompliance { node: b });
+                return Err(AreaContactError::NoCompliance { node: b });
             }
         }
         Ok(Self {
@@ -269,11 +269,11 @@ impl<'a> AreaSqueeze<'a> {
     }
 
     /// The compliance entry between (node `a`, component `ca`) and (node `b`, component `cb`);
-    /// [`ContactError::NoCompliance`] when the engine does not provide it (never a silent 0).
-    fn compliance(&self, a: usize, ca: usize, b: usize, cb: usize) -> Result<f64, ContactError> {
+    /// [`AreaContactError::NoCompliance`] when the engine does not provide it (never a silent 0).
+    fn compliance(&self, a: usize, ca: usize, b: usize, cb: usize) -> Result<f64, AreaContactError> {
         self.solver
             .compliance(a, ca, b, cb)
-            .ok_or(ContactError::NoCompliance { node: a })
+            .ok_or(AreaContactError::NoCompliance { node: a })
     }
 
     /// Displacement of node k for unknowns x (forces of `contacts`, then rigid y).
@@ -282,7 +282,7 @@ impl<'a> AreaSqueeze<'a> {
         contacts: &[Contact],
         x: &DVector<f64>,
         k: usize,
-    ) -> Result<Vector2<f64>, ContactError> {
+    ) -> Result<Vector2<f64>, AreaContactError> {
         let mut u = Vector2::zeros();
         for (c, ct) in contacts.iter().enumerate() {
             for row in 0..2 {
@@ -300,7 +300,12 @@ impl<'a> AreaSqueeze<'a> {
     }
 
     /// Solves the contact equations at depth d for `contacts`, from the initial guess `x0`.
-    fn solve(&self, contacts: &[Contact], d: f64, x0: &DVector<f64>) -> Result<DVector<f64>, ContactError> {
+    fn solve(
+        &self,
+        contacts: &[Contact],
+        d: f64,
+        x0: &DVector<f64>,
+    ) -> Result<DVector<f64>, AreaContactError> {
         let v = self.solver.mesh().vertices();
         let c = contacts.len();
         let nx = 2 * c + 3;
@@ -324,7 +329,7 @@ impl<'a> AreaSqueeze<'a> {
                 }
                 Ok(a)
             })
-            .collect::<Result<_, ContactError>>()?;
+            .collect::<Result<_, AreaContactError>>()?;
         let alpha = (self.rotation)(d);
         let mut x = x0.clone();
         let rscale = self.p.radius;
@@ -397,25 +402,25 @@ impl<'a> AreaSqueeze<'a> {
             if scaled < NEWTON_TOL || norm < 1e-12 {
                 return Ok(x);
             }
-            let step = jac.lu().solve(&(-&r)).ok_or(ContactError::NoConvergence {
+            let step = jac.lu().solve(&(-&r)).ok_or(AreaContactError::NoConvergence {
                 depth: d,
                 residual: norm,
             })?;
             x += step;
             if !x.iter().all(|v| v.is_finite()) {
-                return Err(ContactError::NoConvergence {
+                return Err(AreaContactError::NoConvergence {
                     depth: d,
                     residual: f64::NAN,
                 });
             }
         }
-        Err(ContactError::NoConvergence {
+        Err(AreaContactError::NoConvergence {
             depth: d,
             residual: f64::NAN,
         })
     }
 
-    fn state(&self, contacts: &[Contact], d: f64, x: &DVector<f64>) -> Result<ContactState, ContactError> {
+    fn state(&self, contacts: &[Contact], d: f64, x: &DVector<f64>) -> Result<AreaState, AreaContactError> {
         let v = self.solver.mesh().vertices();
         let c = contacts.len();
         let mut positions = Vec::with_capacity(c);
@@ -426,7 +431,7 @@ impl<'a> AreaSqueeze<'a> {
             positions.push(p);
             angles.push(u.y.atan2(u.x));
         }
-        Ok(ContactState {
+        Ok(AreaState {
             depth: d,
             contacts: contacts.to_vec(),
             forces: (0..c).map(|l| Vector2::new(x[2 * l], x[2 * l + 1])).collect(),
@@ -440,10 +445,10 @@ impl<'a> AreaSqueeze<'a> {
     /// Whether any event has happened at state `s` (reached from `prev`).
     fn detect(
         &self,
-        prev: &ContactState,
-        s: &ContactState,
+        prev: &AreaState,
+        s: &AreaState,
         x: &DVector<f64>,
-    ) -> Result<Option<(usize, Finger, EventKind)>, ContactError> {
+    ) -> Result<Option<(usize, Finger, AreaEventKind)>, AreaContactError> {
         Ok(self.detect_all(prev, s, x)?.into_iter().next())
     }
 
@@ -451,10 +456,10 @@ impl<'a> AreaSqueeze<'a> {
     /// closer together than the location tolerance (mirror pairs, say) are applied together.
     fn detect_all(
         &self,
-        prev: &ContactState,
-        s: &ContactState,
+        prev: &AreaState,
+        s: &AreaState,
         x: &DVector<f64>,
-    ) -> Result<Vec<(usize, Finger, EventKind)>, ContactError> {
+    ) -> Result<Vec<(usize, Finger, AreaEventKind)>, AreaContactError> {
         let mut out = Vec::new();
         let v = self.solver.mesh().vertices();
         let alpha = (self.rotation)(s.depth);
@@ -464,14 +469,14 @@ impl<'a> AreaSqueeze<'a> {
             let n = e(s.angles[l]);
             // B: the finger pulls instead of pushing.
             if f.dot(&n) < -1e-14 * (1.0 + f.norm()) {
-                out.push((ct.node, ct.finger, EventKind::Break));
+                out.push((ct.node, ct.finger, AreaEventKind::Break));
                 continue;
             }
             match ct.mode {
                 Mode::Stick { .. } => {
                     let angle = n.perp(&f).atan2(n.dot(&f));
                     if f.norm() > 0.0 && angle.abs() > self.half + 1e-12 {
-                        out.push((ct.node, ct.finger, EventKind::StickToSlip));
+                        out.push((ct.node, ct.finger, AreaEventKind::StickToSlip));
                     }
                 }
                 Mode::Slip { side } => {
@@ -481,7 +486,7 @@ impl<'a> AreaSqueeze<'a> {
                         let a = (ct.finger - 1) as usize;
                         let dtheta = wrap(s.angles[l] - alpha[a] - (prev.angles[lp] - alpha_prev[a]));
                         if dtheta * side > 1e-13 {
-                            out.push((ct.node, ct.finger, EventKind::SlipToStick));
+                            out.push((ct.node, ct.finger, AreaEventKind::SlipToStick));
                         }
                     }
                 }
@@ -495,7 +500,7 @@ impl<'a> AreaSqueeze<'a> {
             let p = v[k] + self.displacement(&s.contacts, x, k)?;
             for f in [1u8, 2] {
                 if (p - self.centre(f, s.depth)).norm() < self.p.radius * (1.0 - 1e-12) {
-                    out.push((k, f, EventKind::NewContact));
+                    out.push((k, f, AreaEventKind::NewContact));
                     break;
                 }
             }
@@ -504,12 +509,12 @@ impl<'a> AreaSqueeze<'a> {
     }
 
     /// Runs the squeeze from depth 0 to the target depth.
-    pub fn run(&self) -> Result<AreaSqueezeResult, ContactError> {
+    pub fn run(&self) -> Result<AreaSqueezeResult, AreaContactError> {
         let v = self.solver.mesh().vertices();
         let h = self.p.step.unwrap_or(self.p.depth / 100.0);
         let tol = self.p.tolerance.unwrap_or(h / 1000.0);
         if !(h > 0.0 && tol > 0.0 && h.is_finite() && tol.is_finite()) {
-            return Err(ContactError::Invalid {
+            return Err(AreaContactError::Invalid {
                 name: "step",
                 value: h,
                 why: "the step and the tolerance must be positive",
@@ -548,7 +553,7 @@ impl<'a> AreaSqueeze<'a> {
         while d < self.p.depth - 1e-15 {
             guard += 1;
             if guard > 100_000 {
-                return Err(ContactError::NoConvergence {
+                return Err(AreaContactError::NoConvergence {
                     depth: d,
                     residual: f64::NAN,
                 });
@@ -560,7 +565,7 @@ impl<'a> AreaSqueeze<'a> {
                 let d1 = (d + step).min(self.p.depth);
                 match self.solve(&contacts, d1, &x) {
                     Ok(x1) => break (d1, x1),
-                    Err(ContactError::NoConvergence { .. }) if step > tol => {
+                    Err(AreaContactError::NoConvergence { .. }) if step > tol => {
                         step *= 0.5;
                         halvings += 1;
                     }
@@ -609,7 +614,7 @@ impl<'a> AreaSqueeze<'a> {
             for &(node, finger, kind) in &found {
                 let idx = before.iter().position(|c| c.node == node);
                 match kind {
-                    EventKind::NewContact => {
+                    AreaEventKind::NewContact => {
                         let u = v[node] + self.displacement(&before, &x_hi, node)? - self.centre(finger, d);
                         let theta = u.y.atan2(u.x) - alpha[(finger - 1) as usize];
                         contacts.push(Contact {
@@ -620,8 +625,8 @@ impl<'a> AreaSqueeze<'a> {
                         let at = 2 * (contacts.len() - 1);
                         xs.splice(at..at, [0.0, 0.0]);
                     }
-                    EventKind::Break => removed.push(node),
-                    EventKind::StickToSlip => {
+                    AreaEventKind::Break => removed.push(node),
+                    AreaEventKind::StickToSlip => {
                         let i = idx.expect("a slipping node is in contact");
                         let n = e(s_hi.angles[i]);
                         let f = s_hi.forces[i];
@@ -629,7 +634,7 @@ impl<'a> AreaSqueeze<'a> {
                             side: n.perp(&f).signum(),
                         };
                     }
-                    EventKind::SlipToStick => {
+                    AreaEventKind::SlipToStick => {
                         let i = idx.expect("a sticking node is in contact");
                         contacts[i].mode = Mode::Stick {
                             theta: s_hi.angles[i] - alpha[(finger - 1) as usize],
@@ -692,7 +697,7 @@ impl<'a> AreaSqueeze<'a> {
     }
 
     /// The displacement of every node (2n entries) in a state: δ = K⁺F + N y.
-    pub fn field(&self, state: &ContactState) -> Result<Vec<f64>, ContactError> {
+    pub fn field(&self, state: &AreaState) -> Result<Vec<f64>, AreaContactError> {
         let n = self.solver.mesh().num_vertices();
         let mut load = vec![0.0; 2 * n];
         for (ct, f) in state.contacts.iter().zip(&state.forces) {

@@ -6,7 +6,7 @@
 //!
 //! Following §8.3.2–8.3.3:
 //! 1. the contact region is estimated by the event-driven squeeze of Chapter 5
-//!    ([`crate::contact::AreaSqueeze`], gravity-free) to a depth;
+//!    ([`crate::contact2d::AreaSqueeze`], gravity-free) to a depth;
 //! 2. with that contact set sticking, everything is linear in Φ: the contact nodes move with
 //!    their fingers, the reduced stiffness (8.6)–(8.7) over the contact DOFs and the table DOF
 //!    gives every contact force and the table force f_low; the object is lifted where
@@ -28,7 +28,7 @@ use rand::RngExt;
 use super::poly::{Poly, intersect_intervals};
 use super::rrt::{ConfigurationSpace, RrtParams, Tree, rrt_connect, shortcut};
 use super::{PlanError, PlanRng};
-use crate::contact::{AreaSqueeze, AreaSqueezeParams, ContactState};
+use crate::contact2d::{AreaSqueeze, AreaSqueezeParams, AreaState};
 use crate::fem::{Material, assemble_stiffness, gravity_loads};
 use crate::grasp::{EngineKind, SqueezeSolver};
 use crate::lift::ReducedStiffness;
@@ -314,7 +314,7 @@ impl SolidProblem {
     }
 
     /// The event-driven squeeze to `depth` (Chapter 5), gravity-free.
-    pub fn squeeze(&self, depth: f64) -> Result<(AreaSqueeze<'_>, ContactState), PlanError> {
+    pub fn squeeze(&self, depth: f64) -> Result<(AreaSqueeze<'_>, AreaState), PlanError> {
         let p = &self.params;
         let sq = AreaSqueeze::new(
             &self.solver,

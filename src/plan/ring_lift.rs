@@ -18,8 +18,8 @@ use nalgebra::{Matrix2x4, Matrix4, SymmetricEigen, Vector2, Vector3, Vector4};
 use super::PlanError;
 use super::poly::{Poly, intersect_intervals};
 use crate::lift::LiftSetup;
-use crate::ring::Ring;
 use crate::solve::SparsePseudoInverse;
+use crate::thin_ring::Ring;
 
 /// Friction and safety parameters of the lift problem.
 #[derive(Debug, Clone, Copy, PartialEq)]
