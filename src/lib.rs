@@ -17,10 +17,10 @@
 //! - [`restore`]: the gravity-free shape of an object observed under gravity (Chapter 7);
 //! - [`grasp`]: squeeze grasps with point contacts (Chapter 4): two engines, ρ-squeeze
 //!   test, grasp maps, independent segments;
-//! - [`contact`]: area contact with round fingertips, the event-driven squeeze (Chapter 5);
+//! - [`contact2d`]: area contact with round fingertips (2D), the event-driven squeeze (Chapter 5);
 //! - [`lift`]: the lift set-up and reduced stiffness matrix of §8.2 (supports, fingers, gravity);
 //! - [`plan`]: finger paths that lift a ring (Chapter 8): constraints, goal, RRT, shortcuts;
-//! - [`ring`]: thin rings as curved beams (8.1) with two DOFs per node;
+//! - [`thin_ring`]: thin rings as curved beams (8.1) with two DOFs per node;
 //! - [`task`]: progress and cancellation of long computations;
 //! - [`kinematics`]: Barrett-hand finger kinematics with mounted tips (Appendix C);
 //! - [`io`]: mesh and outline files (Gmsh MSH, OBJ, SVG, polyline, VTK);

@@ -8,7 +8,9 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use nalgebra::Point3;
-use softgrasp::app::pickup_mode::{PLAY_SECONDS, PickupCommand, PickupLayout, SLIP, STICK, contact_marks};
+use softgrasp::app::pickup::{
+    PLAY_SECONDS, PickupCommand, PickupLayout, PickupMode, SLIP, STICK, contact_marks,
+};
 use softgrasp::app::state::{Workbench, WorkbenchCommand};
 use softgrasp::pickup::{Body, Phase, Status, pickup};
 use softgrasp::scene::{PickupScene, Scene};
@@ -17,7 +19,7 @@ use softgrasp::scene::{PickupScene, Scene};
 mod headless_app;
 #[path = "common/windowed_app.rs"]
 mod windowed_app;
-use headless_app::{app, bench, send, settle};
+use headless_app::{app, bench, send, send_message, settle};
 
 fn scene_path(name: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -26,22 +28,24 @@ fn scene_path(name: &str) -> std::path::PathBuf {
 }
 
 fn cmd(app: &mut App, c: PickupCommand) {
-    send(app, WorkbenchCommand::Pickup(c));
+    send_message(app, c);
+}
+
+/// The mode's state (None while it is off).
+fn pickup_mode(app: &App) -> Option<&PickupMode> {
+    app.world().get_resource::<PickupMode>()
 }
 
 fn shown(app: &App) -> usize {
     let b = bench(app);
-    b.pickup
-        .as_ref()
+    pickup_mode(app)
         .unwrap()
         .shown_index(b.scene.pickup.unwrap().shown)
         .expect("a run is shown")
 }
 
 fn states(app: &App) -> usize {
-    bench(app)
-        .pickup
-        .as_ref()
+    pickup_mode(app)
         .unwrap()
         .run
         .as_ref()
@@ -80,21 +84,27 @@ fn opening_pickup_jelly_runs_in_the_background_and_shows_the_core_result() {
     // The first frame after the open only starts the run: the frame does not wait for it.
     app.world_mut()
         .write_message(WorkbenchCommand::Open(scene_path("pickup_jelly")));
+    // One frame applies the open and asks for the mode, the next enters it and starts the run.
+    app.update();
     app.update();
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
-    let mode = b.pickup.as_ref().expect("the scene opens in the pick-up mode");
+    let mode = pickup_mode(&app).expect("the scene opens in the pick-up mode");
     assert!(
-        mode.is_running() && !b.is_idle(),
+        mode.is_running() && !softgrasp::app::idle::is_idle(app.world()),
         "the pick-up runs in the background"
     );
-    assert!(b.tasks().iter().any(|(l, _)| l.starts_with("picking up")));
+    assert!(
+        softgrasp::app::idle::tasks(app.world())
+            .iter()
+            .any(|(l, _)| l.starts_with("picking up"))
+    );
     let t0 = Instant::now();
     settle(&mut app);
     let wall = t0.elapsed();
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
-    let mode = b.pickup.as_ref().unwrap();
+    let mode = pickup_mode(&app).unwrap();
     let settings = b.scene.pickup.unwrap();
     let run = mode.run.as_ref().expect("the pick-up finished");
     let res = &run.result;
@@ -179,10 +189,10 @@ fn opening_pickup_jelly_runs_in_the_background_and_shows_the_core_result() {
 fn two_picks_then_start_run_the_pick_up_and_new_picks_drop_the_old_run() {
     let mut app = app();
     send(&mut app, WorkbenchCommand::Open(scene_path("foam_cube")));
-    assert!(bench(&app).pickup.is_none());
+    assert!(pickup_mode(&app).is_none());
     // Entering without a placement: the mode waits for two points, Run says so.
     cmd(&mut app, PickupCommand::Start);
-    assert!(bench(&app).pickup.as_ref().unwrap().placement.is_none());
+    assert!(pickup_mode(&app).unwrap().placement.is_none());
     cmd(&mut app, PickupCommand::Run);
     let e = bench(&app)
         .error
@@ -198,8 +208,8 @@ fn two_picks_then_start_run_the_pick_up_and_new_picks_drop_the_old_run() {
     send(&mut app, WorkbenchCommand::PickSolidNode(a));
     send(&mut app, WorkbenchCommand::PickSolidNode(c));
     let b = bench(&app);
-    assert_eq!(b.pickup.as_ref().unwrap().placement, Some([a, c]));
-    assert!(b.pickup.as_ref().unwrap().run.is_none(), "no run before Run");
+    assert_eq!(pickup_mode(&app).unwrap().placement, Some([a, c]));
+    assert!(pickup_mode(&app).unwrap().run.is_none(), "no run before Run");
     let v = b.solid.as_ref().unwrap().mesh.vertices();
     assert_eq!(
         b.scene.pickup.unwrap().at,
@@ -208,21 +218,21 @@ fn two_picks_then_start_run_the_pick_up_and_new_picks_drop_the_old_run() {
     cmd(&mut app, PickupCommand::Run);
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
-    let run = b.pickup.as_ref().unwrap().run.as_ref().expect("Run ran");
+    let run = pickup_mode(&app).unwrap().run.as_ref().expect("Run ran");
     assert!(run.result.success, "{}", run.result.reason);
     assert_eq!(run.result.finger_nodes, [a, c]);
     assert_eq!(shown(&app), states(&app) - 1, "a new run shows its last state");
 
     // Exit and enter again with the picks kept: Start runs at once.
     cmd(&mut app, PickupCommand::Exit);
-    assert!(bench(&app).pickup.is_none() && bench(&app).scene.pickup.is_none());
+    assert!(pickup_mode(&app).is_none() && bench(&app).scene.pickup.is_none());
     cmd(&mut app, PickupCommand::Start);
-    assert!(bench(&app).pickup.as_ref().unwrap().run.is_some());
+    assert!(pickup_mode(&app).unwrap().run.is_some());
 
     // A new pick is a new placement: the run made for the old one goes.
     let d = node_near(&app, [0.0, -0.025, 0.02]);
     send(&mut app, WorkbenchCommand::PickSolidNode(d));
-    let mode = bench(&app).pickup.as_ref().unwrap();
+    let mode = pickup_mode(&app).unwrap();
     assert_eq!(mode.placement, Some([c, d]));
     assert!(mode.run.is_none());
 }
@@ -231,20 +241,19 @@ fn two_picks_then_start_run_the_pick_up_and_new_picks_drop_the_old_run() {
 fn cancel_stops_the_run_and_the_last_finished_one_stays() {
     let mut app = app();
     send(&mut app, WorkbenchCommand::Open(scene_path("pickup_jelly")));
-    let before = bench(&app).pickup.as_ref().unwrap().run.clone().unwrap();
+    let before = pickup_mode(&app).unwrap().run.clone().unwrap();
     let mut s = bench(&app).scene.pickup.unwrap();
     s.mu_finger = 0.9;
     cmd(&mut app, params(&s));
-    app.world_mut()
-        .write_message(WorkbenchCommand::Pickup(PickupCommand::Run));
+    app.world_mut().write_message(PickupCommand::Run);
     app.update();
-    assert!(bench(&app).pickup.as_ref().unwrap().is_running());
+    assert!(pickup_mode(&app).unwrap().is_running());
     let t0 = Instant::now();
     cmd(&mut app, PickupCommand::Cancel);
     let stopped = t0.elapsed();
     let b = bench(&app);
     assert_eq!(b.error.as_deref(), Some("pick-up cancelled"));
-    let mode = b.pickup.as_ref().unwrap();
+    let mode = pickup_mode(&app).unwrap();
     assert!(!mode.is_running());
     let after = mode.run.as_ref().unwrap();
     assert_eq!(after.inputs, before.inputs, "the last finished run stays");
@@ -254,11 +263,10 @@ fn cancel_stops_the_run_and_the_last_finished_one_stays() {
         "the run stops soon after Cancel ({stopped:?})"
     );
     // Cancel from the task list (CancelTasks) stops it too.
-    app.world_mut()
-        .write_message(WorkbenchCommand::Pickup(PickupCommand::Run));
+    app.world_mut().write_message(PickupCommand::Run);
     app.update();
     send(&mut app, WorkbenchCommand::CancelTasks);
-    assert!(!bench(&app).pickup.as_ref().unwrap().is_running());
+    assert!(!pickup_mode(&app).unwrap().is_running());
     assert_eq!(bench(&app).error.as_deref(), Some("pick-up cancelled"));
 }
 
@@ -266,14 +274,14 @@ fn cancel_stops_the_run_and_the_last_finished_one_stays() {
 fn the_timeline_jumps_to_states_and_the_slider_and_play_go_through_every_state() {
     let mut app = app();
     send(&mut app, WorkbenchCommand::Open(scene_path("pickup_foam_cube")));
-    let run = bench(&app).pickup.as_ref().unwrap().run.clone().unwrap();
+    let run = pickup_mode(&app).unwrap().run.clone().unwrap();
     assert!(!run.result.success);
     assert!(run.timeline.len() >= 3, "{:?}", run.timeline);
     for r in &run.timeline {
         cmd(&mut app, PickupCommand::SetShown(r.state));
         assert_eq!(shown(&app), r.state);
         assert_eq!(bench(&app).scene.pickup.unwrap().shown, Some(r.state));
-        let mode = bench(&app).pickup.as_ref().unwrap();
+        let mode = pickup_mode(&app).unwrap();
         let u = run.result.states[r.state].displacement.as_ref().unwrap();
         let k = run.result.finger_nodes[0];
         let expect =
@@ -287,7 +295,7 @@ fn the_timeline_jumps_to_states_and_the_slider_and_play_go_through_every_state()
     let n = states(&app);
     let mut seen = vec![shown(&app)];
     let mut frames: usize = 0;
-    while bench(&app).pickup.as_ref().unwrap().playing {
+    while pickup_mode(&app).unwrap().playing {
         app.update();
         seen.push(shown(&app));
         frames += 1;
@@ -311,8 +319,7 @@ fn the_timeline_jumps_to_states_and_the_slider_and_play_go_through_every_state()
 fn the_lift_is_drawn_as_it_happened_and_contacts_are_coloured_by_the_core_states() {
     let mut app = app();
     send(&mut app, WorkbenchCommand::Open(scene_path("pickup_jelly")));
-    let b = bench(&app);
-    let run = b.pickup.as_ref().unwrap().run.clone().unwrap();
+    let run = pickup_mode(&app).unwrap().run.clone().unwrap();
     let res = &run.result;
     let lift: Vec<usize> = (0..res.states.len())
         .filter(|&i| res.states[i].phase == Phase::Lift)
@@ -322,8 +329,7 @@ fn the_lift_is_drawn_as_it_happened_and_contacts_are_coloured_by_the_core_states
     let mut lowest_prev = f64::NEG_INFINITY;
     for i in 0..res.states.len() {
         cmd(&mut app, PickupCommand::SetShown(i));
-        let b = bench(&app);
-        let mode = b.pickup.as_ref().unwrap();
+        let mode = pickup_mode(&app).unwrap();
         let st = &res.states[i];
         // Every contact of the core's state is drawn, in the colour of its status, the cone
         // about the body's normal containing the force (the core keeps forces in their cones).
@@ -412,7 +418,7 @@ fn bad_parameters_are_refused_with_a_message() {
         "{e}"
     );
     // The panel shows it too, in place of the report.
-    let mode = bench(&app).pickup.as_ref().unwrap();
+    let mode = pickup_mode(&app).unwrap();
     assert!(mode.run.is_none());
     assert_eq!(mode.last_error.as_deref(), Some(e.as_str()));
     // The mode needs a solid.
@@ -421,7 +427,7 @@ fn bad_parameters_are_refused_with_a_message() {
         WorkbenchCommand::Open(scene_path("default_mid_squeeze")),
     );
     cmd(&mut app, PickupCommand::Start);
-    assert!(bench(&app).pickup.is_none());
+    assert!(pickup_mode(&app).is_none());
     assert!(bench(&app).error.as_deref().unwrap().contains("needs a solid"));
 }
 
@@ -450,12 +456,12 @@ fn pick_up_settings_save_and_reload_and_invalid_scenes_are_refused() {
     assert!(bad.validate().unwrap_err().to_string().contains("no solid"));
     // The restoration mode replaces the pick-up mode.
     send(&mut app, WorkbenchCommand::Open(scene_path("pickup_foam_cube")));
-    send(
-        &mut app,
-        WorkbenchCommand::Restore(softgrasp::app::restore_mode::RestoreCommand::Start),
+    send_message(&mut app, softgrasp::app::restore::RestoreCommand::Start);
+    assert!(pickup_mode(&app).is_none() && bench(&app).scene.pickup.is_none());
+    assert!(
+        app.world()
+            .contains_resource::<softgrasp::app::restore::RestoreMode>()
     );
-    assert!(bench(&app).pickup.is_none() && bench(&app).scene.pickup.is_none());
-    assert!(bench(&app).restoration.is_some());
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -468,7 +474,7 @@ mod input {
     use bevy::input::mouse::MouseButtonInput;
 
     use bevy::window::{CursorMoved, WindowEvent};
-    use softgrasp::app::pickup_mode::PickupPart;
+    use softgrasp::app::pickup::PickupPart;
     use softgrasp::app::solid_view::SolidSurface;
     use softgrasp::app::view::WorkbenchCamera;
 
@@ -550,7 +556,7 @@ mod input {
             .translation();
         let eye = Point3::new(f64::from(eye.x), f64::from(eye.y), f64::from(eye.z));
         let b = app.world().resource::<Workbench>();
-        let mode = b.pickup.as_ref().unwrap();
+        let mode = pickup_mode(&app).unwrap();
         let s = b.solid.as_ref().unwrap();
         let (lo, hi) = softgrasp::mesh::bounding_box_3d(&mode.points);
         let c = nalgebra::center(&lo, &hi);
@@ -574,9 +580,8 @@ mod input {
     fn clicks_place_the_fingertips_run_and_jump_on_the_timeline() {
         let b = softgrasp::app::workbench_for(Some(scene_path("pickup_foam_cube"))).expect("the scene opens");
         let mut app = app_on(b);
-        let w = app.world().resource::<Workbench>();
         assert!(
-            w.pickup.as_ref().unwrap().run.is_some(),
+            pickup_mode(&app).unwrap().run.is_some(),
             "run before the first click"
         );
         assert!(visible(&mut app, PickupPart::Surface), "the object is drawn");
@@ -610,18 +615,11 @@ mod input {
             facing_node_near(&mut app, [0.025, 0.0, 0.02]),
         ];
         for k in targets {
-            let p = app
-                .world()
-                .resource::<Workbench>()
-                .pickup
-                .as_ref()
-                .unwrap()
-                .points[k];
+            let p = app.world().get_resource::<PickupMode>().unwrap().points[k];
             let at = screen_of(&mut app, p);
             click(&mut app, at);
         }
-        let w = app.world().resource::<Workbench>();
-        let mode = w.pickup.as_ref().unwrap();
+        let mode = pickup_mode(&app).unwrap();
         assert_eq!(mode.placement, Some(targets), "the clicked nodes");
         assert!(mode.run.is_none(), "the old run went with the old placement");
 
@@ -634,25 +632,22 @@ mod input {
         send_button(&mut app, ButtonState::Released);
         // The panel's command is applied in the next frame's update.
         frames(&mut app, 2);
-        let w = app.world().resource::<Workbench>();
-        let mode = w.pickup.as_ref().unwrap();
+        let mode = pickup_mode(&app).unwrap();
         assert!(mode.is_running() || mode.run.is_some(), "Run started it");
         settle_frames(&mut app);
-        let w = app.world().resource::<Workbench>();
-        let run = w.pickup.as_ref().unwrap().run.as_ref().expect("the run finished");
+        let run = pickup_mode(&app).unwrap().run.as_ref().expect("the run finished");
         assert_eq!(run.result.finger_nodes, targets);
 
         // Exit: the solid view is back.
         let exit = layout(&app).exit.expect("Exit is drawn");
         click(&mut app, exit.center());
-        assert!(app.world().resource::<Workbench>().pickup.is_none());
+        assert!(pickup_mode(&app).is_none());
         frames(&mut app, 3);
         assert!(!visible(&mut app, PickupPart::Surface));
         let start = layout(&app).start.expect("the entry button is drawn");
         click(&mut app, start.center());
-        let w = app.world().resource::<Workbench>();
         assert!(
-            w.pickup.as_ref().unwrap().run.is_some(),
+            pickup_mode(&app).unwrap().run.is_some(),
             "entering with two picks runs at once"
         );
     }
@@ -665,6 +660,9 @@ mod input {
         let send = |a: &mut App, c: WorkbenchCommand| {
             a.world_mut().write_message(c);
         };
+        let send_p = |a: &mut App, c: PickupCommand| {
+            a.world_mut().write_message(c);
+        };
         let mut stages = Vec::new();
         stages.push((
             "open pickup_jelly (the pick-up in the background)",
@@ -674,36 +672,26 @@ mod input {
                 }
             }),
         ));
-        assert!(
-            app.world()
-                .resource::<Workbench>()
-                .pickup
-                .as_ref()
-                .unwrap()
-                .run
-                .is_some()
-        );
+        assert!(app.world().get_resource::<PickupMode>().unwrap().run.is_some());
         stages.push((
             "play every state (the lift drawn)",
             probe(&mut app, 60, |a, n| {
                 if n == 0 {
-                    send(a, WorkbenchCommand::Pickup(PickupCommand::SetShown(0)));
-                    send(a, WorkbenchCommand::Pickup(PickupCommand::SetPlaying(true)));
+                    send_p(a, PickupCommand::SetShown(0));
+                    send_p(a, PickupCommand::SetPlaying(true));
                 }
             }),
         ));
         let recorded = app
             .world()
-            .resource::<Workbench>()
-            .pickup
-            .as_ref()
+            .get_resource::<PickupMode>()
             .and_then(|m| m.run.as_ref())
             .map_or(0, |r| r.result.states.len());
         assert!(recorded > 10, "{recorded} states recorded");
         stages.push((
             "scrub the slider over every state",
             probe(&mut app, recorded, |a, n| {
-                send(a, WorkbenchCommand::Pickup(PickupCommand::SetShown(n % recorded)));
+                send_p(a, PickupCommand::SetShown(n % recorded));
             }),
         ));
         stages.push((
@@ -711,11 +699,8 @@ mod input {
             probe(&mut app, 5, |a, n| {
                 if n == 0 {
                     let s = a.world().resource::<Workbench>().scene.pickup.unwrap();
-                    send(
-                        a,
-                        WorkbenchCommand::Pickup(params(&PickupScene { mu_finger: 0.9, ..s })),
-                    );
-                    send(a, WorkbenchCommand::Pickup(PickupCommand::Run));
+                    send_p(a, params(&PickupScene { mu_finger: 0.9, ..s }));
+                    send_p(a, PickupCommand::Run);
                 }
             }),
         ));

@@ -6,8 +6,9 @@
 use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
-use softgrasp::app::restore_mode::{
-    FLIPPED_SCALE, FlippedSolid, RestoreCommand, RestoreLayout, RestoredSurface, flipped_drawn_points,
+use softgrasp::app::restore::{
+    FLIPPED_SCALE, FlippedSolid, RestoreCommand, RestoreLayout, RestoreMode, RestoredSurface,
+    flipped_drawn_points,
 };
 use softgrasp::app::solid_view::SolidSurface;
 use softgrasp::app::state::{Workbench, WorkbenchCommand};
@@ -19,10 +20,19 @@ use softgrasp::scene::{RestorationScene, Scene};
 mod headless_app;
 #[path = "common/windowed_app.rs"]
 mod windowed_app;
-use headless_app::{app, bench, send, settle};
+use headless_app::{app, bench, send, send_message, settle};
 
 fn restore_cmd(app: &mut App, c: RestoreCommand) {
-    send(app, WorkbenchCommand::Restore(c));
+    send_message(app, c);
+}
+
+/// The mode's state (None while it is off).
+fn restore_mode(app: &App) -> Option<&RestoreMode> {
+    app.world().get_resource::<RestoreMode>()
+}
+
+fn idle(app: &App) -> bool {
+    softgrasp::app::idle::is_idle(app.world())
 }
 
 fn params(r: f64, anderson: usize) -> RestoreCommand {
@@ -50,9 +60,7 @@ fn max_diff(a: &[nalgebra::Point3<f64>], b: &[nalgebra::Point3<f64>]) -> f64 {
 
 /// The iterations of the finished run and whether it converged.
 fn outcome(app: &App) -> (usize, bool) {
-    let run = bench(app)
-        .restoration
-        .as_ref()
+    let run = restore_mode(app)
         .and_then(|m| m.run.as_ref())
         .expect("a finished restoration");
     (run.result.iterations, run.result.converged)
@@ -67,10 +75,7 @@ fn opening_restore_jelly_converges_and_shows_the_restored_shape() {
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
     let solid = b.solid.as_ref().expect("the jelly is on the bench");
-    let mode = b
-        .restoration
-        .as_ref()
-        .expect("the scene opens in the restoration mode");
+    let mode = restore_mode(&app).expect("the scene opens in the restoration mode");
     let settings = b.scene.restoration.expect("the scene's settings");
     assert_eq!((settings.r, settings.anderson, settings.shown), (1.0, 0, 1.0));
     let run = mode.run.as_ref().expect("the restoration ran in the background");
@@ -167,14 +172,14 @@ fn the_sphere_converges_at_r_one_half_diverges_at_r_one_and_anderson_is_faster()
     let mut app = app();
     send(&mut app, WorkbenchCommand::Open(scene_path("restore_sphere")));
     assert!(bench(&app).error.is_none(), "{:?}", bench(&app).error);
-    assert_eq!(bench(&app).restoration.as_ref().unwrap().fixed.len(), 3);
+    assert_eq!(restore_mode(&app).unwrap().fixed.len(), 3);
     let (half, ok) = outcome(&app);
     assert!(ok, "r = 0.5 converges");
 
     // r = 1: reported as diverged in the UI state, not a crash; the run and its plots stay.
     restore_cmd(&mut app, params(1.0, 0));
     let b = bench(&app);
-    let run = b.restoration.as_ref().unwrap().run.as_ref().unwrap();
+    let run = restore_mode(&app).unwrap().run.as_ref().unwrap();
     assert_eq!(run.inputs.settings.r, 1.0);
     assert!(
         !run.result.converged && run.result.diverged(),
@@ -194,7 +199,7 @@ fn the_sphere_converges_at_r_one_half_diverges_at_r_one_and_anderson_is_faster()
     assert!(ok, "Anderson converges");
     assert!(aa < half, "Anderson {aa} vs r = 0.5 {half}");
     assert!(bench(&app).error.is_none(), "{:?}", bench(&app).error);
-    let run = bench(&app).restoration.as_ref().unwrap().run.as_ref().unwrap();
+    let run = restore_mode(&app).unwrap().run.as_ref().unwrap();
     assert!(run.result.anderson_steps > 0);
     // The sphere cannot stand on its top "face" (a single node): the flipped prediction says so.
     let t = run.table.as_ref().unwrap();
@@ -230,7 +235,7 @@ fn the_morph_slider_and_play_go_from_the_observed_to_the_restored_shape() {
     restore_cmd(&mut app, RestoreCommand::SetMorph(0.0));
     let b = bench(&app);
     assert_eq!(b.scene.restoration.unwrap().shown, 0.0);
-    let mode = b.restoration.as_ref().unwrap();
+    let mode = restore_mode(&app).unwrap();
     let observed = b.solid.as_ref().unwrap().mesh.vertices().to_vec();
     assert_eq!(
         mode.morph_points(b.scene.restoration.unwrap().shown, 1.0),
@@ -238,8 +243,7 @@ fn the_morph_slider_and_play_go_from_the_observed_to_the_restored_shape() {
     );
     let rev = mode.revision;
     restore_cmd(&mut app, RestoreCommand::SetMorph(1.0));
-    let b = bench(&app);
-    let mode = b.restoration.as_ref().unwrap();
+    let mode = restore_mode(&app).unwrap();
     assert!(mode.revision > rev);
     let run = mode.run.as_ref().unwrap();
     assert!(max_diff(&mode.morph_points(1.0, 1.0), &run.result.restored) < 1e-12);
@@ -256,7 +260,7 @@ fn the_morph_slider_and_play_go_from_the_observed_to_the_restored_shape() {
 
     // Play from the end starts over and runs to the restored shape in PLAY_SECONDS.
     restore_cmd(&mut app, RestoreCommand::SetPlaying(true));
-    assert!(bench(&app).restoration.as_ref().unwrap().playing);
+    assert!(restore_mode(&app).unwrap().playing);
     let s0 = bench(&app).scene.restoration.unwrap().shown;
     assert!(s0 < 0.2, "{s0}");
     app.update();
@@ -274,7 +278,7 @@ fn the_morph_slider_and_play_go_from_the_observed_to_the_restored_shape() {
     let b = bench(&app);
     assert_eq!(b.scene.restoration.unwrap().shown, 1.0);
     assert!(
-        !b.restoration.as_ref().unwrap().playing,
+        !restore_mode(&app).unwrap().playing,
         "stops at the restored shape"
     );
 }
@@ -285,17 +289,14 @@ fn cancel_stops_a_run_and_the_last_finished_one_stays() {
     send(&mut app, WorkbenchCommand::Open(scene_path("restore_sphere")));
     let (half, _) = outcome(&app);
     // A heavily damped run to a tight tolerance: thousands of iterations.
-    app.world_mut()
-        .write_message(WorkbenchCommand::Restore(RestoreCommand::SetParams {
-            r: 0.01,
-            anderson: 0,
-            tol: 1e-12,
-            max_iter: 10_000,
-        }));
+    app.world_mut().write_message(RestoreCommand::SetParams {
+        r: 0.01,
+        anderson: 0,
+        tol: 1e-12,
+        max_iter: 10_000,
+    });
     let start = Instant::now();
-    while bench(&app)
-        .restoration
-        .as_ref()
+    while restore_mode(&app)
         .unwrap()
         .live_iterations()
         .is_none_or(|k| k < 5)
@@ -304,34 +305,37 @@ fn cancel_stops_a_run_and_the_last_finished_one_stays() {
         assert!(start.elapsed() < Duration::from_secs(30), "the run did not start");
         std::thread::sleep(Duration::from_millis(2));
     }
-    assert!(!bench(&app).is_idle());
-    assert_eq!(bench(&app).tasks().len(), 1, "the run is a background task");
+    assert!(!idle(&app));
+    assert_eq!(
+        softgrasp::app::idle::tasks(app.world()).len(),
+        1,
+        "the run is a background task"
+    );
     let t = Instant::now();
     send(&mut app, WorkbenchCommand::CancelTasks);
     let stopped = t.elapsed();
     let b = bench(&app);
-    assert!(b.is_idle());
+    assert!(idle(&app));
     assert!(stopped < Duration::from_secs(5), "{stopped:?}");
     assert_eq!(b.error.as_deref(), Some("restoration cancelled"));
-    let run = b.restoration.as_ref().unwrap().run.as_ref().unwrap();
+    let run = restore_mode(&app).unwrap().run.as_ref().unwrap();
     assert_eq!((run.inputs.settings.r, run.result.iterations), (0.5, half));
     // The cancelled settings are not re-run by themselves; new ones run.
     for _ in 0..5 {
         app.update();
     }
-    assert!(bench(&app).is_idle());
+    assert!(idle(&app));
     restore_cmd(&mut app, params(1.0, 5));
     assert!(outcome(&app).1);
     // The mode's own Cancel works the same way.
-    app.world_mut()
-        .write_message(WorkbenchCommand::Restore(RestoreCommand::SetParams {
-            r: 0.01,
-            anderson: 0,
-            tol: 1e-12,
-            max_iter: 10_000,
-        }));
+    app.world_mut().write_message(RestoreCommand::SetParams {
+        r: 0.01,
+        anderson: 0,
+        tol: 1e-12,
+        max_iter: 10_000,
+    });
     app.update();
-    assert!(!bench(&app).is_idle());
+    assert!(!idle(&app));
     restore_cmd(&mut app, RestoreCommand::Cancel);
     assert_eq!(bench(&app).error.as_deref(), Some("restoration cancelled"));
 }
@@ -342,20 +346,19 @@ fn the_latest_settings_win_with_one_run_at_a_time() {
     send(&mut app, WorkbenchCommand::Open(scene_path("restore_sphere")));
     // Three changes in one frame, as a dragged slider sends them: the last one is run.
     for r in [0.3, 0.4, 0.6] {
-        app.world_mut()
-            .write_message(WorkbenchCommand::Restore(params(r, 0)));
+        app.world_mut().write_message(params(r, 0));
     }
     app.update();
-    assert!(bench(&app).tasks().len() <= 1);
+    assert!(softgrasp::app::idle::tasks(app.world()).len() <= 1);
     settle(&mut app);
-    let run = bench(&app).restoration.as_ref().unwrap().run.clone().unwrap();
+    let run = restore_mode(&app).unwrap().run.clone().unwrap();
     assert_eq!(run.inputs.settings.r, 0.6);
     assert!(run.result.converged, "{}", run.result.reason());
     // A new material re-runs the restoration.
     let mut m = run.inputs.material;
     m.young *= 2.0;
     send(&mut app, WorkbenchCommand::SetSolidMaterial(m));
-    let run = bench(&app).restoration.as_ref().unwrap().run.clone().unwrap();
+    let run = restore_mode(&app).unwrap().run.clone().unwrap();
     assert_eq!(run.inputs.material, m);
 }
 
@@ -364,7 +367,7 @@ fn restoration_settings_save_and_reload_and_older_scenes_open_without_the_mode()
     let mut app = app();
     // An older 3D scene has no restoration: no mode; Start enters it with the defaults.
     send(&mut app, WorkbenchCommand::Open(scene_path("jelly")));
-    assert!(bench(&app).restoration.is_none());
+    assert!(restore_mode(&app).is_none());
     assert!(bench(&app).scene.restoration.is_none());
     restore_cmd(&mut app, RestoreCommand::Start);
     assert_eq!(bench(&app).scene.restoration, Some(RestorationScene::default()));
@@ -399,18 +402,18 @@ fn restoration_settings_save_and_reload_and_older_scenes_open_without_the_mode()
         &mut app,
         WorkbenchCommand::Open(scene_path("default_mid_squeeze")),
     );
-    assert!(bench(&app).restoration.is_none() && bench(&app).solid.is_none());
+    assert!(restore_mode(&app).is_none() && bench(&app).solid.is_none());
     send(&mut app, WorkbenchCommand::Open(p.clone()));
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
     assert_eq!(b.scene.restoration, Some(want));
-    let run = b.restoration.as_ref().unwrap().run.as_ref().unwrap();
+    let run = restore_mode(&app).unwrap().run.as_ref().unwrap();
     assert_eq!(run.inputs.settings.anderson, 3);
     assert!(run.result.converged);
 
     // Exit leaves the solid and drops the settings from the scene.
     restore_cmd(&mut app, RestoreCommand::Exit);
-    assert!(bench(&app).restoration.is_none() && bench(&app).solid.is_some());
+    assert!(restore_mode(&app).is_none() && bench(&app).solid.is_some());
     send(&mut app, WorkbenchCommand::SaveScene(p.clone()));
     let text = std::fs::read_to_string(&p).unwrap();
     assert!(!text.contains("restoration"), "{text}");
@@ -432,7 +435,7 @@ fn restoration_settings_save_and_reload_and_older_scenes_open_without_the_mode()
         WorkbenchCommand::Open(scene_path("default_mid_squeeze")),
     );
     restore_cmd(&mut app, RestoreCommand::Start);
-    assert!(bench(&app).restoration.is_none());
+    assert!(restore_mode(&app).is_none());
     assert!(bench(&app).error.as_deref().unwrap().contains("needs a solid"));
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -502,9 +505,8 @@ mod input {
     fn clicks_on_play_exit_and_restore_drive_the_mode() {
         let b = softgrasp::app::workbench_for(Some(scene_path("restore_jelly"))).expect("the scene opens");
         let mut app = app_on(b);
-        let w = app.world().resource::<Workbench>();
         assert!(
-            w.restoration.as_ref().unwrap().run.is_some(),
+            restore_mode(&app).unwrap().run.is_some(),
             "restored before the first click"
         );
         assert!(
@@ -523,30 +525,22 @@ mod input {
         let play = layout(&app).play.expect("Play is drawn");
         click(&mut app, play.center());
         let w = app.world().resource::<Workbench>();
-        assert!(w.restoration.as_ref().unwrap().playing, "Play starts the morph");
+        assert!(restore_mode(&app).unwrap().playing, "Play starts the morph");
         assert!(w.scene.restoration.unwrap().shown < 0.5);
         let pause = layout(&app).play.unwrap();
         click(&mut app, pause.center());
-        assert!(
-            !app.world()
-                .resource::<Workbench>()
-                .restoration
-                .as_ref()
-                .unwrap()
-                .playing
-        );
+        assert!(!app.world().get_resource::<RestoreMode>().unwrap().playing);
 
         let exit = layout(&app).exit.expect("Exit is drawn");
         click(&mut app, exit.center());
-        assert!(app.world().resource::<Workbench>().restoration.is_none());
+        assert!(restore_mode(&app).is_none());
         frames(&mut app, 3);
         assert!(!visible::<RestoredSurface>(&mut app));
         assert!(!visible::<FlippedSolid>(&mut app));
         assert!(visible::<SolidSurface>(&mut app), "the sag is drawn again");
         let start = layout(&app).start.expect("the entry button is drawn");
         click(&mut app, start.center());
-        let w = app.world().resource::<Workbench>();
-        let run = w.restoration.as_ref().unwrap().run.as_ref().expect("run again");
+        let run = restore_mode(&app).unwrap().run.as_ref().expect("run again");
         assert!(run.result.converged);
     }
 
@@ -558,6 +552,9 @@ mod input {
         let send = |a: &mut App, c: WorkbenchCommand| {
             a.world_mut().write_message(c);
         };
+        let send_r = |a: &mut App, c: RestoreCommand| {
+            a.world_mut().write_message(c);
+        };
         let mut stages = Vec::new();
         stages.push((
             "open restore_jelly (restoration in the background)",
@@ -567,20 +564,12 @@ mod input {
                 }
             }),
         ));
-        assert!(
-            app.world()
-                .resource::<Workbench>()
-                .restoration
-                .as_ref()
-                .unwrap()
-                .run
-                .is_some()
-        );
+        assert!(app.world().get_resource::<RestoreMode>().unwrap().run.is_some());
         stages.push((
             "play the morph observed → restored",
             probe(&mut app, 60, |a, n| {
                 if n == 0 {
-                    send(a, WorkbenchCommand::Restore(RestoreCommand::SetPlaying(true)));
+                    send_r(a, RestoreCommand::SetPlaying(true));
                 }
             }),
         ));
@@ -588,7 +577,7 @@ mod input {
             "drag r (a re-run per frame, the latest wins)",
             probe(&mut app, 20, |a, n| {
                 if n < 20 {
-                    send(a, WorkbenchCommand::Restore(params(1.0 - 0.02 * n as f64, 0)));
+                    send_r(a, params(1.0 - 0.02 * n as f64, 0));
                 }
             }),
         ));
@@ -596,7 +585,7 @@ mod input {
             "Anderson m = 5",
             probe(&mut app, 5, |a, n| {
                 if n == 0 {
-                    send(a, WorkbenchCommand::Restore(params(1.0, 5)));
+                    send_r(a, params(1.0, 5));
                 }
             }),
         ));
@@ -608,9 +597,7 @@ mod input {
         }
         let run = app
             .world()
-            .resource::<Workbench>()
-            .restoration
-            .as_ref()
+            .get_resource::<RestoreMode>()
             .unwrap()
             .run
             .clone()

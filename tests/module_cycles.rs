@@ -193,19 +193,10 @@ fn cycles(g: &BTreeMap<String, BTreeSet<String>>) -> Vec<BTreeSet<String>> {
     t.out
 }
 
-/// The files of the workbench's one remaining cycle (issue 30 removes it).
-const APP_CYCLE: &[&str] = &[
-    "app/compare.rs",
-    "app/input.rs",
-    "app/pickup_mode.rs",
-    "app/record.rs",
-    "app/restore_mode.rs",
-    "app/screenshot.rs",
-    "app/solid_bench.rs",
-    "app/solid_view.rs",
-    "app/state.rs",
-    "app/view.rs",
-];
+/// The files of the workbench's one remaining cycle: the comparison with a measurement still
+/// lives in the workbench's state (issue 30 makes it a plugin like the pick-up and the
+/// restoration).
+const APP_CYCLE: &[&str] = &["app/compare.rs", "app/state.rs"];
 
 #[test]
 fn no_file_of_src_imports_itself_through_others() {

@@ -16,6 +16,7 @@ use bevy::window::{PrimaryWindow, WindowEvent};
 use bevy_egui::{EguiContexts, egui};
 use nalgebra::Point3;
 
+use super::modes::DrawnSolid;
 use super::picking::{self, PickPoints, PickRay, PickSurface, PickTolerance};
 use super::state::{Workbench, WorkbenchCommand};
 use super::view::{self, OrbitCamera, WorkbenchCamera};
@@ -112,7 +113,7 @@ pub struct SolidPickCache {
 }
 
 impl SolidPickCache {
-    fn refresh(&mut self, bench: &Workbench) {
+    fn refresh(&mut self, bench: &Workbench, drawn: &DrawnSolid) {
         let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
             self.key = None;
             self.surface = None;
@@ -123,14 +124,14 @@ impl SolidPickCache {
             bench.revision,
             solid.shape_revision,
             settings.exaggeration.to_bits(),
-            super::pickup_mode::view_key(bench),
+            drawn.drawn.as_ref().map(|(k, _)| *k),
         );
         if self.key == Some(key) {
             return;
         }
-        let pts = drawn_solid_points(bench, solid, settings);
-        // The pick-up mode draws the whole surface (no clipping plane).
-        let clip = settings.clip.as_ref().filter(|_| bench.pickup.is_none());
+        let pts = drawn_solid_points(drawn, solid, settings);
+        // A mode that draws the solid itself draws the whole surface (no clipping plane).
+        let clip = settings.clip.as_ref().filter(|_| drawn.drawn.is_none());
         let faces = solid.drawn_faces(clip, &pts);
         let g = crate::draw::solid_geometry(&faces, &pts);
         self.surface = PickSurface::new(&g.positions, &g.indices);
@@ -152,15 +153,20 @@ impl SolidPickCache {
     }
 
     /// Where the ray meets the drawn (deformed, clipped) surface of the solid.
-    pub fn surface_point(&mut self, bench: &Workbench, ray: &PickRay) -> Option<Point3<f64>> {
-        self.refresh(bench);
+    pub fn surface_point(
+        &mut self,
+        bench: &Workbench,
+        drawn: &DrawnSolid,
+        ray: &PickRay,
+    ) -> Option<Point3<f64>> {
+        self.refresh(bench, drawn);
         self.surface.as_ref()?.cast(ray).map(|h| h.point)
     }
 
     /// The surface node the ray designates: the node nearest to where the ray meets the drawn
     /// surface (never one hidden behind it), or beside the surface the node nearest on screen.
-    pub fn surface_node(&mut self, bench: &Workbench, ray: &PickRay) -> Option<usize> {
-        self.refresh(bench);
+    pub fn surface_node(&mut self, bench: &Workbench, drawn: &DrawnSolid, ray: &PickRay) -> Option<usize> {
+        self.refresh(bench, drawn);
         let size = f64::from(crate::draw::solid_size(&bench.solid.as_ref()?.mesh));
         let tol = PickTolerance {
             world: 0.1 * size,
@@ -170,25 +176,30 @@ impl SolidPickCache {
     }
 }
 
-/// Where the solid's nodes are drawn: by the pick-up mode when it is on, else deformed by the
-/// exaggerated sag.
+/// Where the solid's nodes are drawn: by the active mode when it draws the solid itself (the
+/// pick-up), else deformed by the exaggerated sag.
 fn drawn_solid_points(
-    bench: &Workbench,
+    drawn: &DrawnSolid,
     solid: &super::solid_bench::SolidBench,
     settings: &crate::scene::SolidScene,
 ) -> Vec<Point3<f64>> {
-    match super::pickup_mode::drawn_points(bench) {
-        Some(p) => p.to_vec(),
+    match &drawn.drawn {
+        Some((_, p)) => p.to_vec(),
         None => solid.drawn_points(settings.exaggeration),
     }
 }
 
 /// The solid's picked point (index into its picks) whose marker is under the ray and not
 /// hidden behind the drawn surface.
-pub fn pick_under(bench: &Workbench, cache: &mut SolidPickCache, ray: &PickRay) -> Option<usize> {
+pub fn pick_under(
+    bench: &Workbench,
+    drawn: &DrawnSolid,
+    cache: &mut SolidPickCache,
+    ray: &PickRay,
+) -> Option<usize> {
     let (solid, settings) = (bench.solid.as_ref()?, bench.scene.solid.as_ref()?);
-    let pts = drawn_solid_points(bench, solid, settings);
-    let r = f64::from(super::solid_view::pick_marker_radius(&solid.mesh));
+    let pts = drawn_solid_points(drawn, solid, settings);
+    let r = f64::from(super::solid_meshes::pick_marker_radius(&solid.mesh));
     let markers = PickPoints::new(
         solid
             .picked
@@ -201,7 +212,7 @@ pub fn pick_under(bench: &Workbench, cache: &mut SolidPickCache, ray: &PickRay) 
     let (i, p, px) = markers.nearest_to_ray(ray)?;
     let (t, _) = ray.nearest_to(&p);
     let visible = cache
-        .surface_point(bench, ray)
+        .surface_point(bench, drawn, ray)
         .is_none_or(|hit| (hit - p).norm() <= 3.0 * r || (hit - ray.origin).norm() >= t - r);
     (visible && px <= r / ray.pixel_size(t) + GRAB_PIXELS).then_some(i)
 }
@@ -248,6 +259,7 @@ pub fn pointer_input(
     window: Single<(Entity, &Window), With<PrimaryWindow>>,
     camera: Single<(&Camera, &GlobalTransform), With<WorkbenchCamera>>,
     bench: Res<Workbench>,
+    drawn: Res<DrawnSolid>,
     recorder: Res<super::record::Recorder>,
     mut orbit: ResMut<OrbitCamera>,
     mut state: ResMut<PointerState>,
@@ -298,7 +310,8 @@ pub fn pointer_input(
                         }
                     }
                     Gesture::DragPick(index) => {
-                        if let Some(node) = ray_at(c).and_then(|r| solid_cache.surface_node(&bench, &r))
+                        if let Some(node) =
+                            ray_at(c).and_then(|r| solid_cache.surface_node(&bench, &drawn, &r))
                             && bench
                                 .solid
                                 .as_ref()
@@ -333,7 +346,7 @@ pub fn pointer_input(
                                 if editable {
                                     finger_under(&bench, &r)
                                 } else {
-                                    pick_under(&bench, &mut solid_cache, &r)
+                                    pick_under(&bench, &drawn, &mut solid_cache, &r)
                                 }
                             }),
                         });
@@ -350,7 +363,7 @@ pub fn pointer_input(
                             }
                             if bench.solid.is_some()
                                 && let Some(node) =
-                                    ray_at(at).and_then(|r| solid_cache.surface_node(&bench, &r))
+                                    ray_at(at).and_then(|r| solid_cache.surface_node(&bench, &drawn, &r))
                             {
                                 out.write(WorkbenchCommand::PickSolidNode(node));
                             }
@@ -361,7 +374,7 @@ pub fn pointer_input(
                             if double
                                 && bench.solid.is_some()
                                 && let Some(p) =
-                                    ray_at(at).and_then(|r| solid_cache.surface_point(&bench, &r))
+                                    ray_at(at).and_then(|r| solid_cache.surface_point(&bench, &drawn, &r))
                             {
                                 orbit.target = Vec3::new(p.x as f32, p.y as f32, p.z as f32);
                             }
@@ -397,4 +410,10 @@ pub fn pointer_input(
         }
     }
     Ok(())
+}
+
+/// Clicks, drags and the wheel in the 3D view (needs the view and egui plugins).
+pub fn plugin(app: &mut App) {
+    app.init_resource::<PointerState>()
+        .add_systems(Update, pointer_input.in_set(view::ViewSystems::Input));
 }

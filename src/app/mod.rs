@@ -1,16 +1,21 @@
 //! The Bevy + egui workbench. It only calls the headless core; its own state is plain data
 //! ([`state`]) changed by messages, so it is tested without a window.
 
+pub mod capture;
 pub mod compare;
 pub mod files;
+pub mod idle;
 pub mod input;
+pub mod mode_panel;
+pub mod modes;
 pub mod picking;
-pub mod pickup_mode;
+pub mod pickup;
 pub mod planning;
 pub mod record;
-pub mod restore_mode;
+pub mod restore;
 pub mod screenshot;
 pub mod solid_bench;
+pub mod solid_meshes;
 pub mod solid_view;
 pub mod state;
 pub mod tasks;
@@ -34,9 +39,9 @@ pub const WINDOW_SIZE: (u32, u32) = (1400, 860);
 pub fn plugin(app: &mut App) {
     use bevy_egui::EguiPostUpdateSet;
     app.add_plugins(bevy_egui::EguiPlugin::default())
-        .add_plugins((state::plugin, view::plugin, ui::plugin, record::plugin))
-        .add_plugins(restore_mode::view_plugin)
-        .add_plugins(pickup_mode::view_plugin)
+        .add_plugins((logic_plugin, view::plugin, solid_view::plugin, input::plugin))
+        .add_plugins((ui::plugin, record::plugin))
+        .add_plugins((restore::view_plugin, pickup::view_plugin))
         .add_systems(Update, compare::draw)
         // bevy_egui applies egui's texture updates (new glyphs in the font atlas) to the image
         // assets in `PostProcessOutput`, unordered with the flush of asset events: when the flush
@@ -52,6 +57,13 @@ pub fn plugin(app: &mut App) {
             PostUpdate,
             EguiPostUpdateSet::EndPass.before(bevy::camera::CameraUpdateSystems),
         );
+}
+
+/// The workbench's state and its modes' logic (state, messages, systems), without rendering
+/// or windowing: what the headless tests and runs add. A mode with a plugin of its own is added
+/// here and, for its drawing and panels, in [`plugin`].
+pub fn logic_plugin(app: &mut App) {
+    app.add_plugins((state::plugin, restore::plugin, pickup::plugin));
 }
 
 /// What the workbench opens at start: a scene (`.json`), mesh, outline or surface file (none:
@@ -251,7 +263,9 @@ fn copy_status(rec: Res<record::Recorder>, shared: Res<SharedStatus>) {
 fn start_recording(
     mut pending: ResMut<StartRecording>,
     mut recorder: ResMut<record::Recorder>,
+    idle: idle::Idle,
     bench: Res<Workbench>,
+    states: Res<modes::ModeStates>,
     orbit: Option<Res<view::OrbitCamera>>,
     mut warm: Local<u32>,
     mut exit: MessageWriter<AppExit>,
@@ -259,7 +273,7 @@ fn start_recording(
     let Some(orbit) = orbit else {
         return;
     };
-    if pending.0.is_none() || !bench.is_idle() {
+    if pending.0.is_none() || !idle.is_idle() {
         return;
     }
     *warm += 1;
@@ -267,7 +281,7 @@ fn start_recording(
         return;
     }
     if let Some(settings) = pending.0.take()
-        && let Err(e) = recorder.start(settings, &bench, &orbit)
+        && let Err(e) = recorder.start(settings, &bench, &states, &orbit)
     {
         recorder.status = Some(Err(e));
         exit.write(AppExit::error());

@@ -13,6 +13,7 @@ use std::sync::mpsc;
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 
+use super::modes::{Mode, ModeJobs, ModeStates, ShowModeState};
 use super::state::{Workbench, WorkbenchCommand};
 use super::tasks::{BackgroundTask, flatten};
 use super::view::OrbitCamera;
@@ -30,17 +31,17 @@ pub enum Track {
     Orbit { turns: f32 },
     /// A solid's sag drawn growing from nothing to `exaggeration` × its true size.
     Sag { exaggeration: f64 },
-    /// The pick-up mode's recorded states in order, rest → squeeze → lift.
-    PickupStates,
+    /// The active mode's recorded states in order (the pick-up's rest → squeeze → lift).
+    ModeStates,
 }
 
 impl Track {
     /// The scene's own animation: the pick-up's states in the pick-up mode, a solid's sag, the
     /// planned path in the planning mode, else the squeeze.
     pub fn for_scene(bench: &Workbench) -> Vec<Track> {
-        if bench.pickup.is_some() {
-            vec![Track::PickupStates]
-        } else if let Some(s) = bench.solid.as_ref().and(bench.scene.solid.as_ref()) {
+        if Mode::of_scene(&bench.scene) == Mode::Pickup {
+            vec![Track::ModeStates]
+        } else if let Some(s) = bench.scene.solid.as_ref() {
             vec![Track::Sag {
                 exaggeration: s.exaggeration,
             }]
@@ -52,8 +53,16 @@ impl Track {
     }
 
     /// Puts the workbench (and the camera) in the state of time `t`; `start` is the camera
-    /// when the animation began.
-    pub fn apply(&self, t: f64, bench: &mut Workbench, orbit: &mut OrbitCamera, start: &OrbitCamera) {
+    /// when the animation began. The active mode's state to show (for [`Track::ModeStates`])
+    /// is returned: the mode shows it when it reads the message.
+    pub fn apply(
+        &self,
+        t: f64,
+        bench: &mut Workbench,
+        orbit: &mut OrbitCamera,
+        start: &OrbitCamera,
+        states: &ModeStates,
+    ) -> Option<ShowModeState> {
         let t = t.clamp(0.0, 1.0);
         match self {
             Track::Squeeze => bench.apply(&WorkbenchCommand::SetDepth(t)),
@@ -65,20 +74,12 @@ impl Track {
             Track::Sag { exaggeration } => {
                 bench.apply(&WorkbenchCommand::SetExaggeration(exaggeration * t.max(1e-6)))
             }
-            Track::PickupStates => {
-                let n = bench
-                    .pickup
-                    .as_ref()
-                    .and_then(|m| m.run.as_ref())
-                    .map_or(0, |r| r.result.states.len());
-                if n > 0 {
-                    let i = (t * (n - 1) as f64).round() as usize;
-                    bench.apply(&WorkbenchCommand::Pickup(
-                        super::pickup_mode::PickupCommand::SetShown(i),
-                    ));
-                }
+            Track::ModeStates => {
+                let n = states.count();
+                return (n > 0).then(|| ShowModeState((t * (n - 1) as f64).round() as usize));
             }
         }
+        None
     }
 }
 
@@ -255,17 +256,6 @@ pub fn write_png(path: &Path, img: &RgbImage) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-/// The RGB pixels of a captured window image.
-pub fn captured_rgb(image: &Image) -> Result<RgbImage, String> {
-    let rgb = image
-        .clone()
-        .try_into_dynamic()
-        .map_err(|e| format!("cannot convert the captured image: {e}"))?
-        .to_rgb8();
-    let (w, h) = (rgb.width(), rgb.height());
-    RgbImage::new(w, h, rgb.into_raw()).map_err(|e| e.to_string())
-}
-
 /// What the workbench looked like before the recording, restored afterwards.
 #[derive(Debug, Clone, Copy)]
 struct Restore {
@@ -273,7 +263,7 @@ struct Restore {
     plan_t: Option<f64>,
     exaggeration: Option<f64>,
     /// The pick-up state shown.
-    pickup_shown: Option<usize>,
+    mode_shown: Option<usize>,
     orbit: OrbitCamera,
 }
 
@@ -324,6 +314,7 @@ impl Recorder {
         &mut self,
         settings: RecordSettings,
         bench: &Workbench,
+        states: &ModeStates,
         orbit: &OrbitCamera,
     ) -> Result<(), String> {
         if self.is_active() {
@@ -337,10 +328,7 @@ impl Recorder {
                 depth: bench.scene.depth,
                 plan_t: bench.planning.as_ref().map(|p| p.settings.t),
                 exaggeration: bench.scene.solid.as_ref().map(|s| s.exaggeration),
-                pickup_shown: bench
-                    .pickup
-                    .as_ref()
-                    .and_then(|m| m.shown_index(bench.scene.pickup.and_then(|p| p.shown))),
+                mode_shown: states.shown(),
                 orbit: *orbit,
             },
             settings,
@@ -360,7 +348,12 @@ impl Recorder {
     }
 }
 
-fn restore(job: &Job, bench: &mut Workbench, orbit: &mut OrbitCamera) {
+fn restore(
+    job: &Job,
+    bench: &mut Workbench,
+    orbit: &mut OrbitCamera,
+    show: &mut MessageWriter<ShowModeState>,
+) {
     bench.apply(&WorkbenchCommand::SetDepth(job.restore.depth));
     if let Some(t) = job.restore.plan_t {
         bench.apply(&WorkbenchCommand::SetPlanT(t));
@@ -368,26 +361,27 @@ fn restore(job: &Job, bench: &mut Workbench, orbit: &mut OrbitCamera) {
     if let Some(x) = job.restore.exaggeration {
         bench.apply(&WorkbenchCommand::SetExaggeration(x));
     }
-    if let Some(i) = job.restore.pickup_shown {
-        bench.apply(&WorkbenchCommand::Pickup(
-            super::pickup_mode::PickupCommand::SetShown(i),
-        ));
+    if let Some(i) = job.restore.mode_shown {
+        show.write(ShowModeState(i));
     }
     *orbit = job.restore.orbit;
 }
 
 /// Poses the scene for the next frame, waits for it to be drawn, captures it.
+#[allow(clippy::too_many_arguments)]
 fn drive(
     mut commands: Commands,
     mut recorder: ResMut<Recorder>,
     mut bench: ResMut<Workbench>,
     mut orbit: ResMut<OrbitCamera>,
     mut exit: MessageWriter<AppExit>,
+    (states, jobs, next_mode): (Res<ModeStates>, Res<ModeJobs>, Res<NextState<Mode>>),
+    mut show: MessageWriter<ShowModeState>,
 ) {
     let rec = &mut *recorder;
     if std::mem::take(&mut rec.cancel_requested) {
         if let Some(mut job) = rec.job.take() {
-            restore(&job, &mut bench, &mut orbit);
+            restore(&job, &mut bench, &mut orbit, &mut show);
             job.sink.task.cancel();
             job.sink.tx = None;
             rec.finishing = Some(job.sink);
@@ -418,7 +412,7 @@ fn drive(
     };
     if job.frame >= job.settings.frames {
         let mut job = rec.job.take().expect("the job is there");
-        restore(&job, &mut bench, &mut orbit);
+        restore(&job, &mut bench, &mut orbit, &mut show);
         job.sink.tx = None;
         rec.finishing = Some(job.sink);
         return;
@@ -431,13 +425,15 @@ fn drive(
         let t = f64::from(job.frame) / f64::from(job.settings.frames - 1);
         let start = job.restore.orbit;
         for track in &job.settings.tracks {
-            track.apply(t, &mut bench, &mut orbit, &start);
+            if let Some(s) = track.apply(t, &mut bench, &mut orbit, &start, &states) {
+                show.write(s);
+            }
         }
         job.posed = true;
         job.settle = SETTLE_FRAMES;
         return;
     }
-    if job.in_flight || !bench.is_idle() {
+    if job.in_flight || !super::idle::idle(&bench, &jobs, &next_mode) {
         return;
     }
     if job.settle > 0 {
@@ -454,8 +450,8 @@ fn on_frame(captured: On<ScreenshotCaptured>, mut recorder: ResMut<Recorder>) {
         return;
     };
     job.in_flight = false;
-    let result = captured_rgb(&captured.image).and_then(|img| {
-        if job.frame == 0 && super::screenshot::rgb_spread(img.as_raw()) < 2.0 {
+    let result = super::capture::captured_rgb(&captured.image).and_then(|img| {
+        if job.frame == 0 && super::capture::rgb_spread(img.as_raw()) < 2.0 {
             job.blank_retries += 1;
             job.settle = 2 * SETTLE_FRAMES;
             return if job.blank_retries > BLANK_RETRIES {

@@ -1,32 +1,15 @@
 //! Headless screenshots: after a warm-up, capture the primary window, reject blank images,
 //! save the first good one and exit.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 
-use crate::report::raster::RgbImage;
+pub use super::capture::{captured_rgb, load_png, rgb_spread};
 
 /// Frames rendered, with the background work done, before the first capture.
 pub const WARMUP_FRAMES: u32 = 30;
-
-/// Reads a PNG (a reference image, say) as RGB.
-pub fn load_png(path: &Path) -> Result<RgbImage, String> {
-    use bevy::asset::RenderAssetUsages;
-    use bevy::image::{CompressedImageFormats, ImageSampler, ImageType};
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let image = Image::from_buffer(
-        &bytes,
-        ImageType::Extension("png"),
-        CompressedImageFormats::NONE,
-        true,
-        ImageSampler::Default,
-        RenderAssetUsages::MAIN_WORLD,
-    )
-    .map_err(|e| format!("{}: not a PNG image: {e}", path.display()))?;
-    super::record::captured_rgb(&image)
-}
 
 /// A pending screenshot request.
 #[derive(Resource, Debug, Clone)]
@@ -72,19 +55,9 @@ impl ScreenshotOutcome {
     }
 }
 
-/// Standard deviation of the RGB channels, in 0–255 units: near zero for a blank image.
-pub fn rgb_spread(rgb: &[u8]) -> f64 {
-    if rgb.is_empty() {
-        return 0.0;
-    }
-    let n = rgb.len() as f64;
-    let mean = rgb.iter().map(|&v| v as f64).sum::<f64>() / n;
-    (rgb.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n).sqrt()
-}
-
-fn tick(mut commands: Commands, mut req: ResMut<ScreenshotRequest>, bench: Option<Res<super::Workbench>>) {
-    // Frames count only once the background work (engine, map) is done.
-    if bench.is_some_and(|b| !b.is_idle()) {
+fn tick(mut commands: Commands, mut req: ResMut<ScreenshotRequest>, idle: super::idle::Idle) {
+    // Frames count only once the background work (engine, map, the modes') is done.
+    if !idle.is_idle() {
         return;
     }
     req.frame += 1;

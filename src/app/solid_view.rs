@@ -5,86 +5,21 @@
 //! nodes and the picked points.
 
 use bevy::asset::RenderAssetUsages;
-use bevy::mesh::{Indices, PrimitiveTopology};
+use bevy::mesh::PrimitiveTopology;
 use bevy::prelude::*;
-use nalgebra::Point3;
 
+use super::modes::DrawnSolid;
 use super::solid_bench::SolidBench;
+use super::solid_meshes::SolidDrawSystems;
+pub use super::solid_meshes::{
+    FIXED, PICKS, SolidColors, SolidEdges, SolidGhost, SolidSurface, TablePlane, face_edge_mesh,
+    pick_marker_radius, surface_edge_mesh, surface_mesh, table_mesh,
+};
 use super::state::Workbench;
-use super::view::{Legend, OrbitCamera};
-use crate::draw::{PLAIN, SolidGeometry, face_edges, line_positions, ramp, solid_geometry, solid_size};
+use super::view::{Legend, OrbitCamera, ViewSystems};
+use crate::draw::{ramp, solid_geometry, solid_size};
 use crate::mesh::TetMesh3d;
 use crate::scene::{ClipPlane, ColorMode};
-
-/// Marks the solid's surface entity.
-#[derive(Component)]
-pub struct SolidSurface;
-
-/// Marks the solid's (deformed) surface edges.
-#[derive(Component)]
-pub struct SolidEdges;
-
-/// Marks the undeformed ghost wireframe.
-#[derive(Component)]
-pub struct SolidGhost;
-
-/// Marks the table plane.
-#[derive(Component)]
-pub struct TablePlane;
-
-/// Colours of the drawn solid: one, per node (interpolated across each triangle) or per
-/// tetrahedron (each triangle in the colour of its tetrahedron).
-#[derive(Debug, Clone, PartialEq)]
-pub enum SolidColors<'a> {
-    Plain,
-    Nodes(Vec<[f32; 4]>),
-    Tets(&'a [[f32; 4]]),
-}
-
-/// The lit surface mesh of `g`, coloured by `colors`.
-pub fn surface_mesh(g: SolidGeometry, colors: &SolidColors<'_>) -> Mesh {
-    let col: Vec<[f32; 4]> = match colors {
-        SolidColors::Plain => vec![PLAIN; g.nodes.len()],
-        SolidColors::Nodes(c) => g.nodes.iter().map(|&i| c[i]).collect(),
-        SolidColors::Tets(c) => g.tets.iter().map(|&t| c[t]).collect(),
-    };
-    Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
-        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, g.positions)
-        .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, g.normals)
-        .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, col)
-        .with_inserted_indices(Indices::U32(g.indices))
-}
-
-/// The surface edges of `mesh` at positions `pts`, as a line list.
-pub fn surface_edge_mesh(mesh: &TetMesh3d, pts: &[Point3<f64>]) -> Mesh {
-    line_mesh(mesh.surface_edges(), pts)
-}
-
-/// The edges of the drawn triangles `faces` at positions `pts`, as a line list (an edge
-/// shared by two drawn triangles is listed twice: cheaper than sorting them every frame while
-/// the clipping plane moves, and drawn the same).
-pub fn face_edge_mesh(faces: &[([usize; 3], usize)], pts: &[Point3<f64>]) -> Mesh {
-    line_mesh(&face_edges(faces), pts)
-}
-
-fn line_mesh(edges: &[[usize; 2]], pts: &[Point3<f64>]) -> Mesh {
-    Mesh::new(PrimitiveTopology::LineList, RenderAssetUsages::default())
-        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, line_positions(edges, pts))
-}
-
-/// A square of half-width `half` in the plane z = `z` around (cx, cy), facing up.
-pub fn table_mesh(cx: f32, cy: f32, half: f32, z: f32) -> Mesh {
-    let pos = vec![
-        [cx - half, cy - half, z],
-        [cx + half, cy - half, z],
-        [cx + half, cy + half, z],
-        [cx - half, cy + half, z],
-    ];
-    Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
-        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, pos)
-        .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, vec![[0.0, 0.0, 1.0]; 4])
-        .with_inserted_indices(Indices::U32(vec![0, 1, 2, 0, 2, 3]))
-}
 
 impl OrbitCamera {
     /// The opening view of a solid: its bounding box framed from the front, above and a little
@@ -329,23 +264,13 @@ pub fn sync_solid(
     }
 }
 
-/// Colour of the fixed nodes' markers.
-pub const FIXED: Color = Color::srgb(0.95, 0.25, 0.2);
-/// Colours of the first and the second picked point.
-pub const PICKS: [Color; 2] = [Color::srgb(0.2, 0.45, 1.0), Color::srgb(1.0, 0.55, 0.1)];
-
-/// Radius of a picked point's marker.
-pub fn pick_marker_radius(mesh: &TetMesh3d) -> f32 {
-    0.02 * solid_size(mesh)
-}
-
 /// Fixed nodes (small red spheres) and picked points (blue, orange) on the drawn surface.
-fn draw_solid_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
+fn draw_solid_overlays(bench: Res<Workbench>, drawn: Res<DrawnSolid>, mut gizmos: Gizmos) {
     let (Some(solid), Some(settings)) = (&bench.solid, &bench.scene.solid) else {
         return;
     };
-    if bench.pickup.is_some() {
-        // The pick-up mode draws the object in its own pose with the fingertips.
+    if drawn.drawn.is_some() {
+        // A mode draws the object itself (the pick-up: in its own pose with the fingertips).
         return;
     }
     let pts = solid.drawn_points(settings.exaggeration);
@@ -367,6 +292,11 @@ fn draw_solid_overlays(bench: Res<Workbench>, mut gizmos: Gizmos) {
 /// The 3D object's entities and overlays ([`sync_solid`] runs in the view's chain, after
 /// the 2D geometry sync and before the pointer input).
 pub fn plugin(app: &mut App) {
-    app.add_systems(Startup, setup)
-        .add_systems(Update, draw_solid_overlays);
+    app.add_systems(Startup, setup).add_systems(
+        Update,
+        (
+            sync_solid.in_set(ViewSystems::Solid).in_set(SolidDrawSystems),
+            draw_solid_overlays,
+        ),
+    );
 }

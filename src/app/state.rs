@@ -8,6 +8,7 @@ use std::sync::Arc;
 use bevy::prelude::*;
 use nalgebra::Point2;
 
+use super::modes::Mode;
 use super::planning::Planning;
 use super::solid_bench::SolidBench;
 use super::tasks::{BackgroundTask, JobError, LatestJob, flatten};
@@ -64,11 +65,6 @@ pub struct Workbench {
     /// The 3D object (a scene with [`Scene::solid`]): while it is set, the view and the panels
     /// show the solid and its sag, and the 2D fields above are idle.
     pub solid: Option<SolidBench>,
-    /// The restoration mode (Chapter 7) on the solid, when active (see
-    /// [`super::restore_mode`]).
-    pub restoration: Option<super::restore_mode::RestoreMode>,
-    /// The pick-up mode (Chapter 6) on the solid, when active (see [`super::pickup_mode`]).
-    pub pickup: Option<super::pickup_mode::PickupMode>,
     /// "Compare with a measurement": the measured points, their alignment to the drawn
     /// shape and the ν fit ([`super::compare`]).
     pub compare: super::compare::Compare,
@@ -88,6 +84,9 @@ pub struct Workbench {
     /// A solid file being read (and a surface meshed) in the background, with the scene it
     /// goes into and the path it came from.
     opening: Option<Opening>,
+    /// The mode to enter once this frame's commands are applied (a new object, a mode that
+    /// started or stopped): [`sync_mode`] passes it to `NextState<Mode>`.
+    pub mode_request: Option<Mode>,
     /// A surface that the uniform lattice could not mesh (or that needs repair): the scene and
     /// path to open it with the graded mesher, offered by the error banner.
     pub retry_graded: Option<(Scene, PathBuf)>,
@@ -180,8 +179,6 @@ impl Workbench {
             next_finger: 0,
             planning: None,
             solid: None,
-            restoration: None,
-            pickup: None,
             compare: Default::default(),
             error: None,
             recent: Vec::new(),
@@ -193,6 +190,7 @@ impl Workbench {
             area_task: None,
             opening: None,
             retry_graded: None,
+            mode_request: None,
             squeeze_dirty: true,
             map_dirty: true,
             area_dirty: true,
@@ -278,8 +276,6 @@ impl Workbench {
         if let Some(s) = self.solid.as_ref().and_then(|s| s.task()) {
             t.push(s);
         }
-        t.extend(super::restore_mode::tasks(self));
-        t.extend(super::pickup_mode::tasks(self));
         t
     }
 
@@ -289,7 +285,7 @@ impl Workbench {
             return false;
         }
         if let Some(s) = &self.solid {
-            return s.is_idle() && super::restore_mode::is_idle(self) && super::pickup_mode::is_idle(self);
+            return s.is_idle();
         }
         super::compare::is_idle(self)
             && !self.solver_job.is_running()
@@ -332,8 +328,7 @@ impl Workbench {
         if let Some(mut s) = self.solid.take() {
             s.cancel();
         }
-        self.restoration = None;
-        self.pickup = None;
+        self.mode_request = Some(Mode::Plate);
         self.compare.clear();
         self.info = MeshInfo::of(&mesh);
         self.picker = BoundaryPicker::new(&mesh);
@@ -386,8 +381,7 @@ impl Workbench {
         self.scene.planning = None;
         self.source = source;
         self.solid = Some(solid);
-        super::restore_mode::on_solid_changed(self);
-        super::pickup_mode::on_solid_changed(self);
+        self.mode_request = Some(Mode::of_scene(&self.scene));
         // The 2D engine and its results are dropped; opening a 2D object prepares them again.
         self.solver = None;
         self.full = None;
@@ -803,12 +797,6 @@ impl Workbench {
                 if let Some(s) = self.solid.as_mut() {
                     s.cancel();
                 }
-                if let Some(r) = self.restoration.as_mut() {
-                    r.cancel();
-                }
-                if let Some(p) = self.pickup.as_mut() {
-                    p.cancel();
-                }
                 if let Some((t, _, _)) = self.opening.take() {
                     t.cancel();
                 }
@@ -881,8 +869,6 @@ impl Workbench {
                     }
                 })
             }
-            WorkbenchCommand::Restore(c) => super::restore_mode::apply(self, c),
-            WorkbenchCommand::Pickup(c) => super::pickup_mode::apply(self, c),
             WorkbenchCommand::MoveSolidPick { index, node } => {
                 if let Some(solid) = self.solid.as_mut()
                     && let Err(e) = solid.move_pick(*index, *node)
@@ -921,8 +907,6 @@ impl Workbench {
         {
             self.error = Some(format!("gravity solve failed: {e}"));
         }
-        super::restore_mode::step(self);
-        super::pickup_mode::step(self);
         if let Some(p) = self.planning.as_mut() {
             match p.poll() {
                 Ok(true) => self.sync_planning(),
@@ -1090,8 +1074,6 @@ impl Workbench {
 
     /// Advances the depth animation by `dt` seconds.
     pub fn advance(&mut self, dt: f64) {
-        super::restore_mode::advance(self, dt);
-        super::pickup_mode::advance(self, dt);
         if self.planning.as_mut().is_some_and(|p| p.advance(dt)) {
             self.sync_planning();
         }
@@ -1201,10 +1183,6 @@ pub enum WorkbenchCommand {
     SetExaggeration(f64),
     /// Pick a surface node of the solid (a click on its drawn surface).
     PickSolidNode(usize),
-    /// The restoration mode of the solid (Chapter 7).
-    Restore(super::restore_mode::RestoreCommand),
-    /// The pick-up mode of the solid (Chapter 6).
-    Pickup(super::pickup_mode::PickupCommand),
     /// Move the solid's picked point `index` (oldest first) to surface node `node`.
     MoveSolidPick {
         index: usize,
@@ -1233,10 +1211,25 @@ fn step(mut bench: ResMut<Workbench>, time: Res<Time>) {
     bench.step();
 }
 
+/// Enters the mode the workbench asked for this frame.
+pub fn sync_mode(mut bench: ResMut<Workbench>, mut next: ResMut<NextState<Mode>>) {
+    if let Some(m) = bench.mode_request.take() {
+        next.set(m);
+    }
+}
+
+/// The workbench's own systems, which the modes' systems run after.
+#[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct WorkbenchSystems;
+
 /// State, commands and background tasks, without any rendering or windowing.
 pub fn plugin(app: &mut App) {
-    app.add_message::<WorkbenchCommand>()
-        .add_systems(Update, (apply_commands, step).chain());
+    app.add_plugins(super::modes::plugin)
+        .add_message::<WorkbenchCommand>()
+        .add_systems(
+            Update,
+            (apply_commands, step, sync_mode).chain().in_set(WorkbenchSystems),
+        );
     if !app.world().contains_resource::<Workbench>() {
         app.insert_resource(Workbench::default_scene());
     }

@@ -7,6 +7,8 @@ use bevy::window::FileDragAndDrop;
 use bevy_egui::{EguiContexts, egui};
 
 use super::files::{DialogBackend, FileDialogs, FilePurpose};
+use super::mode_panel::{ModePanel, ModePanels, PanelOut};
+use super::modes::{Mode, ModeJobs, ModeStates};
 use super::record::{RecordOutput, RecordSettings, Recorder, Track};
 use super::state::{Workbench, WorkbenchCommand};
 use super::view::{HomeView, Legend, OrbitCamera, WorkbenchCamera};
@@ -89,6 +91,23 @@ struct PanelState<'w> {
     layout: ResMut<'w, UiLayout>,
 }
 
+/// What the modes show in the panels: the active mode, its panels, every mode's entry, the
+/// modes' work and recorded states.
+#[derive(bevy::ecs::system::SystemParam)]
+struct ModeParams<'w> {
+    mode: Res<'w, State<Mode>>,
+    panels: Res<'w, ModePanels>,
+    jobs: Res<'w, ModeJobs>,
+    states: Res<'w, ModeStates>,
+}
+
+impl ModeParams<'_> {
+    /// The active mode's panels, when it has its own.
+    fn active(&self) -> Option<&dyn ModePanel> {
+        self.panels.active(*self.mode.get())
+    }
+}
+
 /// An egui rectangle (points) in logical window pixels.
 fn logical(r: egui::Rect, points_to_logical: f32) -> Rect {
     Rect::new(
@@ -105,7 +124,9 @@ fn panels(
     bench: Res<Workbench>,
     legend: Res<Legend>,
     mut st: PanelState,
+    modes: ModeParams,
     mut out: MessageWriter<WorkbenchCommand>,
+    mut commands: Commands,
     mut camera: Single<&mut Camera, With<WorkbenchCamera>>,
     window: Single<&Window, With<bevy::window::PrimaryWindow>>,
     mut tex: Local<MapTexture>,
@@ -140,7 +161,7 @@ fn panels(
                     output,
                 });
                 let orbit = *st.orbit;
-                if let Err(e) = settings.and_then(|s| st.recorder.start(s, &bench, &orbit)) {
+                if let Err(e) = settings.and_then(|s| st.recorder.start(s, &bench, &modes.states, &orbit)) {
                     st.recorder.status = Some(Err(e));
                 }
             }
@@ -254,8 +275,13 @@ fn panels(
             .width();
     }
 
-    right_width += super::restore_mode::side_panel(&mut root, &bench);
-    right_width += super::pickup_mode::side_panel(&mut root, &bench, &mut out);
+    if let Some(panel) = modes.active() {
+        let mut pout = PanelOut {
+            workbench: &mut out,
+            commands: &mut commands,
+        };
+        right_width += panel.side(&mut root, &bench, &mut pout);
+    }
 
     let left = egui::Panel::left("controls").default_size(300.0).show(&mut root, |ui| {
         egui::ScrollArea::vertical().show(ui, |ui| {
@@ -319,19 +345,24 @@ fn panels(
             ui.separator();
             ui.label(egui::RichText::new(&bench.source).strong());
             if bench.solid.is_some() {
-                if !super::restore_mode::panel(ui, &bench, &mut out)
-                    && !super::pickup_mode::panel(ui, &bench, &mut out)
-                {
+                let mut pout = PanelOut {
+                    workbench: &mut out,
+                    commands: &mut commands,
+                };
+                if let Some(panel) = modes.active() {
+                    panel.controls(ui, &bench, &mut pout);
+                } else {
                     // The direction from the target to the camera: a clipping normal "facing the view".
                     let toward_eye = st.orbit.transform().rotation * Vec3::Z;
-                    let clip = solid_panel(ui, &bench, &legend, toward_eye, &mut layout, to_logical, &mut out);
+                    let clip = solid_panel(ui, &bench, &legend, toward_eye, &mut layout, to_logical, pout.workbench);
                     layout.clip = clip.map(|r| logical(r, to_logical));
-                    super::restore_mode::entry(ui, &bench, &mut out);
-                    super::pickup_mode::entry(ui, &bench, &mut out);
+                    for entry in modes.panels.entries() {
+                        entry(ui, &bench, &mut pout);
+                    }
                 }
                 ui.separator();
                 record_panel(ui, &bench, &mut st, &mut layout, to_logical, start_dir.as_deref());
-                tasks_and_error(ui, &bench, &mut out);
+                tasks_and_error(ui, &bench, &modes.jobs, &mut out);
                 return;
             }
             let i = &bench.info;
@@ -535,7 +566,7 @@ fn panels(
                 planning_panel(ui, &bench, &mut out);
             }
 
-            tasks_and_error(ui, &bench, &mut out);
+            tasks_and_error(ui, &bench, &modes.jobs, &mut out);
         });
     });
 
@@ -625,8 +656,13 @@ fn error_banner(
 }
 
 /// The running background tasks with progress and Cancel, and the last error.
-fn tasks_and_error(ui: &mut egui::Ui, bench: &Workbench, out: &mut MessageWriter<WorkbenchCommand>) {
-    for (label, frac) in bench.tasks() {
+fn tasks_and_error(
+    ui: &mut egui::Ui,
+    bench: &Workbench,
+    jobs: &ModeJobs,
+    out: &mut MessageWriter<WorkbenchCommand>,
+) {
+    for (label, frac) in bench.tasks().into_iter().chain(jobs.tasks()) {
         ui.separator();
         ui.label(&label);
         ui.horizontal(|ui| {

@@ -525,23 +525,38 @@ fn apply_orbit(orbit: Res<OrbitCamera>, mut cams: Query<&mut Transform, With<Wor
     }
 }
 
+/// The order of the view's work in a frame: the 2D object's geometry, the solid's, the
+/// pointer (which picks on what was just drawn), then the camera and the overlays. The solid
+/// view and the pointer input put their systems in their sets.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ViewSystems {
+    Geometry,
+    Solid,
+    Input,
+    Camera,
+}
+
 /// The 3D view (needs the render plugins).
 pub fn plugin(app: &mut App) {
     app.insert_resource(ClearColor(Color::srgb(0.12, 0.13, 0.15)))
         .init_resource::<Legend>()
-        .init_resource::<super::input::PointerState>()
         .add_systems(Startup, setup)
-        .add_plugins(super::solid_view::plugin)
+        .configure_sets(
+            Update,
+            (
+                ViewSystems::Geometry,
+                ViewSystems::Solid,
+                ViewSystems::Input,
+                ViewSystems::Camera,
+            )
+                .chain(),
+        )
         .add_systems(
             Update,
             (
-                sync_geometry,
-                super::solid_view::sync_solid,
-                super::input::pointer_input,
-                apply_orbit,
-                draw_overlays,
-            )
-                .chain(),
+                sync_geometry.in_set(ViewSystems::Geometry),
+                (apply_orbit, draw_overlays).chain().in_set(ViewSystems::Camera),
+            ),
         )
         .add_systems(
             PostUpdate,

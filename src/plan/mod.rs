@@ -1,11 +1,11 @@
 //! Planning finger paths that lift an object (thesis Chapter 8).
 //!
 //! - [`poly`]: low-degree polynomials and their real roots on an interval (no starting guess);
-//! - [`ring`]: the ring lift problem of §8.2 — constraints (8.33)–(8.37) as polynomials in the
+//! - [`ring_lift`]: the ring lift problem of §8.2 — constraints (8.33)–(8.37) as polynomials in the
 //!   finger displacement Ψ, the minimum-work goal (8.38)–(8.42);
 //! - [`rrt`]: bidirectional RRT with exact segment checks and the thesis's shortcutting;
 //! - [`sampler`]: the truncated normal of the stability-biased sampling (8.43);
-//! - [`solid`]: solid objects (§8.3) in the (squeeze, lift) plane with area contact.
+//! - [`plate_lift`]: solid (plate) objects (§8.3) in the (squeeze, lift) plane with area contact.
 //!
 //! [`plan_ring`] puts them together: goal, raw and shortened paths, the straight path's failure
 //! point and dense samples of the shortened path.

@@ -6,14 +6,14 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
-use softgrasp::app::state::{self, Workbench, WorkbenchCommand};
+use softgrasp::app::state::{Workbench, WorkbenchCommand};
 
 /// The workbench on its default scene, settled.
 pub fn app() -> App {
     let mut app = App::new();
     app.add_plugins(MinimalPlugins)
         .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_millis(100)))
-        .add_plugins(state::plugin);
+        .add_plugins(softgrasp::app::logic_plugin);
     settle(&mut app);
     app
 }
@@ -23,7 +23,7 @@ pub fn settle(app: &mut App) {
     let start = Instant::now();
     loop {
         app.update();
-        if app.world().resource::<Workbench>().is_idle() {
+        if softgrasp::app::idle::is_idle(app.world()) {
             return;
         }
         assert!(
@@ -36,7 +36,12 @@ pub fn settle(app: &mut App) {
 
 /// Applies a command and settles.
 pub fn send(app: &mut App, c: WorkbenchCommand) {
-    app.world_mut().write_message(c);
+    send_message(app, c);
+}
+
+/// Writes any message (a mode's command, say) and settles.
+pub fn send_message<M: Message>(app: &mut App, m: M) {
+    app.world_mut().write_message(m);
     settle(app);
 }
 

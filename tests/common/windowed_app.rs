@@ -59,7 +59,7 @@ pub fn settle(app: &mut App) {
     let start = Instant::now();
     loop {
         frames(app, 3);
-        if app.world().resource::<Workbench>().is_idle() {
+        if softgrasp::app::idle::is_idle(app.world()) {
             frames(app, 2);
             return;
         }
@@ -124,7 +124,7 @@ pub fn probe_stage(
 ) -> (f64, f64, usize) {
     let start = Instant::now();
     let (mut worst, mut total, mut n) = (0.0_f64, 0.0, 0);
-    let idle = |app: &App| app.world().resource::<Workbench>().is_idle();
+    let idle = |app: &App| softgrasp::app::idle::is_idle(app.world());
     while n < min || !idle(app) {
         between(app, n);
         let t = thread_cpu_ms();

@@ -1,0 +1,83 @@
+//! Where a mode's panels go in the shell's layout, without the shell naming the mode: the
+//! active mode puts a [`ModePanel`] (a snapshot of what its panels show) into [`ModePanels`]
+//! every frame, and each mode registers the entry button drawn under the solid's panel. The
+//! panels ([`super::ui`]) call them in their places; what a mode's panel sends goes out through
+//! [`PanelOut`]: the workbench's commands, or the mode's own messages queued with
+//! [`Commands`].
+
+use std::sync::Arc;
+
+use bevy::prelude::*;
+use bevy_egui::egui;
+
+use super::modes::Mode;
+use super::state::{Workbench, WorkbenchCommand};
+
+/// What a panel sends: the workbench's commands and, through `commands`, a mode's messages.
+pub struct PanelOut<'a, 'w, 'c, 's> {
+    pub workbench: &'a mut MessageWriter<'w, WorkbenchCommand>,
+    pub commands: &'a mut Commands<'c, 's>,
+}
+
+impl PanelOut<'_, '_, '_, '_> {
+    /// Sends one of the workbench's commands.
+    pub fn send(&mut self, c: WorkbenchCommand) {
+        self.workbench.write(c);
+    }
+
+    /// Sends a mode's message (read by the mode's systems next frame).
+    pub fn message<M: Message>(&mut self, m: M) {
+        self.commands.write_message(m);
+    }
+}
+
+/// The panels of the active mode.
+pub trait ModePanel: Send + Sync + 'static {
+    /// The mode's controls in the left panel, drawn instead of the solid's.
+    fn controls(&self, ui: &mut egui::Ui, bench: &Workbench, out: &mut PanelOut);
+
+    /// A panel of the mode's own at the right of the view; returns its width (egui points),
+    /// which the 3D view leaves free. None by default.
+    fn side(&self, _root: &mut egui::Ui, _bench: &Workbench, _out: &mut PanelOut) -> f32 {
+        0.0
+    }
+}
+
+/// An entry to a mode, drawn under the solid's panel when no mode is on.
+pub type ModeEntry = fn(&mut egui::Ui, &Workbench, &mut PanelOut);
+
+/// Each mode's panels (refreshed by the mode while it is active) and every mode's entry (in
+/// the order the plugins were added).
+#[derive(Resource, Default)]
+pub struct ModePanels {
+    panels: Vec<(Mode, Arc<dyn ModePanel>)>,
+    entries: Vec<ModeEntry>,
+}
+
+impl ModePanels {
+    /// Sets `mode`'s panels (called every frame while it is active).
+    pub fn set(&mut self, mode: Mode, panel: Arc<dyn ModePanel>) {
+        match self.panels.iter_mut().find(|(m, _)| *m == mode) {
+            Some(slot) => slot.1 = panel,
+            None => self.panels.push((mode, panel)),
+        }
+    }
+
+    /// The panels of `mode` (the active one), if it has its own.
+    pub fn active(&self, mode: Mode) -> Option<&dyn ModePanel> {
+        self.panels
+            .iter()
+            .find(|(m, _)| *m == mode)
+            .map(|(_, p)| p.as_ref())
+    }
+
+    /// Adds an entry button (called once by a mode's plugin).
+    pub fn add_entry(&mut self, entry: ModeEntry) {
+        self.entries.push(entry);
+    }
+
+    /// The entries in order.
+    pub fn entries(&self) -> &[ModeEntry] {
+        &self.entries
+    }
+}
