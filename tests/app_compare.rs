@@ -51,6 +51,11 @@ fn measured() -> Vec<Point2<f64>> {
     }
 }
 
+/// The comparison's state.
+fn cmp(app: &App) -> &softgrasp::app::compare::Compare {
+    app.world().resource::<softgrasp::app::compare::Compare>()
+}
+
 /// The core's alignment of the measurement to the shape the workbench shows.
 fn core_alignment(b: &Workbench) -> softgrasp::calibrate::Comparison {
     let curves = BoundaryCurves::deformed(&b.mesh, &b.displacement, false).unwrap();
@@ -119,9 +124,9 @@ fn loading_the_measurement_aligns_it_to_the_squeeze_shown() {
     send(&mut app, WorkbenchCommand::LoadMeasurement(measurement_path()));
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
-    let c = b.compare.comparison.as_ref().expect("aligned");
+    let c = cmp(&app).comparison.as_deref().expect("aligned");
     assert_eq!(c.aligned.len(), POINTS);
-    assert_eq!(b.compare.anchors.len(), POINTS);
+    assert_eq!(cmp(&app).anchors.len(), POINTS);
     let core = core_alignment(b);
     assert_eq!(c, &core, "the panel shows the core's alignment");
     // The digitiser's transform is undone: mm → m and the turn back.
@@ -136,7 +141,8 @@ fn loading_the_measurement_aligns_it_to_the_squeeze_shown() {
     let noise = NOISE_MM * 1e-3;
     println!(
         "alignment at ν = 0.3: rms {:.3e} m, max {:.3e} m (noise {noise:.1e} m per coordinate)",
-        c.rms, b.compare.max_residual
+        c.rms,
+        cmp(&app).max_residual
     );
     assert!(c.rms < 1e-4, "{}", c.rms);
     assert!(c.rms > noise, "{}", c.rms);
@@ -146,7 +152,7 @@ fn loading_the_measurement_aligns_it_to_the_squeeze_shown() {
     }
     println!("one alignment: {:.1} ms", start.elapsed().as_secs_f64() * 100.0);
     let max = c.residuals.iter().map(|r| r.norm()).fold(0.0, f64::max);
-    assert_eq!(max, b.compare.max_residual);
+    assert_eq!(max, cmp(&app).max_residual);
     // The scene remembers it.
     assert_eq!(
         b.scene.measurement.as_ref().map(|m| m.points.clone()),
@@ -158,11 +164,11 @@ fn loading_the_measurement_aligns_it_to_the_squeeze_shown() {
 fn the_fit_recovers_nu_and_equals_the_core_fit() {
     let mut app = app();
     send(&mut app, WorkbenchCommand::LoadMeasurement(measurement_path()));
-    let before = bench(&app).compare.comparison.as_ref().unwrap().rms;
+    let before = cmp(&app).comparison.as_ref().unwrap().rms;
     send(&mut app, WorkbenchCommand::FitPoisson);
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
-    let f = b.compare.fit.clone().expect("fitted");
+    let f = cmp(&app).fit.clone().expect("fitted");
     let r = &f.fit;
     println!(
         "fitted ν = {:.5} (true {TRUE_NU}), 95 % interval [{:.5}, {:.5}], rms {:.3e} m, σ̂ {:.3e} m, {} evaluations in {:.2} s",
@@ -171,7 +177,7 @@ fn the_fit_recovers_nu_and_equals_the_core_fit() {
     assert!(r.interval[0] <= TRUE_NU && TRUE_NU <= r.interval[1]);
     assert!((r.poisson - TRUE_NU).abs() < 0.02);
     assert!(!r.at_bound);
-    assert!(b.compare.fit_is_current(b));
+    assert!(cmp(&app).fit_is_current(b));
     // The same fit as `fit-material` computes (the core's SqueezeFit with default options).
     let [still, moving] = b.scene.fingers.unwrap();
     let mut model = SqueezeFit::new(
@@ -214,10 +220,10 @@ fn the_fit_recovers_nu_and_equals_the_core_fit() {
     send(&mut app, WorkbenchCommand::ApplyFittedPoisson);
     let b = bench(&app);
     assert_eq!(b.scene.material.poisson, r.poisson);
-    let after = b.compare.comparison.as_ref().unwrap().rms;
+    let after = cmp(&app).comparison.as_ref().unwrap().rms;
     println!("rms at ν = 0.3: {before:.3e} m; at the fitted ν: {after:.3e} m");
     assert!(after < 0.5 * before, "{after} vs {before}");
-    assert_eq!(b.compare.comparison.as_ref().unwrap(), &core_alignment(b));
+    assert_eq!(cmp(&app).comparison.as_deref().unwrap(), &core_alignment(b));
 }
 
 #[test]
@@ -250,15 +256,15 @@ fn bad_measurement_files_give_errors_not_panics() {
             .as_ref()
             .unwrap_or_else(|| panic!("{}: no error", p.display()));
         assert!(e.contains(want), "{}: {e}", p.display());
-        assert!(b.compare.measured.is_empty(), "a bad file is not loaded");
+        assert!(cmp(&app).measured.is_empty(), "a bad file is not loaded");
         send(&mut app, WorkbenchCommand::DismissError);
     }
     // A good file after the bad ones loads; a bad one after it keeps it.
     send(&mut app, WorkbenchCommand::LoadMeasurement(measurement_path()));
-    assert!(bench(&app).compare.comparison.is_some());
+    assert!(cmp(&app).comparison.is_some());
     send(&mut app, WorkbenchCommand::LoadMeasurement(cases[3].0.clone()));
     assert!(bench(&app).error.is_some());
-    assert_eq!(bench(&app).compare.measured.len(), POINTS);
+    assert_eq!(cmp(&app).measured.len(), POINTS);
     // Fitting without a squeeze to fit to, or without points, is refused with a message.
     send(&mut app, WorkbenchCommand::SetDepth(0.0));
     send(&mut app, WorkbenchCommand::FitPoisson);
@@ -268,7 +274,7 @@ fn bad_measurement_files_give_errors_not_panics() {
         bench(&app).error
     );
     send(&mut app, WorkbenchCommand::ClearMeasurement);
-    assert!(bench(&app).compare.comparison.is_none() && bench(&app).scene.measurement.is_none());
+    assert!(cmp(&app).comparison.is_none() && bench(&app).scene.measurement.is_none());
     send(&mut app, WorkbenchCommand::FitPoisson);
     assert!(
         bench(&app)
@@ -288,13 +294,16 @@ fn a_running_fit_can_be_cancelled() {
     send(&mut app, WorkbenchCommand::LoadMeasurement(measurement_path()));
     app.world_mut().write_message(WorkbenchCommand::FitPoisson);
     app.update();
-    assert!(!bench(&app).is_idle(), "the fit counts as background work");
-    assert!(bench(&app).compare.fit_progress().is_some());
+    assert!(
+        !softgrasp::app::idle::is_idle(app.world()),
+        "the fit counts as background work"
+    );
+    assert!(cmp(&app).fit_progress().is_some());
     send(&mut app, WorkbenchCommand::CancelTasks);
     let b = bench(&app);
-    assert!(b.compare.fit.is_none());
-    assert!(b.compare.fit_progress().is_none());
-    assert_eq!(b.compare.note.as_deref(), Some("ν fit cancelled"));
+    assert!(cmp(&app).fit.is_none());
+    assert!(cmp(&app).fit_progress().is_none());
+    assert_eq!(cmp(&app).note.as_deref(), Some("ν fit cancelled"));
     assert!(b.error.is_none(), "{:?}", b.error);
 }
 
@@ -303,16 +312,16 @@ fn the_alignment_follows_the_depth() {
     let mut app = app();
     send(&mut app, WorkbenchCommand::LoadMeasurement(measurement_path()));
     send(&mut app, WorkbenchCommand::FitPoisson);
-    let at_06 = bench(&app).compare.comparison.clone().unwrap();
+    let at_06 = cmp(&app).comparison.clone().unwrap();
     // The re-alignment runs off the frame: right after the change it is pending and the last
     // alignment is still shown.
     app.world_mut().write_message(WorkbenchCommand::SetDepth(0.3));
     app.update();
-    assert!(!bench(&app).is_idle());
-    assert_eq!(bench(&app).compare.comparison.as_ref(), Some(&at_06));
+    assert!(!softgrasp::app::idle::is_idle(app.world()));
+    assert_eq!(cmp(&app).comparison.as_ref(), Some(&at_06));
     settle(&mut app);
     let b = bench(&app);
-    let at_03 = b.compare.comparison.clone().unwrap();
+    let at_03 = cmp(&app).comparison.as_deref().cloned().unwrap();
     assert_eq!(at_03, core_alignment(b), "re-aligned to the new shape");
     assert_ne!(at_03.rms, at_06.rms);
     println!(
@@ -322,11 +331,11 @@ fn the_alignment_follows_the_depth() {
     // The measurement was made at depth 0.6: the shallower squeeze fits it worse.
     assert!(at_03.rms > at_06.rms);
     // The fit stays, marked as made for another squeeze.
-    assert!(b.compare.fit.is_some() && !b.compare.fit_is_current(b));
-    assert_eq!(b.compare.measured.len(), POINTS);
+    assert!(cmp(&app).fit.is_some() && !cmp(&app).fit_is_current(b));
+    assert_eq!(cmp(&app).measured.len(), POINTS);
     // A display-only change (the drawn exaggeration) keeps the alignment.
     send(&mut app, WorkbenchCommand::SetScale(10.0));
-    assert_eq!(bench(&app).compare.comparison.as_ref(), Some(&at_03));
+    assert_eq!(cmp(&app).comparison.as_deref(), Some(&at_03));
 }
 
 fn scene_path(name: &str) -> PathBuf {
@@ -342,9 +351,9 @@ fn the_compare_scene_opens_with_the_measurement_and_its_fit() {
     );
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
-    assert_eq!(b.compare.measured.len(), POINTS);
-    assert!(b.compare.comparison.is_some());
-    let f = b.compare.fit.as_ref().expect("the scene fits on open");
+    assert_eq!(cmp(&app).measured.len(), POINTS);
+    assert!(cmp(&app).comparison.is_some());
+    let f = cmp(&app).fit.as_ref().expect("the scene fits on open");
     assert!((f.fit.poisson - TRUE_NU).abs() < 0.02);
     // Saved and opened again, the measurement comes along (the path made absolute).
     let dir = std::env::temp_dir().join(format!("softgrasp-compare-scene-{}", std::process::id()));
@@ -361,7 +370,7 @@ fn the_compare_scene_opens_with_the_measurement_and_its_fit() {
     );
     let b = bench(&app);
     assert!(b.error.is_none(), "{:?}", b.error);
-    assert!(b.scene.measurement.is_none() && b.compare.measured.is_empty() && b.compare.fit.is_none());
+    assert!(b.scene.measurement.is_none() && cmp(&app).measured.is_empty() && cmp(&app).fit.is_none());
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -403,13 +412,13 @@ fn comparing_and_fitting_never_block_a_frame() {
     frame(&mut app, Some(WorkbenchCommand::FitPoisson));
     frame(&mut app, Some(WorkbenchCommand::SetPlaying(true)));
     let start = Instant::now();
-    while bench(&app).playing || !bench(&app).is_idle() {
+    while bench(&app).playing || !softgrasp::app::idle::is_idle(app.world()) {
         frame(&mut app, None);
         assert!(start.elapsed() < Duration::from_secs(120));
     }
     println!("{frames} frames, worst main-thread CPU time {worst:.1} ms");
     assert!(worst < 50.0, "{worst} ms");
     let b = bench(&app);
-    assert!(b.compare.fit.is_some() && b.compare.comparison.is_some());
-    assert_eq!(b.compare.comparison.as_ref().unwrap(), &core_alignment(b));
+    assert!(cmp(&app).fit.is_some() && cmp(&app).comparison.is_some());
+    assert_eq!(cmp(&app).comparison.as_deref().unwrap(), &core_alignment(b));
 }

@@ -556,7 +556,7 @@ mod input {
             .translation();
         let eye = Point3::new(f64::from(eye.x), f64::from(eye.y), f64::from(eye.z));
         let b = app.world().resource::<Workbench>();
-        let mode = pickup_mode(&app).unwrap();
+        let mode = pickup_mode(app).unwrap();
         let s = b.solid.as_ref().unwrap();
         let (lo, hi) = softgrasp::mesh::bounding_box_3d(&mode.points);
         let c = nalgebra::center(&lo, &hi);

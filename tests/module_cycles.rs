@@ -3,8 +3,8 @@
 //! each resolved to the longest prefix that names a module file. The library (src/lib.rs and
 //! its modules) and the binary (src/main.rs, src/cli/) are separate crates.
 //!
-//! The core has no cycle. The workbench (src/app) still has one, which the plugin-per-mode
-//! restructuring of issue 30 removes; until then the test fails if it grows.
+//! Neither the core nor the workbench (src/app: one plugin per mode, shared items in leaf
+//! files) has one.
 
 mod common;
 
@@ -193,11 +193,6 @@ fn cycles(g: &BTreeMap<String, BTreeSet<String>>) -> Vec<BTreeSet<String>> {
     t.out
 }
 
-/// The files of the workbench's one remaining cycle: the comparison with a measurement still
-/// lives in the workbench's state (issue 30 makes it a plugin like the pick-up and the
-/// restoration).
-const APP_CYCLE: &[&str] = &["app/compare.rs", "app/state.rs"];
-
 #[test]
 fn no_file_of_src_imports_itself_through_others() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
@@ -220,16 +215,7 @@ fn no_file_of_src_imports_itself_through_others() {
     );
     let mut found = cycles(&lib_graph);
     found.extend(cycles(&graph(&bin)));
-    let known: BTreeSet<String> = APP_CYCLE.iter().map(|s| s.to_string()).collect();
-    for c in &found {
-        let in_app = c.iter().all(|f| f.starts_with("app/"));
-        assert!(in_app, "an import cycle in the core: {c:?}");
-        assert!(
-            c.is_subset(&known),
-            "the workbench's import cycle grew (issue 30 removes it): {:?}",
-            c.difference(&known).collect::<Vec<_>>()
-        );
-    }
+    assert!(found.is_empty(), "import cycles between files of src/: {found:?}");
 }
 
 #[test]

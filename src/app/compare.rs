@@ -9,15 +9,23 @@
 //! as `fit-material` does: the pure squeeze of Chapter 4 with the scene's fingers at the
 //! relative depth ρ · depth, point contacts, every boundary loop, the default
 //! [`FitOptions`] (scale free, closest points, range [−0.9, 0.49], 95 % interval).
+//!
+//! A plugin of its own ([`plugin`]: the [`Compare`] resource and its systems, which act on the
+//! workbench's measurement commands; [`view_plugin`]: the drawn residuals and the panel's
+//! section). The workbench's state does not name it.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use bevy::prelude::*;
 use bevy_egui::egui;
 use nalgebra::{Point2, Vector2};
 
-use super::state::{Workbench, WorkbenchCommand};
+use super::files::FilePurpose;
+use super::mode_panel::{ModePanel, ModePanels, PanelOut};
+use super::modes::{Mode, ModeJobs};
+use super::state::{Workbench, WorkbenchCommand, WorkbenchSystems};
 use super::tasks::{BackgroundTask, JobError, flatten};
 use crate::calibrate::{
     AlignOptions, BoundaryCurves, CalibrationError, Comparison, FitOptions, PoissonFit, SqueezeFit,
@@ -53,20 +61,20 @@ pub struct FitOutcome {
 }
 
 /// The measurement on the bench, its alignment to the drawn shape and the ν fit.
-#[derive(Debug, Default)]
+#[derive(Resource, Debug, Default)]
 pub struct Compare {
     /// The file the points came from.
     pub path: Option<PathBuf>,
     /// The measured points, in the file's frame and units.
     pub measured: Vec<Point2<f64>>,
     /// The alignment to the current shape (None until computed, or when it failed).
-    pub comparison: Option<Comparison>,
+    pub comparison: Option<Arc<Comparison>>,
     /// Where each partner lies on the boundary (same order as the points).
     pub anchors: Vec<Anchor>,
     /// The largest residual length (model units).
     pub max_residual: f64,
     /// The last fit (kept when the squeeze changes; [`Self::fit_is_current`] says).
-    pub fit: Option<FitOutcome>,
+    pub fit: Option<Arc<FitOutcome>>,
     /// A note for the panel (a cancelled fit).
     pub note: Option<String>,
     /// The shape the alignment is for: (mesh revision, displacement).
@@ -76,6 +84,8 @@ pub struct Compare {
     task: Option<BackgroundTask<Result<FitOutcome, CalibrationError>>>,
     /// The alignment being computed (tens of ms: off the frame), with the shape it is for.
     align_task: Option<BackgroundTask<AlignJob>>,
+    /// The object the measurement belongs to ([`Workbench::revision`]): a new one drops it.
+    object: Option<u64>,
 }
 
 /// An alignment computed in the background: the shape (mesh revision, displacement) and the
@@ -84,8 +94,7 @@ type AlignJob = (u64, Vec<f64>, Result<(Comparison, Vec<Anchor>), CalibrationErr
 
 /// True when no fit runs, the scene's measurement has been read and the alignment is up to
 /// date with the drawn shape.
-pub fn is_idle(bench: &Workbench) -> bool {
-    let c = &bench.compare;
+pub fn is_idle(bench: &Workbench, c: &Compare) -> bool {
     if bench.solid.is_some() {
         return true;
     }
@@ -126,10 +135,12 @@ impl Compare {
 
     /// Whether the fit was made for the squeeze now shown.
     pub fn fit_is_current(&self, bench: &Workbench) -> bool {
-        self.fit
-            .as_ref()
-            .is_some_and(|f| squeeze_key(bench).is_ok_and(|k| k == f.squeeze))
+        fit_is_current(self.fit.as_deref(), bench)
     }
+}
+
+fn fit_is_current(fit: Option<&FitOutcome>, bench: &Workbench) -> bool {
+    fit.is_some_and(|f| squeeze_key(bench).is_ok_and(|k| k == f.squeeze))
 }
 
 /// Reads measured points: a CSV of x,y per line (the reader of `fit-material --measured`).
@@ -177,7 +188,7 @@ pub fn fit_options() -> FitOptions {
 
 /// Loads measured points from `path` and aligns them at the next step; errors go to
 /// [`Workbench::error`] and leave the current measurement.
-pub fn load(bench: &mut Workbench, path: &Path) {
+pub fn load(bench: &mut Workbench, cmp: &mut Compare, path: &Path) {
     let checked = read_measurement(path).and_then(|points| {
         let min = crate::calibrate::align::min_points(&AlignOptions::default(), false);
         crate::calibrate::align::check_measured(&points, min)
@@ -186,10 +197,12 @@ pub fn load(bench: &mut Workbench, path: &Path) {
     });
     match checked {
         Ok(points) => {
-            bench.compare.clear();
-            bench.compare.tried = Some(path.to_path_buf());
-            bench.compare.path = Some(path.to_path_buf());
-            bench.compare.measured = points;
+            let object = cmp.object;
+            cmp.clear();
+            cmp.object = object;
+            cmp.tried = Some(path.to_path_buf());
+            cmp.path = Some(path.to_path_buf());
+            cmp.measured = points;
             let fit = bench
                 .scene
                 .measurement
@@ -206,29 +219,31 @@ pub fn load(bench: &mut Workbench, path: &Path) {
 }
 
 /// Loads the measurement a scene names once (and starts its fit when the scene asks).
-fn open_scene_measurement(bench: &mut Workbench) {
+fn open_scene_measurement(bench: &mut Workbench, cmp: &mut Compare) {
     let Some(m) = bench.scene.measurement.clone() else {
         return;
     };
-    if bench.compare.tried.as_ref() == Some(&m.points) {
+    if cmp.tried.as_ref() == Some(&m.points) {
         return;
     }
-    bench.compare.tried = Some(m.points.clone());
-    load(bench, &m.points);
-    if m.fit && bench.compare.path.as_ref() == Some(&m.points) {
-        start_fit(bench);
+    cmp.tried = Some(m.points.clone());
+    load(bench, cmp, &m.points);
+    if m.fit && cmp.path.as_ref() == Some(&m.points) {
+        start_fit(bench, cmp);
     }
 }
 
 /// Drops the measurement (and the scene's reference to it).
-pub fn clear(bench: &mut Workbench) {
-    bench.compare.clear();
+pub fn clear(bench: &mut Workbench, cmp: &mut Compare) {
+    let object = cmp.object;
+    cmp.clear();
+    cmp.object = object;
     bench.scene.measurement = None;
 }
 
 /// Starts the ν fit of the measurement to the squeeze shown, in the background.
-pub fn start_fit(bench: &mut Workbench) {
-    if bench.compare.measured.is_empty() {
+pub fn start_fit(bench: &mut Workbench, cmp: &mut Compare) {
+    if cmp.measured.is_empty() {
         bench.error = Some("load measured points first (Compare with a measurement)".into());
         return;
     }
@@ -239,18 +254,18 @@ pub fn start_fit(bench: &mut Workbench) {
             return;
         }
     };
-    if let Some(t) = bench.compare.task.take() {
+    if let Some(t) = cmp.task.take() {
         t.cancel();
     }
-    bench.compare.note = None;
+    cmp.note = None;
     let (mesh, thickness) = (bench.mesh.clone(), bench.scene.material.thickness);
-    let measured = bench.compare.measured.clone();
+    let measured = cmp.measured.clone();
     let label = format!(
         "fitting ν to {} measured points (ρ · depth = {:.4})",
         measured.len(),
         key.rho
     );
-    bench.compare.task = Some(BackgroundTask::spawn(label, move |p| {
+    cmp.task = Some(BackgroundTask::spawn(label, move |p| {
         let start = Instant::now();
         let [still, moving] = key.fingers;
         let mut model = SqueezeFit::new(mesh, still, moving, key.rho, thickness)?;
@@ -264,8 +279,8 @@ pub fn start_fit(bench: &mut Workbench) {
 }
 
 /// Puts the fitted ν into the scene's material (the engine is prepared again).
-pub fn apply_fitted(bench: &mut Workbench) {
-    let Some(nu) = bench.compare.fit.as_ref().map(|f| f.fit.poisson) else {
+pub fn apply_fitted(bench: &mut Workbench, cmp: &Compare) {
+    let Some(nu) = cmp.fit.as_ref().map(|f| f.fit.poisson) else {
         bench.error = Some("no fitted ν to apply: run Fit ν first".into());
         return;
     };
@@ -275,27 +290,25 @@ pub fn apply_fitted(bench: &mut Workbench) {
 }
 
 /// Collects a finished fit and re-aligns the measurement when the drawn shape changed.
-pub fn step(bench: &mut Workbench) {
+pub fn step(bench: &mut Workbench, cmp: &mut Compare) {
     if bench.solid.is_some() {
         return;
     }
-    open_scene_measurement(bench);
-    if let Some(t) = bench.compare.task.as_mut()
+    open_scene_measurement(bench, cmp);
+    if let Some(t) = cmp.task.as_mut()
         && let Some(r) = t.poll()
     {
-        bench.compare.task = None;
+        cmp.task = None;
         match flatten(r) {
-            Ok(f) => bench.compare.fit = Some(f),
-            Err(JobError::Failed(CalibrationError::Cancelled)) => {
-                bench.compare.note = Some("ν fit cancelled".into())
-            }
+            Ok(f) => cmp.fit = Some(Arc::new(f)),
+            Err(JobError::Failed(CalibrationError::Cancelled)) => cmp.note = Some("ν fit cancelled".into()),
             Err(e) => bench.error = Some(format!("ν fit failed: {e}")),
         }
     }
-    if let Some(t) = bench.compare.align_task.as_mut()
+    if let Some(t) = cmp.align_task.as_mut()
         && let Some(done) = t.poll()
     {
-        bench.compare.align_task = None;
+        cmp.align_task = None;
         let (revision, u, r) = match done {
             Ok(d) => d,
             Err(e) => {
@@ -303,25 +316,24 @@ pub fn step(bench: &mut Workbench) {
                 return;
             }
         };
-        bench.compare.aligned_to = Some((revision, u));
+        cmp.aligned_to = Some((revision, u));
         match r {
             Ok((c, anchors)) => {
-                bench.compare.max_residual = c.residuals.iter().map(|r| r.norm()).fold(0.0, f64::max);
-                bench.compare.anchors = anchors;
-                bench.compare.comparison = Some(c);
+                cmp.max_residual = c.residuals.iter().map(|r| r.norm()).fold(0.0, f64::max);
+                cmp.anchors = anchors;
+                cmp.comparison = Some(Arc::new(c));
             }
             Err(e) => {
-                bench.compare.comparison = None;
-                bench.compare.anchors.clear();
+                cmp.comparison = None;
+                cmp.anchors.clear();
                 bench.error = Some(format!("cannot align the measured points: {e}"));
             }
         }
     }
-    if bench.compare.measured.is_empty() || bench.compare.align_task.is_some() {
+    if cmp.measured.is_empty() || cmp.align_task.is_some() {
         return;
     }
-    let current = bench
-        .compare
+    let current = cmp
         .aligned_to
         .as_ref()
         .is_some_and(|(r, u)| *r == bench.revision && *u == bench.displacement);
@@ -332,10 +344,10 @@ pub fn step(bench: &mut Workbench) {
     let (mesh, u, measured) = (
         bench.mesh.clone(),
         bench.displacement.clone(),
-        bench.compare.measured.clone(),
+        cmp.measured.clone(),
     );
     let revision = bench.revision;
-    bench.compare.align_task = Some(BackgroundTask::spawn("aligning the measurement", move |_p| {
+    cmp.align_task = Some(BackgroundTask::spawn("aligning the measurement", move |_p| {
         let r = align_to_shape(&mesh, &u, &measured);
         (revision, u, r)
     }));
@@ -413,11 +425,10 @@ pub fn residual_magnification(max_residual: f64, size: f64) -> f64 {
 
 /// Measured points (magenta) and their residual vectors to the model boundary (white), on the
 /// drawn (possibly exaggerated) shape; residuals magnified by [`residual_magnification`].
-pub fn draw(bench: Res<Workbench>, mut gizmos: Gizmos) {
+fn draw(bench: Res<Workbench>, cmp: Res<Compare>, mut gizmos: Gizmos) {
     if bench.solid.is_some() || bench.planning.is_some() {
         return;
     }
-    let cmp = &bench.compare;
     let Some(c) = &cmp.comparison else {
         return;
     };
@@ -453,26 +464,50 @@ pub fn draw(bench: Res<Workbench>, mut gizmos: Gizmos) {
     }
 }
 
+/// What the panel's section shows of the comparison (refreshed every frame).
+struct ComparePanel {
+    path: Option<PathBuf>,
+    measured: usize,
+    comparison: Option<Arc<Comparison>>,
+    max_residual: f64,
+    fit: Option<Arc<FitOutcome>>,
+    progress: Option<f64>,
+    note: Option<String>,
+}
+
+impl ModePanel for ComparePanel {
+    fn controls(&self, ui: &mut egui::Ui, bench: &Workbench, out: &mut PanelOut) {
+        panel(self, ui, bench, out);
+    }
+}
+
+/// Puts the section's snapshot into [`ModePanels`] (the 2D panel draws it).
+fn publish(cmp: Res<Compare>, mut panels: ResMut<ModePanels>) {
+    let section = ComparePanel {
+        path: cmp.path.clone(),
+        measured: cmp.measured.len(),
+        comparison: cmp.comparison.clone(),
+        max_residual: cmp.max_residual,
+        fit: cmp.fit.clone(),
+        progress: cmp.fit_progress(),
+        note: cmp.note.clone(),
+    };
+    panels.set_section(Mode::Plate, "compare", Arc::new(section));
+}
+
 /// The "Compare with a measurement" section of the 2D panel.
-pub fn panel(
-    ui: &mut egui::Ui,
-    bench: &Workbench,
-    out: &mut MessageWriter<WorkbenchCommand>,
-    load_clicked: &mut bool,
-    dialogs_open: bool,
-) {
+fn panel(cmp: &ComparePanel, ui: &mut egui::Ui, bench: &Workbench, out: &mut PanelOut) {
     ui.label(egui::RichText::new("Compare with a measurement").strong());
-    let cmp = &bench.compare;
     ui.horizontal(|ui| {
         if ui
-            .add_enabled(!dialogs_open, egui::Button::new("Load measured points…"))
+            .add_enabled(!out.dialogs_open, egui::Button::new("Load measured points…"))
             .on_hover_text("a CSV of x,y per line, in any frame and units (as fit-material --measured)")
             .clicked()
         {
-            *load_clicked = true;
+            out.file_dialog = Some(FilePurpose::Measurement);
         }
-        if !cmp.measured.is_empty() && ui.button("Clear").clicked() {
-            out.write(WorkbenchCommand::ClearMeasurement);
+        if cmp.measured > 0 && ui.button("Clear").clicked() {
+            out.send(WorkbenchCommand::ClearMeasurement);
         }
     });
     let Some(path) = &cmp.path else {
@@ -483,7 +518,7 @@ pub fn panel(
         || path.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
-    ui.label(format!("{name}: {} points", cmp.measured.len()));
+    ui.label(format!("{name}: {} points", cmp.measured));
     let nu = bench.scene.material.poisson;
     match &cmp.comparison {
         Some(c) => {
@@ -513,13 +548,13 @@ pub fn panel(
     }
     let nu_fit = cmp.fit.as_ref().map(|f| f.fit.poisson);
     ui.horizontal(|ui| {
-        let running = cmp.fit_progress();
+        let running = cmp.progress;
         if ui
             .add_enabled(running.is_none(), egui::Button::new("Fit ν"))
             .on_hover_text("the ν whose squeeze matches the points best (as fit-material), in the background")
             .clicked()
         {
-            out.write(WorkbenchCommand::FitPoisson);
+            out.send(WorkbenchCommand::FitPoisson);
         }
         if let Some(frac) = running {
             ui.add(
@@ -528,7 +563,7 @@ pub fn panel(
                     .animate(true),
             );
             if ui.button("Cancel").clicked() {
-                out.write(WorkbenchCommand::CancelTasks);
+                out.send(WorkbenchCommand::CancelTasks);
             }
         } else if let Some(fitted) = nu_fit
             && ui
@@ -539,7 +574,7 @@ pub fn panel(
                 .on_hover_text("put the fitted ν into the material (the squeeze is solved again)")
                 .clicked()
         {
-            out.write(WorkbenchCommand::ApplyFittedPoisson);
+            out.send(WorkbenchCommand::ApplyFittedPoisson);
         }
     });
     if let Some(note) = &cmp.note {
@@ -572,7 +607,7 @@ pub fn panel(
         }
     ))
     .on_hover_text(format!("the fit took {:.2} s", f.seconds));
-    if !cmp.fit_is_current(bench) {
+    if !fit_is_current(cmp.fit.as_deref(), bench) {
         ui.small("(fitted for another squeeze: fit again)");
     }
     let curve: Vec<[f64; 2]> = r.curve.iter().map(|c| [c.poisson, 1e6 * c.rms]).collect();
@@ -609,4 +644,46 @@ pub fn panel(
         ui.small("(dashed: interval),");
         ui.small(egui::RichText::new("model ν").color(blue));
     });
+}
+
+/// The workbench's measurement commands (Load, Clear, Fit ν, Apply) and its Cancel.
+fn apply_commands(
+    mut commands: MessageReader<WorkbenchCommand>,
+    mut bench: ResMut<Workbench>,
+    mut cmp: ResMut<Compare>,
+) {
+    for c in commands.read() {
+        match c {
+            WorkbenchCommand::LoadMeasurement(path) => load(&mut bench, &mut cmp, path),
+            WorkbenchCommand::ClearMeasurement => clear(&mut bench, &mut cmp),
+            WorkbenchCommand::FitPoisson => start_fit(&mut bench, &mut cmp),
+            WorkbenchCommand::ApplyFittedPoisson => apply_fitted(&mut bench, &cmp),
+            WorkbenchCommand::CancelTasks => cmp.cancel(),
+            _ => {}
+        }
+    }
+}
+
+/// Drops the measurement of an object that left the bench, steps the comparison and reports
+/// its work in [`ModeJobs`].
+fn update(mut bench: ResMut<Workbench>, mut cmp: ResMut<Compare>, mut jobs: ResMut<ModeJobs>) {
+    if cmp.object != Some(bench.revision) {
+        cmp.clear();
+        cmp.object = Some(bench.revision);
+    }
+    step(&mut bench, &mut cmp);
+    // The fit's progress is drawn in the section itself, not in the list of tasks.
+    jobs.set("comparison", Vec::new(), is_idle(&bench, &cmp));
+}
+
+/// The comparison's state and systems (headless: no drawing).
+pub fn plugin(app: &mut App) {
+    app.init_resource::<Compare>()
+        .add_systems(Update, (apply_commands, update).chain().after(WorkbenchSystems));
+}
+
+/// The drawn measured points and residuals, and the 2D panel's section.
+pub fn view_plugin(app: &mut App) {
+    app.init_resource::<ModePanels>()
+        .add_systems(Update, (draw, publish).after(update));
 }

@@ -16,6 +16,11 @@ pub struct Idle<'w> {
 }
 
 impl Idle<'_> {
+    /// The workbench.
+    pub fn bench(&self) -> &Workbench {
+        &self.bench
+    }
+
     /// True when no background work is running, queued or due anywhere and no mode is about
     /// to be entered.
     pub fn is_idle(&self) -> bool {

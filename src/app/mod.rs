@@ -42,7 +42,7 @@ pub fn plugin(app: &mut App) {
         .add_plugins((logic_plugin, view::plugin, solid_view::plugin, input::plugin))
         .add_plugins((ui::plugin, record::plugin))
         .add_plugins((restore::view_plugin, pickup::view_plugin))
-        .add_systems(Update, compare::draw)
+        .add_plugins(compare::view_plugin)
         // bevy_egui applies egui's texture updates (new glyphs in the font atlas) to the image
         // assets in `PostProcessOutput`, unordered with the flush of asset events: when the flush
         // ran first, the GPU copy of the atlas was updated one frame late and text drawn with
@@ -63,7 +63,7 @@ pub fn plugin(app: &mut App) {
 /// or windowing: what the headless tests and runs add. A mode with a plugin of its own is added
 /// here and, for its drawing and panels, in [`plugin`].
 pub fn logic_plugin(app: &mut App) {
-    app.add_plugins((state::plugin, restore::plugin, pickup::plugin));
+    app.add_plugins((state::plugin, compare::plugin, restore::plugin, pickup::plugin));
 }
 
 /// What the workbench opens at start: a scene (`.json`), mesh, outline or surface file (none:
@@ -264,7 +264,6 @@ fn start_recording(
     mut pending: ResMut<StartRecording>,
     mut recorder: ResMut<record::Recorder>,
     idle: idle::Idle,
-    bench: Res<Workbench>,
     states: Res<modes::ModeStates>,
     orbit: Option<Res<view::OrbitCamera>>,
     mut warm: Local<u32>,
@@ -281,7 +280,7 @@ fn start_recording(
         return;
     }
     if let Some(settings) = pending.0.take()
-        && let Err(e) = recorder.start(settings, &bench, &states, &orbit)
+        && let Err(e) = recorder.start(settings, idle.bench(), &states, &orbit)
     {
         recorder.status = Some(Err(e));
         exit.write(AppExit::error());

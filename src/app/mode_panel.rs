@@ -10,6 +10,7 @@ use std::sync::Arc;
 use bevy::prelude::*;
 use bevy_egui::egui;
 
+use super::files::FilePurpose;
 use super::modes::Mode;
 use super::state::{Workbench, WorkbenchCommand};
 
@@ -17,6 +18,11 @@ use super::state::{Workbench, WorkbenchCommand};
 pub struct PanelOut<'a, 'w, 'c, 's> {
     pub workbench: &'a mut MessageWriter<'w, WorkbenchCommand>,
     pub commands: &'a mut Commands<'c, 's>,
+    /// A file dialog the panel asks for (the shell opens it; the chosen file comes back as
+    /// the dialog's command).
+    pub file_dialog: Option<FilePurpose>,
+    /// Whether a file dialog is open (buttons that open one are disabled meanwhile).
+    pub dialogs_open: bool,
 }
 
 impl PanelOut<'_, '_, '_, '_> {
@@ -46,12 +52,14 @@ pub trait ModePanel: Send + Sync + 'static {
 /// An entry to a mode, drawn under the solid's panel when no mode is on.
 pub type ModeEntry = fn(&mut egui::Ui, &Workbench, &mut PanelOut);
 
-/// Each mode's panels (refreshed by the mode while it is active) and every mode's entry (in
-/// the order the plugins were added).
+/// Each mode's panels (refreshed by the mode while it is active), every mode's entry (in
+/// the order the plugins were added), and sections that tools add to a mode's panel (the
+/// comparison with a measurement in the 2D panel), drawn by their [`ModePanel::controls`].
 #[derive(Resource, Default)]
 pub struct ModePanels {
     panels: Vec<(Mode, Arc<dyn ModePanel>)>,
     entries: Vec<ModeEntry>,
+    sections: Vec<(Mode, &'static str, Arc<dyn ModePanel>)>,
 }
 
 impl ModePanels {
@@ -69,6 +77,26 @@ impl ModePanels {
             .iter()
             .find(|(m, _)| *m == mode)
             .map(|(_, p)| p.as_ref())
+    }
+
+    /// Sets the section `name` of `mode`'s panel (called every frame while it is shown).
+    pub fn set_section(&mut self, mode: Mode, name: &'static str, panel: Arc<dyn ModePanel>) {
+        match self
+            .sections
+            .iter_mut()
+            .find(|(m, n, _)| *m == mode && *n == name)
+        {
+            Some(slot) => slot.2 = panel,
+            None => self.sections.push((mode, name, panel)),
+        }
+    }
+
+    /// The sections of `mode`'s panel, in the order they were first set.
+    pub fn sections(&self, mode: Mode) -> impl Iterator<Item = &dyn ModePanel> {
+        self.sections
+            .iter()
+            .filter(move |(m, _, _)| *m == mode)
+            .map(|(_, _, p)| p.as_ref())
     }
 
     /// Adds an entry button (called once by a mode's plugin).

@@ -65,9 +65,6 @@ pub struct Workbench {
     /// The 3D object (a scene with [`Scene::solid`]): while it is set, the view and the panels
     /// show the solid and its sag, and the 2D fields above are idle.
     pub solid: Option<SolidBench>,
-    /// "Compare with a measurement": the measured points, their alignment to the drawn
-    /// shape and the ν fit ([`super::compare`]).
-    pub compare: super::compare::Compare,
     /// The last error, shown in the UI until dismissed.
     pub error: Option<String>,
     /// Recently opened files, newest first.
@@ -179,7 +176,6 @@ impl Workbench {
             next_finger: 0,
             planning: None,
             solid: None,
-            compare: Default::default(),
             error: None,
             recent: Vec::new(),
             revision: 0,
@@ -287,8 +283,7 @@ impl Workbench {
         if let Some(s) = &self.solid {
             return s.is_idle();
         }
-        super::compare::is_idle(self)
-            && !self.solver_job.is_running()
+        !self.solver_job.is_running()
             && self.map_task.is_none()
             && self.area_task.is_none()
             && !(self.scene.contact == FingerContact::Area && self.area_dirty)
@@ -329,7 +324,6 @@ impl Workbench {
             s.cancel();
         }
         self.mode_request = Some(Mode::Plate);
-        self.compare.clear();
         self.info = MeshInfo::of(&mesh);
         self.picker = BoundaryPicker::new(&mesh);
         self.mesh = Arc::new(mesh);
@@ -376,7 +370,6 @@ impl Workbench {
         if let Some(t) = self.planning.take().and_then(|p| p.task) {
             t.cancel();
         }
-        self.compare.clear();
         self.scene = scene;
         self.scene.planning = None;
         self.source = source;
@@ -806,7 +799,6 @@ impl Workbench {
                 if let Some(t) = self.planning.as_ref().and_then(|p| p.task.as_ref()) {
                     t.cancel();
                 }
-                self.compare.cancel();
                 self.map_dirty = false;
                 self.scene.view.show_map = false;
             }
@@ -892,10 +884,11 @@ impl Workbench {
                     self.error = Some(e);
                 }
             }
-            WorkbenchCommand::LoadMeasurement(path) => super::compare::load(self, path),
-            WorkbenchCommand::ClearMeasurement => super::compare::clear(self),
-            WorkbenchCommand::FitPoisson => super::compare::start_fit(self),
-            WorkbenchCommand::ApplyFittedPoisson => super::compare::apply_fitted(self),
+            // The comparison with a measurement acts on these (a plugin of its own).
+            WorkbenchCommand::LoadMeasurement(_)
+            | WorkbenchCommand::ClearMeasurement
+            | WorkbenchCommand::FitPoisson
+            | WorkbenchCommand::ApplyFittedPoisson => {}
         }
     }
 
@@ -965,7 +958,6 @@ impl Workbench {
         if self.squeeze_dirty && self.solver.is_some() {
             self.recompute_squeeze();
         }
-        super::compare::step(self);
         if self.scene.contact == FingerContact::Area && self.area_dirty && self.area_task.is_none() {
             self.start_area();
         }

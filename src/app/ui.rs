@@ -279,6 +279,8 @@ fn panels(
         let mut pout = PanelOut {
             workbench: &mut out,
             commands: &mut commands,
+            file_dialog: None,
+            dialogs_open: st.dialogs.is_open(),
         };
         right_width += panel.side(&mut root, &bench, &mut pout);
     }
@@ -348,6 +350,8 @@ fn panels(
                 let mut pout = PanelOut {
                     workbench: &mut out,
                     commands: &mut commands,
+                    file_dialog: None,
+                    dialogs_open: st.dialogs.is_open(),
                 };
                 if let Some(panel) = modes.active() {
                     panel.controls(ui, &bench, &mut pout);
@@ -514,11 +518,18 @@ fn panels(
                 }
             }
 
-            ui.separator();
-            let mut load = false;
-            super::compare::panel(ui, &bench, &mut out, &mut load, st.dialogs.is_open());
-            if load {
-                st.dialogs.request(FilePurpose::Measurement, start_dir.as_deref());
+            let mut pout = PanelOut {
+                workbench: &mut out,
+                commands: &mut commands,
+                file_dialog: None,
+                dialogs_open: st.dialogs.is_open(),
+            };
+            for section in modes.panels.sections(*modes.mode.get()) {
+                ui.separator();
+                section.controls(ui, &bench, &mut pout);
+            }
+            if let Some(purpose) = pout.file_dialog {
+                st.dialogs.request(purpose, start_dir.as_deref());
             }
 
             ui.separator();
