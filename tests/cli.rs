@@ -1450,3 +1450,44 @@ fn pickup_json_has_the_documented_keys_for_a_lift_and_a_failure() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("mu_finger"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A pick-up gives the same report in every process: nothing in it depends on the order of a
+/// hash map (randomly seeded per process). The resting facet's weight shares were once summed
+/// in a hash map's order, and two runs differed in the last bits of every force.
+#[test]
+fn a_pick_up_is_the_same_in_every_process() {
+    let cube = meshes("foam_cube_tet4_1331.msh");
+    let args = [
+        "pickup",
+        cube.as_str(),
+        "--at",
+        "-0.025,0,0.02",
+        "--at",
+        "0.025,0,0.02",
+        "--radius",
+        "0.01",
+        "--mu-finger",
+        "0.8",
+        "--mu-table",
+        "0.5",
+        "--young",
+        "5e4",
+        "--poisson",
+        "0.3",
+        "--density",
+        "30",
+        "--step",
+        "5e-4",
+        "--json",
+    ];
+    let runs: Vec<Vec<u8>> = (0..4)
+        .map(|_| softgrasp(&args))
+        .map(|o| {
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            o.stdout
+        })
+        .collect();
+    for r in &runs[1..] {
+        assert!(*r == runs[0], "two processes gave different pick-up reports");
+    }
+}

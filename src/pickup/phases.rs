@@ -125,7 +125,9 @@ fn facet_start(
 ) -> ContactSolution {
     let v = posed.vertices();
     let on: std::collections::HashSet<usize> = support.iter().copied().collect();
-    let mut share: std::collections::HashMap<usize, f64> = std::collections::HashMap::new();
+    // Ordered by node: the total below is summed in the same order every run (a hash map's
+    // order, random per process, made the pick-up differ from run to run in the last bits).
+    let mut share: std::collections::BTreeMap<usize, f64> = std::collections::BTreeMap::new();
     for t in posed.surface_triangles() {
         if t.iter().all(|k| on.contains(k)) {
             let a = 0.5 * (v[t[1]] - v[t[0]]).cross(&(v[t[2]] - v[t[0]])).norm();
