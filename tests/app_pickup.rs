@@ -471,6 +471,7 @@ mod input {
     use super::windowed_app::{self, frames, probe, settle as settle_frames, single_threaded, window};
     use super::*;
     use bevy::input::ButtonState;
+    use bevy::input::keyboard::KeyboardInput;
     use bevy::input::mouse::MouseButtonInput;
 
     use bevy::window::{CursorMoved, WindowEvent};
@@ -650,6 +651,53 @@ mod input {
             pickup_mode(&app).unwrap().run.is_some(),
             "entering with two picks runs at once"
         );
+    }
+
+    fn key(app: &mut App, key: KeyCode) {
+        let w = window(app);
+        for state in [ButtonState::Pressed, ButtonState::Released] {
+            let msg = KeyboardInput {
+                key_code: key,
+                logical_key: bevy::input::keyboard::Key::Unidentified(
+                    bevy::input::keyboard::NativeKey::Unidentified,
+                ),
+                state,
+                text: None,
+                repeat: false,
+                window: w,
+            };
+            app.world_mut().write_message(msg.clone());
+            app.world_mut().write_message(WindowEvent::KeyboardInput(msg));
+            app.update();
+        }
+        settle_frames(app);
+    }
+
+    #[test]
+    fn arrow_keys_step_through_the_recorded_states() {
+        let b = softgrasp::app::workbench_for(Some(scene_path("pickup_jelly"))).expect("the scene opens");
+        let mut app = app_on(b);
+        let n = states(&app);
+        let saved = shown(&app);
+        assert!(
+            saved > 1 && saved + 1 < n,
+            "the scene shows a state inside the run: {saved}"
+        );
+        key(&mut app, KeyCode::ArrowRight);
+        assert_eq!(shown(&app), saved + 1);
+        key(&mut app, KeyCode::End);
+        assert_eq!(shown(&app), n - 1);
+        key(&mut app, KeyCode::ArrowRight);
+        assert_eq!(shown(&app), n - 1, "no state after the last");
+        key(&mut app, KeyCode::ArrowLeft);
+        key(&mut app, KeyCode::ArrowLeft);
+        assert_eq!(shown(&app), n - 3);
+        key(&mut app, KeyCode::Home);
+        assert_eq!(shown(&app), 0);
+        key(&mut app, KeyCode::ArrowRight);
+        assert_eq!(shown(&app), 1);
+        key(&mut app, KeyCode::End);
+        assert_eq!(shown(&app), n - 1);
     }
 
     #[test]

@@ -8,7 +8,7 @@ use bevy::prelude::*;
 use nalgebra::{Point3, Vector3};
 
 use super::panel::{PickupLayout, entry, publish, store_layout};
-use super::{PickupMode, PickupSystems};
+use super::{PickupCommand, PickupMode, PickupSystems};
 use crate::app::mode_panel::ModePanels;
 use crate::app::solid_meshes::{
     PICKS, SolidDrawSystems, SolidEdges, SolidGhost, SolidSurface, TablePlane, node_colored_surface_mesh,
@@ -319,6 +319,42 @@ fn draw_contacts(bench: Res<Workbench>, mode: Option<Res<PickupMode>>, mut gizmo
     }
 }
 
+/// ← and → step through the recorded states, Home and End jump to the first and the last
+/// (not while a text field has the keyboard).
+fn step_keys(
+    keys: Res<ButtonInput<KeyCode>>,
+    bench: Res<Workbench>,
+    mode: Res<PickupMode>,
+    mut contexts: bevy_egui::EguiContexts,
+    mut out: MessageWriter<PickupCommand>,
+) -> Result {
+    if contexts.ctx_mut()?.egui_wants_keyboard_input() {
+        return Ok(());
+    }
+    let (Some(run), Some(shown)) = (
+        &mode.run,
+        mode.shown_index(bench.scene.pickup.and_then(|p| p.shown)),
+    ) else {
+        return Ok(());
+    };
+    let last = run.result.states.len().saturating_sub(1);
+    let target = if keys.just_pressed(KeyCode::ArrowRight) {
+        (shown + 1).min(last)
+    } else if keys.just_pressed(KeyCode::ArrowLeft) {
+        shown.saturating_sub(1)
+    } else if keys.just_pressed(KeyCode::Home) {
+        0
+    } else if keys.just_pressed(KeyCode::End) {
+        last
+    } else {
+        return Ok(());
+    };
+    if target != shown {
+        out.write(PickupCommand::SetShown(target));
+    }
+    Ok(())
+}
+
 /// The mode's view (the object in the shown state, the table, the fingertips, the contacts),
 /// its panels and their layout record; needs the render and egui plugins.
 pub fn view_plugin(app: &mut App) {
@@ -344,6 +380,7 @@ pub fn view_plugin(app: &mut App) {
                 .after(SolidDrawSystems)
                 .after(PickupSystems),
             publish.run_if(resource_exists::<PickupMode>).after(PickupSystems),
+            step_keys.run_if(resource_exists::<PickupMode>),
         ),
     )
     .add_systems(bevy_egui::EguiPrimaryContextPass, store_layout);
