@@ -49,6 +49,16 @@ pub trait ModePanel: Send + Sync + 'static {
     }
 }
 
+/// A mode's panel header: its title and the Exit button (returned, for the caller to act on
+/// and to record where it was drawn).
+pub fn mode_header(ui: &mut egui::Ui, title: &str) -> egui::Response {
+    ui.horizontal(|ui| {
+        ui.label(egui::RichText::new(title).strong());
+        ui.button("Exit")
+    })
+    .inner
+}
+
 /// An entry to a mode, drawn under the solid's panel when no mode is on.
 pub type ModeEntry = fn(&mut egui::Ui, &Workbench, &mut PanelOut);
 

@@ -6,6 +6,7 @@
 mod compliance;
 mod constrained;
 mod dense;
+mod factor;
 mod ordering;
 mod pseudo_inverse;
 mod rigid;

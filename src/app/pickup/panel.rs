@@ -10,7 +10,7 @@ use bevy_egui::egui;
 use nalgebra::{Isometry3, Vector3};
 
 use super::{PickupCommand, PickupMode, PickupRun, RunInputs, TimelineRow, body_index, wanted};
-use crate::app::mode_panel::{ModePanel, ModePanels, PanelOut};
+use crate::app::mode_panel::{ModePanel, ModePanels, PanelOut, mode_header};
 use crate::app::modes::Mode;
 use crate::app::state::{Workbench, WorkbenchCommand};
 use crate::pickup::{Body, Phase, Status};
@@ -163,14 +163,11 @@ fn controls(mode: &PickupPanel, ui: &mut egui::Ui, bench: &Workbench, out: &mut 
     };
     let mut rects = PanelRects::default();
     let send = |out: &mut PanelOut, c: PickupCommand| out.message(c);
-    ui.horizontal(|ui| {
-        ui.label(egui::RichText::new("Pick-up (Ch. 6, Algorithm 2)").strong());
-        let exit = ui.button("Exit");
-        rects.exit = Some(exit.rect);
-        if exit.clicked() {
-            send(out, PickupCommand::Exit);
-        }
-    });
+    let exit = mode_header(ui, "Pick-up (Ch. 6, Algorithm 2)");
+    rects.exit = Some(exit.rect);
+    if exit.clicked() {
+        send(out, PickupCommand::Exit);
+    }
     let i = &solid.info;
     ui.label(format!("{} nodes, {} tetrahedra", i.nodes, i.tetrahedra));
     let mut m = solid_scene.material;

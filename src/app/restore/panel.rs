@@ -10,7 +10,7 @@ use bevy_egui::egui;
 
 use super::FLIPPED_SCALE;
 use super::{RestoreCommand, RestoreMode, RestoreRun};
-use crate::app::mode_panel::{ModePanel, ModePanels, PanelOut};
+use crate::app::mode_panel::{ModePanel, ModePanels, PanelOut, mode_header};
 use crate::app::modes::Mode;
 use crate::app::state::{Workbench, WorkbenchCommand};
 use crate::draw::ramp;
@@ -117,14 +117,11 @@ fn controls(mode: &RestorePanel, ui: &mut egui::Ui, bench: &Workbench, out: &mut
     };
     let mut rects = PanelRects::default();
     let send = |out: &mut PanelOut, c: RestoreCommand| out.message(c);
-    ui.horizontal(|ui| {
-        ui.label(egui::RichText::new("Gravity-free shape (Ch. 7)").strong());
-        let exit = ui.button("Exit");
-        rects.exit = Some(exit.rect);
-        if exit.clicked() {
-            send(out, RestoreCommand::Exit);
-        }
-    });
+    let exit = mode_header(ui, "Gravity-free shape (Ch. 7)");
+    rects.exit = Some(exit.rect);
+    if exit.clicked() {
+        send(out, RestoreCommand::Exit);
+    }
     let i = &solid.info;
     let m = solid_scene.material;
     ui.label(format!(
