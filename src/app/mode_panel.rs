@@ -81,6 +81,12 @@ impl ModePanels {
         }
     }
 
+    /// Forgets `mode`'s panels (it left: nothing stale is drawn if it is entered again before
+    /// it publishes).
+    pub fn clear(&mut self, mode: Mode) {
+        self.panels.retain(|(m, _)| *m != mode);
+    }
+
     /// The panels of `mode` (the active one), if it has its own.
     pub fn active(&self, mode: Mode) -> Option<&dyn ModePanel> {
         self.panels

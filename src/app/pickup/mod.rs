@@ -30,6 +30,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 pub use panel::{PickupLayout, SIDE_PANEL_WIDTH};
 pub use view::{ContactMark, PickupGizmos, PickupPart, SLIP, STICK, contact_marks, view_plugin};
 
+use super::mode_panel::ModePanels;
 use super::modes::{DrawnSolid, Mode, ModeJobs, ModeStates, ShowModeState, no_mode_change_pending};
 use super::state::{Workbench, WorkbenchCommand, WorkbenchSystems};
 use super::tasks::{JobError, LatestJob, flatten};
@@ -436,9 +437,13 @@ fn leave(
     mut jobs: ResMut<ModeJobs>,
     mut drawn: ResMut<DrawnSolid>,
     mut states: ResMut<ModeStates>,
+    mut panels: Option<ResMut<ModePanels>>,
 ) {
     commands.remove_resource::<PickupMode>();
     jobs.clear(JOB);
+    if let Some(panels) = panels.as_deref_mut() {
+        panels.clear(Mode::Pickup);
+    }
     drawn.drawn = None;
     states.states = None;
     if *state.get() != Mode::Pickup {

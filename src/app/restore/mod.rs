@@ -31,6 +31,7 @@ pub use view::{
     restored_colors, view_plugin,
 };
 
+use super::mode_panel::ModePanels;
 use super::modes::{Mode, ModeJobs, no_mode_change_pending};
 use super::state::{Workbench, WorkbenchCommand, WorkbenchSystems};
 use super::tasks::{JobError, LatestJob, flatten};
@@ -314,9 +315,13 @@ fn leave(
     mut bench: ResMut<Workbench>,
     state: Res<State<Mode>>,
     mut jobs: ResMut<ModeJobs>,
+    mut panels: Option<ResMut<ModePanels>>,
 ) {
     commands.remove_resource::<RestoreMode>();
     jobs.clear(JOB);
+    if let Some(panels) = panels.as_deref_mut() {
+        panels.clear(Mode::Restoration);
+    }
     if *state.get() != Mode::Restoration {
         bench.scene.restoration = None;
         if let Some(solid) = bench.solid.as_mut() {
