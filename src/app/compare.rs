@@ -130,7 +130,11 @@ impl Compare {
         if let Some(t) = self.task.take() {
             t.cancel();
         }
-        *self = Self::default();
+        // The object the bench shows stays: only the measurement goes.
+        *self = Self {
+            object: self.object,
+            ..Self::default()
+        };
     }
 
     /// Whether the fit was made for the squeeze now shown.
@@ -197,9 +201,7 @@ pub fn load(bench: &mut Workbench, cmp: &mut Compare, path: &Path) {
     });
     match checked {
         Ok(points) => {
-            let object = cmp.object;
             cmp.clear();
-            cmp.object = object;
             cmp.tried = Some(path.to_path_buf());
             cmp.path = Some(path.to_path_buf());
             cmp.measured = points;
@@ -235,9 +237,7 @@ fn open_scene_measurement(bench: &mut Workbench, cmp: &mut Compare) {
 
 /// Drops the measurement (and the scene's reference to it).
 pub fn clear(bench: &mut Workbench, cmp: &mut Compare) {
-    let object = cmp.object;
     cmp.clear();
-    cmp.object = object;
     bench.scene.measurement = None;
 }
 

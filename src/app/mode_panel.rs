@@ -49,6 +49,20 @@ pub trait ModePanel: Send + Sync + 'static {
     }
 }
 
+/// Updates a value a panel keeps in egui's memory under `id` (where its controls were drawn,
+/// read back by the mode's layout record after the pass).
+pub fn update_in_memory<T: Clone + Default + Send + Sync + 'static>(
+    ui: &egui::Ui,
+    id: egui::Id,
+    f: impl FnOnce(&mut T),
+) {
+    ui.ctx().data_mut(|d| {
+        let mut r: T = d.get_temp(id).unwrap_or_default();
+        f(&mut r);
+        d.insert_temp(id, r);
+    });
+}
+
 /// A mode's panel header: its title and the Exit button (returned, for the caller to act on
 /// and to record where it was drawn).
 pub fn mode_header(ui: &mut egui::Ui, title: &str) -> egui::Response {

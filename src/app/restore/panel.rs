@@ -10,7 +10,7 @@ use bevy_egui::egui;
 
 use super::FLIPPED_SCALE;
 use super::{RestoreCommand, RestoreMode, RestoreRun};
-use crate::app::mode_panel::{ModePanel, ModePanels, PanelOut, mode_header};
+use crate::app::mode_panel::{ModePanel, ModePanels, PanelOut, mode_header, update_in_memory};
 use crate::app::modes::Mode;
 use crate::app::state::{Workbench, WorkbenchCommand};
 use crate::draw::ramp;
@@ -40,11 +40,7 @@ fn rects_id() -> egui::Id {
 }
 
 fn update_rects(ui: &egui::Ui, f: impl FnOnce(&mut PanelRects)) {
-    ui.ctx().data_mut(|d| {
-        let mut r: PanelRects = d.get_temp(rects_id()).unwrap_or_default();
-        f(&mut r);
-        d.insert_temp(rects_id(), r);
-    });
+    update_in_memory(ui, rects_id(), f);
 }
 
 const GREEN: egui::Color32 = egui::Color32::from_rgb(60, 200, 90);
